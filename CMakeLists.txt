@@ -1,0 +1,55 @@
+# vilrt — graph compiler and runtime for LiteViLNet.
+# Data flow, one folder per stage:
+#   model file -> ir/ (graph) -> compiler/ (passes, plan) -> runtime/ (cpu | vulkan) -> outputs
+cmake_minimum_required(VERSION 3.25)
+project(vilrt VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+option(VILRT_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(VILRT_BUILD_BENCH "Build benchmarks" ON)
+option(VILRT_SANITIZE "Build with address/undefined sanitizers" OFF)
+
+if(VILRT_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
+include(VilrtDeps)
+include(VilrtHelpers)
+
+# Shared data (real KITTI/ORFD frames) lives beside the checkout.
+get_filename_component(VILRT_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" ABSOLUTE)
+set(VILRT_DATA_DIR "${VILRT_SHARED_DIR}/data" CACHE PATH "Real sample frames (KITTI, ORFD)")
+
+if(VILRT_BUILD_TESTS)
+  enable_testing()
+  include(GoogleTest)
+endif()
+
+# Order follows the data flow; a stage may only depend on the ones before it.
+vilrt_add_stage(ir)
+vilrt_add_stage(runtime)     # reference executor, cpu, vulkan, engine
+vilrt_add_stage(compiler)    # onnx frontend, passes, plan writer
+vilrt_add_stage(shaders)
+vilrt_add_stage(models)
+vilrt_add_stage(pipeline)    # sensor preprocessing and postprocessing
+vilrt_add_stage(cli)
+if(VILRT_BUILD_BENCH)
+  vilrt_add_stage(bench)
+endif()
+if(VILRT_BUILD_TESTS)
+  vilrt_add_stage(tests)
+endif()
+vilrt_add_stage(examples)

@@ -1,0 +1,2 @@
+# runtime/: everything that executes — reference executor, then the engine and its backends.
+vilrt_add_subdirs()

@@ -1,0 +1,449 @@
+// Naive reference kernels. Loop order favours readability; sums are accumulated in double.
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "vilrt/error.h"
+#include "vilrt/reference/kernels.h"
+
+namespace vilrt::ref {
+
+using ir::Node;
+using ir::OpType;
+using Inputs = std::vector<const Tensor*>;
+
+float relu(float x) { return x > 0.f ? x : 0.f; }
+float hardsigmoid(float x, float alpha, float beta) { return std::clamp(alpha * x + beta, 0.f, 1.f); }
+float hardswish(float x) { return x * hardsigmoid(x); }
+float sigmoid(float x) { return float(1.0 / (1.0 + std::exp(-double(x)))); }
+float gelu(float x) { return float(0.5 * double(x) * (1.0 + std::erf(double(x) / std::sqrt(2.0)))); }
+float gelu_tanh(float x) {
+  const double d = x;
+  return float(0.5 * d * (1.0 + std::tanh(std::sqrt(2.0 / M_PI) * (d + 0.044715 * d * d * d))));
+}
+
+namespace {
+
+[[noreturn]] void unsupported(const Node& n, const std::string& what) {
+  throw Error(ErrorCategory::Unsupported, fmt::format("node '{}' ({}): {}", n.name, ir::op_name(n.op), what));
+}
+
+std::vector<int64_t> strides_of(const Shape& s) {
+  std::vector<int64_t> st(s.size(), 1);
+  for (int64_t i = int64_t(s.size()) - 2; i >= 0; --i) st[size_t(i)] = st[size_t(i + 1)] * s[size_t(i + 1)];
+  return st;
+}
+
+// Strides of `in` broadcast against output shape `out` (0 on broadcast dims).
+std::vector<int64_t> broadcast_strides(const Shape& in, const Shape& out) {
+  std::vector<int64_t> st(out.size(), 0);
+  const auto s = strides_of(in);
+  const size_t off = out.size() - in.size();
+  for (size_t i = 0; i < in.size(); ++i) st[i + off] = in[i] == 1 ? 0 : s[i];
+  return st;
+}
+
+// Calls f(out_index, in_offsets...) over every element of `out`.
+template <typename F>
+void for_each_index(const Shape& out, F f) {
+  const int64_t n = numel(out);
+  std::vector<int64_t> idx(out.size(), 0);
+  for (int64_t flat = 0; flat < n; ++flat) {
+    f(flat, idx);
+    for (int64_t d = int64_t(out.size()) - 1; d >= 0; --d) {
+      if (++idx[size_t(d)] < out[size_t(d)]) break;
+      idx[size_t(d)] = 0;
+    }
+  }
+}
+
+int64_t dot(const std::vector<int64_t>& a, const std::vector<int64_t>& b) {
+  int64_t r = 0;
+  for (size_t i = 0; i < a.size(); ++i) r += a[i] * b[i];
+  return r;
+}
+
+Shape out_shape(const Node& n, const Inputs& in) {
+  std::vector<std::optional<Shape>> s;
+  for (const Tensor* t : in) s.emplace_back(t ? std::optional<Shape>(t->shape) : std::nullopt);
+  return ir::op_schema(n.op).infer(n, s).at(0);
+}
+
+std::vector<Tensor> conv(const Node& n, const Inputs& in) {
+  const Tensor& x = *in[0];
+  const Tensor& w = *in[1];
+  const Tensor* b = in.size() > 2 ? in[2] : nullptr;
+  const Shape os = out_shape(n, in);
+  const bool one_d = x.rank() == 3;
+  const int64_t sp = one_d ? 1 : 2;
+  const auto st = n.attr_ints("strides", std::vector<int64_t>(size_t(sp), 1));
+  const auto dl = n.attr_ints("dilations", std::vector<int64_t>(size_t(sp), 1));
+  const auto pd = n.attr_ints("pads", std::vector<int64_t>(size_t(2 * sp), 0));
+  // View 1-D as 2-D with H = 1.
+  const int64_t N = x.dim(0), C = x.dim(1), H = one_d ? 1 : x.dim(2), W = x.dim(-1);
+  const int64_t M = w.dim(0), Cg = w.dim(1), KH = one_d ? 1 : w.dim(2), KW = w.dim(-1);
+  const int64_t OH = one_d ? 1 : os[2], OW = os.back();
+  const int64_t sh = one_d ? 1 : st[0], sw = st.back(), dh = one_d ? 1 : dl[0], dw = dl.back();
+  const int64_t ph = one_d ? 0 : pd[0], pw = one_d ? pd[0] : pd[1];
+  const int64_t group = n.attr_int("group", 1), Mg = M / group;
+  Tensor y(os);
+  for (int64_t bn = 0; bn < N; ++bn)
+    for (int64_t m = 0; m < M; ++m) {
+      const int64_t g = m / Mg;
+      for (int64_t oh = 0; oh < OH; ++oh)
+        for (int64_t ow = 0; ow < OW; ++ow) {
+          double acc = b ? b->data[size_t(m)] : 0.0;
+          for (int64_t c = 0; c < Cg; ++c) {
+            const int64_t ic = g * Cg + c;
+            for (int64_t kh = 0; kh < KH; ++kh) {
+              const int64_t ih = oh * sh - ph + kh * dh;
+              if (ih < 0 || ih >= H) continue;
+              for (int64_t kw = 0; kw < KW; ++kw) {
+                const int64_t iw = ow * sw - pw + kw * dw;
+                if (iw < 0 || iw >= W) continue;
+                acc += double(x.data[size_t(((bn * C + ic) * H + ih) * W + iw)]) *
+                       double(w.data[size_t(((m * Cg + c) * KH + kh) * KW + kw)]);
+              }
+            }
+          }
+          y.data[size_t(((bn * M + m) * OH + oh) * OW + ow)] = float(acc);
+        }
+    }
+  return {std::move(y)};
+}
+
+std::vector<Tensor> batch_norm(const Node& n, const Inputs& in) {
+  const Tensor& x = *in[0];
+  const float eps = n.attr_float("epsilon", 1e-5f);
+  Tensor y(x.shape);
+  const int64_t N = x.dim(0), C = x.dim(1), inner = x.size() / (N * C);
+  for (int64_t b = 0; b < N; ++b)
+    for (int64_t c = 0; c < C; ++c) {
+      const double inv = 1.0 / std::sqrt(double(in[4]->data[size_t(c)]) + eps);
+      for (int64_t i = 0; i < inner; ++i) {
+        const size_t k = size_t((b * C + c) * inner + i);
+        y.data[k] = float((double(x.data[k]) - in[3]->data[size_t(c)]) * inv * in[1]->data[size_t(c)] + in[2]->data[size_t(c)]);
+      }
+    }
+  return {std::move(y)};
+}
+
+std::vector<Tensor> unary(const Node& n, const Inputs& in) {
+  Tensor y = *in[0];
+  const float alpha = n.attr_float("alpha", 0.2f), beta = n.attr_float("beta", 0.5f);
+  const std::string approx = n.op == OpType::Gelu ? n.attr_string("approximate", "none") : "";
+  if (n.op == OpType::Gelu && approx != "none" && approx != "tanh")
+    unsupported(n, fmt::format("attribute 'approximate' = '{}'", approx));
+  for (float& v : y.data) {
+    switch (n.op) {
+      case OpType::Relu: v = relu(v); break;
+      case OpType::HardSwish: v = hardswish(v); break;
+      case OpType::HardSigmoid: v = hardsigmoid(v, alpha, beta); break;
+      case OpType::Sigmoid: v = sigmoid(v); break;
+      case OpType::Gelu: v = approx == "tanh" ? gelu_tanh(v) : gelu(v); break;
+      case OpType::Erf: v = std::erf(v); break;
+      case OpType::Sqrt: v = std::sqrt(v); break;
+      default: unsupported(n, "not a unary op");
+    }
+  }
+  return {std::move(y)};
+}
+
+std::vector<Tensor> binary(const Node& n, const Inputs& in) {
+  const Tensor& a = *in[0];
+  const Tensor& b = *in[1];
+  const Shape os = ir::broadcast_shapes(a.shape, b.shape);
+  const auto sa = broadcast_strides(a.shape, os), sb = broadcast_strides(b.shape, os);
+  Tensor y(os);
+  for_each_index(os, [&](int64_t flat, const std::vector<int64_t>& idx) {
+    const double x = a.data[size_t(dot(idx, sa))], z = b.data[size_t(dot(idx, sb))];
+    double r = 0;
+    switch (n.op) {
+      case OpType::Add: r = x + z; break;
+      case OpType::Sub: r = x - z; break;
+      case OpType::Mul: r = x * z; break;
+      case OpType::Div: r = x / z; break;
+      case OpType::Pow: r = std::pow(x, z); break;
+      default: unsupported(n, "not a binary op");
+    }
+    y.data[size_t(flat)] = float(r);
+  });
+  return {std::move(y)};
+}
+
+// Mean over a set of axes (reduced dims kept as size 1 in `keep_shape`).
+Tensor mean_over(const Tensor& x, const std::vector<bool>& red) {
+  Shape ks = x.shape;
+  int64_t count = 1;
+  for (size_t i = 0; i < ks.size(); ++i)
+    if (red[i]) { count *= ks[i]; ks[i] = 1; }
+  std::vector<double> acc(size_t(numel(ks)), 0.0);
+  const auto so = strides_of(ks);
+  for_each_index(x.shape, [&](int64_t flat, const std::vector<int64_t>& idx) {
+    int64_t o = 0;
+    for (size_t i = 0; i < idx.size(); ++i) o += red[i] ? 0 : idx[i] * so[i];
+    acc[size_t(o)] += x.data[size_t(flat)];
+  });
+  Tensor y(ks);
+  for (size_t i = 0; i < acc.size(); ++i) y.data[i] = float(acc[i] / double(count));
+  return y;
+}
+
+std::vector<Tensor> gap(const Node&, const Inputs& in) {
+  std::vector<bool> red(size_t(in[0]->rank()), false);
+  for (size_t i = 2; i < red.size(); ++i) red[i] = true;
+  return {mean_over(*in[0], red)};
+}
+
+std::vector<Tensor> reduce_mean(const Node& n, const Inputs& in) {
+  const Tensor& x = *in[0];
+  std::vector<int64_t> axes = n.attr_ints("axes");
+  if (axes.empty()) { axes.resize(size_t(x.rank())); std::iota(axes.begin(), axes.end(), 0); }
+  std::vector<bool> red(size_t(x.rank()), false);
+  for (int64_t a : axes) red[size_t(a < 0 ? a + x.rank() : a)] = true;
+  Tensor y = mean_over(x, red);
+  y.shape = out_shape(n, in);
+  return {std::move(y)};
+}
+
+std::vector<Tensor> matmul(const Node& n, const Inputs& in) {
+  Tensor a = *in[0], b = *in[1];
+  const Shape os = out_shape(n, in);
+  if (a.rank() == 1) a.shape.insert(a.shape.begin(), 1);
+  if (b.rank() == 1) b.shape.push_back(1);
+  const int64_t M = a.dim(-2), K = a.dim(-1), N = b.dim(-1);
+  const Shape ba(a.shape.begin(), a.shape.end() - 2), bb(b.shape.begin(), b.shape.end() - 2);
+  const Shape bo = ir::broadcast_shapes(ba, bb);
+  const auto sa = broadcast_strides(ba, bo), sb = broadcast_strides(bb, bo);
+  Tensor y(os);
+  for_each_index(bo, [&](int64_t flat, const std::vector<int64_t>& idx) {
+    const float* pa = a.ptr() + dot(idx, sa) * M * K;
+    const float* pb = b.ptr() + dot(idx, sb) * K * N;
+    float* py = y.ptr() + flat * M * N;
+    for (int64_t i = 0; i < M; ++i)
+      for (int64_t j = 0; j < N; ++j) {
+        double acc = 0;
+        for (int64_t k = 0; k < K; ++k) acc += double(pa[i * K + k]) * double(pb[k * N + j]);
+        py[i * N + j] = float(acc);
+      }
+  });
+  return {std::move(y)};
+}
+
+std::vector<Tensor> gemm(const Node& n, const Inputs& in) {
+  const Tensor& a = *in[0];
+  const Tensor& b = *in[1];
+  const Tensor* c = in.size() > 2 ? in[2] : nullptr;
+  const bool ta = n.attr_int("transA", 0), tb = n.attr_int("transB", 0);
+  const double alpha = n.attr_float("alpha", 1.f), beta = n.attr_float("beta", 1.f);
+  const Shape os = out_shape(n, in);
+  const int64_t M = os[0], N = os[1], K = ta ? a.dim(0) : a.dim(1);
+  Tensor y(os);
+  std::vector<int64_t> sc;
+  if (c) sc = broadcast_strides(c->shape, os);
+  for (int64_t i = 0; i < M; ++i)
+    for (int64_t j = 0; j < N; ++j) {
+      double acc = 0;
+      for (int64_t k = 0; k < K; ++k)
+        acc += double(ta ? a.data[size_t(k * M + i)] : a.data[size_t(i * K + k)]) *
+               double(tb ? b.data[size_t(j * K + k)] : b.data[size_t(k * N + j)]);
+      double r = alpha * acc;
+      if (c) r += beta * double(c->data[size_t(i * sc[0] + j * sc[1])]);
+      y.data[size_t(i * N + j)] = float(r);
+    }
+  return {std::move(y)};
+}
+
+// Splits x into (outer, axis-extent, inner) around `axis`.
+void split_axis(const Shape& s, int64_t axis, int64_t& outer, int64_t& len, int64_t& inner) {
+  outer = numel(Shape(s.begin(), s.begin() + axis));
+  len = s[size_t(axis)];
+  inner = numel(Shape(s.begin() + axis + 1, s.end()));
+}
+
+std::vector<Tensor> softmax(const Node& n, const Inputs& in) {
+  const Tensor& x = *in[0];
+  int64_t axis = n.attr_int("axis", -1);
+  if (axis < 0) axis += x.rank();
+  int64_t outer, len, inner;
+  split_axis(x.shape, axis, outer, len, inner);
+  Tensor y(x.shape);
+  for (int64_t o = 0; o < outer; ++o)
+    for (int64_t i = 0; i < inner; ++i) {
+      const auto at = [&](int64_t k) { return size_t((o * len + k) * inner + i); };
+      double mx = -INFINITY, sum = 0;
+      for (int64_t k = 0; k < len; ++k) mx = std::max(mx, double(x.data[at(k)]));
+      for (int64_t k = 0; k < len; ++k) sum += std::exp(double(x.data[at(k)]) - mx);
+      for (int64_t k = 0; k < len; ++k) y.data[at(k)] = float(std::exp(double(x.data[at(k)]) - mx) / sum);
+    }
+  return {std::move(y)};
+}
+
+std::vector<Tensor> layer_norm(const Node& n, const Inputs& in) {
+  const Tensor& x = *in[0];
+  int64_t axis = n.attr_int("axis", -1);
+  if (axis < 0) axis += x.rank();
+  const double eps = n.attr_float("epsilon", 1e-5f);
+  const int64_t outer = numel(Shape(x.shape.begin(), x.shape.begin() + axis)), len = x.size() / std::max<int64_t>(outer, 1);
+  const Tensor* scale = in.size() > 1 ? in[1] : nullptr;
+  const Tensor* bias = in.size() > 2 ? in[2] : nullptr;
+  Tensor y(x.shape);
+  for (int64_t o = 0; o < outer; ++o) {
+    const float* p = x.ptr() + o * len;
+    double mean = 0, var = 0;
+    for (int64_t k = 0; k < len; ++k) mean += p[k];
+    mean /= double(len);
+    for (int64_t k = 0; k < len; ++k) var += (p[k] - mean) * (p[k] - mean);
+    var /= double(len);
+    const double inv = 1.0 / std::sqrt(var + eps);
+    for (int64_t k = 0; k < len; ++k) {
+      double v = (p[k] - mean) * inv;
+      if (scale) v *= scale->data[size_t(k)];
+      if (bias) v += bias->data[size_t(k)];
+      y.data[size_t(o * len + k)] = float(v);
+    }
+  }
+  return {std::move(y)};
+}
+
+std::vector<Tensor> concat(const Node& n, const Inputs& in) {
+  const Shape os = out_shape(n, in);
+  int64_t axis = n.attr_int("axis", 0);
+  if (axis < 0) axis += int64_t(os.size());
+  Tensor y(os);
+  int64_t outer, len, inner;
+  split_axis(os, axis, outer, len, inner);
+  int64_t off = 0;
+  for (const Tensor* t : in) {
+    const int64_t l = t->shape[size_t(axis)];
+    for (int64_t o = 0; o < outer; ++o)
+      std::copy_n(t->ptr() + o * l * inner, l * inner, y.ptr() + (o * len + off) * inner);
+    off += l;
+  }
+  return {std::move(y)};
+}
+
+std::vector<Tensor> reshape_like(const Node& n, const Inputs& in) {
+  Tensor y = *in[0];
+  y.shape = out_shape(n, in);
+  return {std::move(y)};
+}
+
+std::vector<Tensor> transpose(const Node& n, const Inputs& in) {
+  const Tensor& x = *in[0];
+  std::vector<int64_t> perm = n.attr_ints("perm");
+  if (perm.empty()) { perm.resize(size_t(x.rank())); std::iota(perm.rbegin(), perm.rend(), 0); }
+  const Shape os = out_shape(n, in);
+  const auto sx = strides_of(x.shape);
+  std::vector<int64_t> s(os.size());
+  for (size_t i = 0; i < os.size(); ++i) s[i] = sx[size_t(perm[i] < 0 ? perm[i] + x.rank() : perm[i])];
+  Tensor y(os);
+  for_each_index(os, [&](int64_t flat, const std::vector<int64_t>& idx) { y.data[size_t(flat)] = x.data[size_t(dot(idx, s))]; });
+  return {std::move(y)};
+}
+
+std::vector<Tensor> slice(const Node& n, const Inputs& in) {
+  const Tensor& x = *in[0];
+  const auto dims = ir::slice_dims(n, x.shape);
+  const Shape os = out_shape(n, in);
+  const auto sx = strides_of(x.shape);
+  Tensor y(os);
+  for_each_index(os, [&](int64_t flat, const std::vector<int64_t>& idx) {
+    int64_t o = 0;
+    for (size_t i = 0; i < idx.size(); ++i) o += (dims[i].start + idx[i] * dims[i].step) * sx[i];
+    y.data[size_t(flat)] = x.data[size_t(o)];
+  });
+  return {std::move(y)};
+}
+
+// ONNX Resize coordinate transform: output coordinate -> input coordinate.
+double source_coord(const std::string& mode, int64_t out_i, int64_t in_len, int64_t out_len, double scale) {
+  if (mode == "align_corners") return out_len == 1 ? 0.0 : double(out_i) * double(in_len - 1) / double(out_len - 1);
+  if (mode == "asymmetric") return double(out_i) / scale;
+  if (mode == "pytorch_half_pixel" && out_len == 1) return 0.0;
+  return (double(out_i) + 0.5) / scale - 0.5;  // half_pixel, pytorch_half_pixel
+}
+
+int64_t nearest_index(const std::string& nm, double x, int64_t in_len) {
+  int64_t i;
+  if (nm == "floor") i = int64_t(std::floor(x));
+  else if (nm == "ceil") i = int64_t(std::ceil(x));
+  else if (nm == "round_prefer_ceil") i = int64_t(std::floor(x + 0.5));
+  else i = int64_t(std::ceil(x - 0.5));  // round_prefer_floor (ONNX default)
+  return std::clamp<int64_t>(i, 0, in_len - 1);
+}
+
+std::vector<Tensor> resize(const Node& n, const Inputs& in) {
+  const Tensor& x = *in[0];
+  const Shape os = out_shape(n, in);
+  const std::string mode = n.attr_string("mode", "linear");
+  const std::string ct = n.attr_string("coordinate_transformation_mode", "half_pixel");
+  const std::string nm = n.attr_string("nearest_mode", "round_prefer_floor");
+  if (nm != "round_prefer_floor" && nm != "round_prefer_ceil" && nm != "floor" && nm != "ceil")
+    unsupported(n, fmt::format("attribute 'nearest_mode' = '{}'", nm));
+  const auto sc = n.attr_floats("scales");
+  const int64_t N = x.dim(0), C = x.dim(1), H = x.dim(2), W = x.dim(3), OH = os[2], OW = os[3];
+  const double sh = sc.size() == 4 ? sc[2] : double(OH) / double(H), sw = sc.size() == 4 ? sc[3] : double(OW) / double(W);
+  Tensor y(os);
+  for (int64_t p = 0; p < N * C; ++p) {
+    const float* src = x.ptr() + p * H * W;
+    float* dst = y.ptr() + p * OH * OW;
+    for (int64_t oy = 0; oy < OH; ++oy) {
+      const double fy = source_coord(ct, oy, H, OH, sh);
+      for (int64_t ox = 0; ox < OW; ++ox) {
+        const double fx = source_coord(ct, ox, W, OW, sw);
+        if (mode == "nearest") {
+          dst[oy * OW + ox] = src[nearest_index(nm, fy, H) * W + nearest_index(nm, fx, W)];
+          continue;
+        }
+        const double cy = std::clamp(fy, 0.0, double(H - 1)), cx = std::clamp(fx, 0.0, double(W - 1));
+        const int64_t y0 = int64_t(std::floor(cy)), x0 = int64_t(std::floor(cx));
+        const int64_t y1 = std::min(y0 + 1, H - 1), x1 = std::min(x0 + 1, W - 1);
+        const double ly = cy - double(y0), lx = cx - double(x0);
+        dst[oy * OW + ox] = float((1 - ly) * ((1 - lx) * src[y0 * W + x0] + lx * src[y0 * W + x1]) +
+                                  ly * ((1 - lx) * src[y1 * W + x0] + lx * src[y1 * W + x1]));
+      }
+    }
+  }
+  return {std::move(y)};
+}
+
+std::vector<Tensor> identity(const Node&, const Inputs& in) { return {*in[0]}; }
+
+using KernelFn = std::vector<Tensor> (*)(const Node&, const Inputs&);
+
+// The reference kernel table, indexed by OpType (checked for completeness at first use).
+struct KernelRow { OpType op; KernelFn fn; };
+constexpr KernelRow kKernels[] = {
+    {OpType::Conv, conv}, {OpType::BatchNorm, batch_norm}, {OpType::MatMul, matmul}, {OpType::Gemm, gemm},
+    {OpType::Relu, unary}, {OpType::HardSwish, unary}, {OpType::HardSigmoid, unary}, {OpType::Sigmoid, unary},
+    {OpType::Gelu, unary}, {OpType::Erf, unary}, {OpType::Sqrt, unary},
+    {OpType::Add, binary}, {OpType::Sub, binary}, {OpType::Mul, binary}, {OpType::Div, binary}, {OpType::Pow, binary},
+    {OpType::GlobalAveragePool, gap}, {OpType::ReduceMean, reduce_mean}, {OpType::Softmax, softmax},
+    {OpType::LayerNorm, layer_norm}, {OpType::Concat, concat}, {OpType::Reshape, reshape_like},
+    {OpType::Transpose, transpose}, {OpType::Slice, slice}, {OpType::Flatten, reshape_like},
+    {OpType::Resize, resize}, {OpType::Dropout, identity}, {OpType::Identity, identity},
+};
+
+KernelFn kernel_for(OpType op) {
+  for (const auto& r : kKernels)
+    if (r.op == op) return r.fn;
+  return nullptr;
+}
+
+}  // namespace
+
+bool has_kernel(OpType op) { return kernel_for(op) != nullptr; }
+
+std::vector<Tensor> run_node(const Node& n, const Inputs& inputs) {
+  KernelFn fn = kernel_for(n.op);
+  if (!fn) throw Error(ErrorCategory::Unsupported, fmt::format("node '{}': op {} has no reference kernel", n.name, ir::op_name(n.op)));
+  const auto& s = ir::op_schema(n.op);
+  if (int(inputs.size()) < s.min_inputs || int(inputs.size()) > s.max_inputs)
+    fail(ErrorCategory::InvalidModel, "node '{}' ({}): given {} inputs", n.name, s.name, inputs.size());
+  for (int i = 0; i < s.min_inputs; ++i)
+    if (!inputs[size_t(i)]) fail(ErrorCategory::InvalidModel, "node '{}' ({}): input {} is required", n.name, s.name, i);
+  return fn(n, inputs);
+}
+
+}  // namespace vilrt::ref
