@@ -5,15 +5,24 @@
 namespace vilrt::ir {
 
 ParamStats count_params(const Graph& g) {
-  std::set<std::string> buffers;
-  for (const auto& n : g.nodes)
-    if (n.op == OpType::BatchNorm)
-      for (size_t k : {size_t(3), size_t(4)})
-        if (n.has_input(k)) buffers.insert(n.inputs[k]);
+  // Parameters are the weights a layer learns: Conv/Gemm/MatMul operands, BatchNorm and LayerNorm
+  // scale and bias. BatchNorm running statistics are buffers; scalars fed to elementwise ops
+  // (e.g. an attention scale) are constants.
+  std::set<std::string> params;
+  for (const auto& n : g.nodes) {
+    std::vector<size_t> slots;
+    switch (n.op) {
+      case OpType::Conv: case OpType::Gemm: slots = {1, 2}; break;
+      case OpType::MatMul: slots = {0, 1}; break;
+      case OpType::BatchNorm: case OpType::LayerNorm: slots = {1, 2}; break;
+      default: break;
+    }
+    for (size_t k : slots)
+      if (n.has_input(k) && g.is_weight(n.inputs[k])) params.insert(n.inputs[k]);
+  }
   ParamStats s;
-  for (const auto& [nm, w] : g.weights) {
-    if (buffers.count(nm)) continue;
-    const int64_t n = numel(w.shape);
+  for (const auto& nm : params) {
+    const int64_t n = numel(g.weights.at(nm).shape);
     s.total += n;
     s.by_part[nm.substr(0, nm.find('.'))] += n;
   }

@@ -10,8 +10,8 @@
 
 namespace vilrt::ir {
 
-// Parameters: every weight element except BatchNorm running statistics (inputs 3 and 4 of
-// BatchNorm), which are buffers, not trainable parameters.
+// Parameters: weights that layers learn — Conv/Gemm/MatMul operands, BatchNorm and LayerNorm
+// scale/bias. BatchNorm running statistics (buffers) and scalar constants are not counted.
 struct ParamStats {
   int64_t total = 0;
   std::map<std::string, int64_t> by_part;  // keyed by the weight name's first '.'-component

@@ -1,0 +1,13 @@
+// The `vilrt` subcommands. Each lives in its own file and registers itself in the explicit table
+// in main.cpp: add_<name>(CLI::App&) declares options and the callback.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace vilrt::cli {
+
+void add_inspect(CLI::App& app);
+void add_run(CLI::App& app);
+void add_export_litevilnet(CLI::App& app);
+
+}  // namespace vilrt::cli

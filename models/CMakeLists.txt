@@ -1,0 +1,2 @@
+# models/: LiteViLNet — the C++ builder (litevilnet/) and the PyTorch reference (python/).
+vilrt_add_subdirs()
