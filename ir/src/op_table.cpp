@@ -285,6 +285,110 @@ std::vector<Shape> infer_resize(const Node& n, const Shapes& s) {
   return {out};
 }
 
+// ---- compiler-internal ops (created by compiler passes; semantics in the reference kernels) ----
+
+const char* const kActivations[] = {"none", "relu", "hardswish", "hardsigmoid", "sigmoid", "gelu", "gelu_tanh"};
+
+void check_activation(const Node& n, const char* field, const char* def) {
+  const std::string a = n.attr_string(field, def);
+  for (const char* k : kActivations)
+    if (a == k) return;
+  bad(fmt::format("attribute '{}' = '{}' (none, relu, hardswish, hardsigmoid, sigmoid, gelu, gelu_tanh)", field, a));
+}
+
+void expect_shape(const Shapes& s, size_t i, const Shape& want, const char* what) {
+  if (i < s.size() && s[i] && *s[i] != want)
+    bad(fmt::format("input {} ({}) has shape {}, expected {}", i, what, shape_str(*s[i]), shape_str(want)));
+}
+
+// FusedConv: Conv (inputs X, W, B?) with an epilogue: v = act(conv + bias); with blend inputs
+// A, B: v = v * A + (1 - v) * B; with residual R: v += R. Inputs: X W B? R? A? B?.
+std::vector<Shape> infer_fused_conv(const Node& n, const Shapes& s) {
+  Shapes conv_in(s.begin(), s.begin() + std::min<size_t>(3, s.size()));
+  auto out = infer_conv(n, conv_in);
+  check_activation(n, "activation", "none");
+  const bool ga = s.size() > 4 && s[4], gb = s.size() > 5 && s[5];
+  if (ga != gb) bad("blend inputs 4 and 5 must both be given or both be omitted");
+  expect_shape(s, 3, out[0], "residual");
+  expect_shape(s, 4, out[0], "blend a");
+  expect_shape(s, 5, out[0], "blend b");
+  return out;
+}
+
+const Shape& nchw(const Shapes& s) {
+  const Shape& x = in(s, 0);
+  if (x.size() != 4) bad(fmt::format("input 0 has rank {}, expected 4 (NCHW)", x.size()));
+  return x;
+}
+
+// SqueezeExcite: x * gate(W2 act(W1 GAP(x) + B1) + B2); inputs X W1 B1 W2 B2 (1x1 convs).
+std::vector<Shape> infer_se(const Node& n, const Shapes& s) {
+  const Shape& x = nchw(s);
+  const Shape& w1 = in(s, 1);
+  if (w1.size() != 4 || w1[1] != x[1] || w1[2] != 1 || w1[3] != 1) bad(fmt::format("W1 shape {} is not [S,{},1,1]", shape_str(w1), x[1]));
+  expect_shape(s, 2, {w1[0]}, "B1");
+  expect_shape(s, 3, {x[1], w1[0], 1, 1}, "W2");
+  expect_shape(s, 4, {x[1]}, "B2");
+  check_activation(n, "activation", "relu");
+  check_activation(n, "gate", "hardsigmoid");
+  return {x};
+}
+
+// Eca: x * sigmoid(conv1d_over_channels(GAP(x), W[1,1,k], pad)); inputs X W.
+std::vector<Shape> infer_eca(const Node& n, const Shapes& s) {
+  const Shape& x = nchw(s);
+  const Shape& w = in(s, 1);
+  if (w.size() != 3 || w[0] != 1 || w[1] != 1) bad(fmt::format("W shape {} is not [1,1,k]", shape_str(w)));
+  const int64_t pad = n.attr_int("pad", (w[2] - 1) / 2);
+  if (2 * pad != w[2] - 1) bad(fmt::format("attribute 'pad' = {} does not keep the channel count for kernel {}", pad, w[2]));
+  return {x};
+}
+
+// CoordAttention: y = act(W1 [mean_W(x); mean_H(x)] + B1) (1x1, over H+W positions);
+// out = x * sigmoid(WH y_h + BH) * sigmoid(WW y_w + BW); inputs X W1 B1 WH BH WW BW.
+std::vector<Shape> infer_ca(const Node& n, const Shapes& s) {
+  const Shape& x = nchw(s);
+  const Shape& w1 = in(s, 1);
+  if (w1.size() != 4 || w1[1] != x[1] || w1[2] != 1 || w1[3] != 1) bad(fmt::format("W1 shape {} is not [M,{},1,1]", shape_str(w1), x[1]));
+  const int64_t m = w1[0];
+  expect_shape(s, 2, {m}, "B1");
+  expect_shape(s, 3, {x[1], m, 1, 1}, "WH");
+  expect_shape(s, 4, {x[1]}, "BH");
+  expect_shape(s, 5, {x[1], m, 1, 1}, "WW");
+  expect_shape(s, 6, {x[1]}, "BW");
+  for (size_t i = 1; i < 7; ++i) in(s, i);
+  check_activation(n, "activation", "hardswish");
+  return {x};
+}
+
+// GlobalQueryAttention: one query q (B*d values) over K, V ([B,d,N...]): alpha = softmax_N(scale *
+// q.K), out[b,c] = sum_n V[b,c,n] alpha[n]; output [B,d,1]. O(N) memory, never an N x N matrix.
+std::vector<Shape> infer_gqa(const Node&, const Shapes& s) {
+  const Shape& k = in(s, 1);
+  if (k.size() < 3) bad(fmt::format("K has rank {}, expected [B,d,N...]", k.size()));
+  if (in(s, 2) != k) bad(fmt::format("V shape {} differs from K shape {}", shape_str(in(s, 2)), shape_str(k)));
+  if (numel(in(s, 0)) != k[0] * k[1]) bad(fmt::format("Q shape {} does not hold B*d = {} values", shape_str(in(s, 0)), k[0] * k[1]));
+  return {Shape{k[0], k[1], 1}};
+}
+
+// GateBlend: s * a + (1 - s) * b with numpy broadcasting; inputs S A B.
+std::vector<Shape> infer_gate_blend(const Node&, const Shapes& s) {
+  return {broadcast_shapes(broadcast_shapes(in(s, 0), in(s, 1)), in(s, 2))};
+}
+
+double macs_se(const Node&, const Shapes& s, const std::vector<Shape>&) {
+  return double(numel(*s[0])) + double(numel(*s[1])) + double(numel(*s[3]));
+}
+double macs_eca(const Node&, const Shapes& s, const std::vector<Shape>&) {
+  return double(numel(*s[0])) + double((*s[0])[1] * numel(*s[1]));
+}
+double macs_ca(const Node&, const Shapes& s, const std::vector<Shape>&) {
+  const Shape& x = *s[0];
+  const double hw = double(x[2] + x[3]);
+  return 2.0 * double(numel(x)) + hw * double(numel(*s[1])) + hw * double(numel(*s[3]));
+}
+double macs_gqa(const Node&, const Shapes& s, const std::vector<Shape>&) { return 2.0 * double(numel(*s[1])); }
+
 double macs_numel_in(const Node&, const Shapes& s, const std::vector<Shape>&) { return double(numel(*s[0])); }
 double macs_bn(const Node&, const Shapes& s, const std::vector<Shape>&) { return 2.0 * double(numel(*s[0])); }
 double macs_ln(const Node& n, const Shapes& s, const std::vector<Shape>&) {
@@ -333,6 +437,17 @@ std::vector<OpSchema> make_table() {
        infer_resize, macs_resize},
       {OpType::Dropout, "Dropout", 1, 1, 1, {{"ratio", K::Float, false}}, same_as_input0, nullptr},
       {OpType::Identity, "Identity", 1, 1, 1, {}, same_as_input0, nullptr},
+      // compiler-internal (compiler/passes; docs/passes.md)
+      {OpType::FusedConv, "FusedConv", 2, 6, 1,
+       {group, strides, pads, dil, kshape, {"activation", K::String, false}, {"alpha", K::Float, false}, {"beta", K::Float, false}},
+       infer_fused_conv, macs_conv},
+      {OpType::SqueezeExcite, "SqueezeExcite", 5, 5, 1,
+       {{"activation", K::String, false}, {"gate", K::String, false}, {"alpha", K::Float, false}, {"beta", K::Float, false}},
+       infer_se, macs_se},
+      {OpType::Eca, "Eca", 2, 2, 1, {{"pad", K::Int, false}}, infer_eca, macs_eca},
+      {OpType::CoordAttention, "CoordAttention", 7, 7, 1, {{"activation", K::String, false}}, infer_ca, macs_ca},
+      {OpType::GlobalQueryAttention, "GlobalQueryAttention", 3, 3, 1, {{"scale", K::Float, false}}, infer_gqa, macs_gqa},
+      {OpType::GateBlend, "GateBlend", 3, 3, 1, {}, infer_gate_blend, nullptr},
   };
   std::sort(t.begin(), t.end(), [](const OpSchema& a, const OpSchema& b) { return a.type < b.type; });
   for (size_t i = 0; i < t.size(); ++i)

@@ -21,6 +21,16 @@ float gelu_tanh(float x) {
   const double d = x;
   return float(0.5 * d * (1.0 + std::tanh(std::sqrt(2.0 / M_PI) * (d + 0.044715 * d * d * d))));
 }
+float activate(const std::string& kind, float x, float alpha, float beta) {
+  if (kind == "none") return x;
+  if (kind == "relu") return relu(x);
+  if (kind == "hardswish") return hardswish(x);
+  if (kind == "hardsigmoid") return hardsigmoid(x, alpha, beta);
+  if (kind == "sigmoid") return sigmoid(x);
+  if (kind == "gelu") return gelu(x);
+  if (kind == "gelu_tanh") return gelu_tanh(x);
+  throw Error(ErrorCategory::Unsupported, fmt::format("activation '{}'", kind));
+}
 
 namespace {
 
@@ -408,6 +418,178 @@ std::vector<Tensor> resize(const Node& n, const Inputs& in) {
   return {std::move(y)};
 }
 
+// ---- compiler-internal ops (created by compiler passes; docs/passes.md) ----
+
+std::vector<Tensor> fused_conv(const Node& n, const Inputs& in) {
+  Inputs conv_in{in[0], in[1], in.size() > 2 ? in[2] : nullptr};
+  Tensor y = std::move(conv(n, conv_in)[0]);
+  const std::string act = n.attr_string("activation", "none");
+  const float alpha = n.attr_float("alpha", 0.2f), beta = n.attr_float("beta", 0.5f);
+  const Tensor* r = in.size() > 3 ? in[3] : nullptr;
+  const Tensor* ga = in.size() > 4 ? in[4] : nullptr;
+  const Tensor* gb = in.size() > 5 ? in[5] : nullptr;
+  for (size_t i = 0; i < y.data.size(); ++i) {
+    float v = activate(act, y.data[i], alpha, beta);
+    if (ga && gb) v = float(double(v) * ga->data[i] + (1.0 - double(v)) * gb->data[i]);
+    if (r) v = float(double(v) + r->data[i]);
+    y.data[i] = v;
+  }
+  return {std::move(y)};
+}
+
+std::vector<Tensor> squeeze_excite(const Node& n, const Inputs& in) {
+  const Tensor& x = *in[0];
+  const int64_t B = x.dim(0), C = x.dim(1), HW = x.dim(2) * x.dim(3), S = in[1]->dim(0);
+  const std::string act = n.attr_string("activation", "relu"), gate = n.attr_string("gate", "hardsigmoid");
+  const float alpha = n.attr_float("alpha", 0.2f), beta = n.attr_float("beta", 0.5f);
+  Tensor y(x.shape);
+  std::vector<float> pooled(static_cast<size_t>(C)), hidden(static_cast<size_t>(S));
+  for (int64_t b = 0; b < B; ++b) {
+    const float* xb = x.ptr() + b * C * HW;
+    for (int64_t c = 0; c < C; ++c) {
+      double acc = 0;
+      for (int64_t i = 0; i < HW; ++i) acc += xb[c * HW + i];
+      pooled[size_t(c)] = float(acc / double(HW));
+    }
+    for (int64_t j = 0; j < S; ++j) {
+      double acc = in[2]->data[size_t(j)];
+      for (int64_t c = 0; c < C; ++c) acc += double(in[1]->data[size_t(j * C + c)]) * pooled[size_t(c)];
+      hidden[size_t(j)] = activate(act, float(acc), alpha, beta);
+    }
+    for (int64_t c = 0; c < C; ++c) {
+      double acc = in[4]->data[size_t(c)];
+      for (int64_t j = 0; j < S; ++j) acc += double(in[3]->data[size_t(c * S + j)]) * hidden[size_t(j)];
+      const float sc = activate(gate, float(acc), alpha, beta);
+      for (int64_t i = 0; i < HW; ++i) y.data[size_t((b * C + c) * HW + i)] = sc * xb[c * HW + i];
+    }
+  }
+  return {std::move(y)};
+}
+
+std::vector<Tensor> eca(const Node& n, const Inputs& in) {
+  const Tensor& x = *in[0];
+  const Tensor& w = *in[1];
+  const int64_t B = x.dim(0), C = x.dim(1), HW = x.dim(2) * x.dim(3), K = w.dim(2);
+  const int64_t pad = n.attr_int("pad", (K - 1) / 2);
+  Tensor y(x.shape);
+  std::vector<float> pooled(static_cast<size_t>(C));
+  for (int64_t b = 0; b < B; ++b) {
+    const float* xb = x.ptr() + b * C * HW;
+    for (int64_t c = 0; c < C; ++c) {
+      double acc = 0;
+      for (int64_t i = 0; i < HW; ++i) acc += xb[c * HW + i];
+      pooled[size_t(c)] = float(acc / double(HW));
+    }
+    for (int64_t c = 0; c < C; ++c) {
+      double acc = 0;
+      for (int64_t k = 0; k < K; ++k) {
+        const int64_t ic = c - pad + k;
+        if (ic >= 0 && ic < C) acc += double(w.data[size_t(k)]) * pooled[size_t(ic)];
+      }
+      const float sc = sigmoid(float(acc));
+      for (int64_t i = 0; i < HW; ++i) y.data[size_t((b * C + c) * HW + i)] = xb[c * HW + i] * sc;
+    }
+  }
+  return {std::move(y)};
+}
+
+std::vector<Tensor> coord_attention(const Node& n, const Inputs& in) {
+  const Tensor& x = *in[0];
+  const int64_t B = x.dim(0), C = x.dim(1), H = x.dim(2), W = x.dim(3), M = in[1]->dim(0), P = H + W;
+  const std::string act = n.attr_string("activation", "hardswish");
+  const float* w1 = in[1]->ptr();
+  const float* b1 = in[2]->ptr();
+  const float* wh = in[3]->ptr();
+  const float* bh = in[4]->ptr();
+  const float* ww = in[5]->ptr();
+  const float* bw = in[6]->ptr();
+  Tensor y(x.shape);
+  std::vector<float> pooled(static_cast<size_t>(C * P)), hid(static_cast<size_t>(M * P)), ah(static_cast<size_t>(C * H)),
+      aw(static_cast<size_t>(C * W));
+  for (int64_t b = 0; b < B; ++b) {
+    const float* xb = x.ptr() + b * C * H * W;
+    for (int64_t c = 0; c < C; ++c) {
+      for (int64_t h = 0; h < H; ++h) {  // mean over W
+        double acc = 0;
+        for (int64_t w = 0; w < W; ++w) acc += xb[(c * H + h) * W + w];
+        pooled[size_t(c * P + h)] = float(acc / double(W));
+      }
+      for (int64_t w = 0; w < W; ++w) {  // mean over H
+        double acc = 0;
+        for (int64_t h = 0; h < H; ++h) acc += xb[(c * H + h) * W + w];
+        pooled[size_t(c * P + H + w)] = float(acc / double(H));
+      }
+    }
+    for (int64_t m = 0; m < M; ++m)
+      for (int64_t p = 0; p < P; ++p) {
+        double acc = b1[m];
+        for (int64_t c = 0; c < C; ++c) acc += double(w1[m * C + c]) * pooled[size_t(c * P + p)];
+        hid[size_t(m * P + p)] = activate(act, float(acc), 0.2f, 0.5f);
+      }
+    for (int64_t c = 0; c < C; ++c) {
+      for (int64_t h = 0; h < H; ++h) {
+        double acc = bh[c];
+        for (int64_t m = 0; m < M; ++m) acc += double(wh[c * M + m]) * hid[size_t(m * P + h)];
+        ah[size_t(c * H + h)] = sigmoid(float(acc));
+      }
+      for (int64_t w = 0; w < W; ++w) {
+        double acc = bw[c];
+        for (int64_t m = 0; m < M; ++m) acc += double(ww[c * M + m]) * hid[size_t(m * P + H + w)];
+        aw[size_t(c * W + w)] = sigmoid(float(acc));
+      }
+    }
+    for (int64_t c = 0; c < C; ++c)
+      for (int64_t h = 0; h < H; ++h)
+        for (int64_t w = 0; w < W; ++w) {
+          const size_t k = size_t((c * H + h) * W + w);
+          y.data[size_t(b * C * H * W) + k] = float(double(float(double(xb[k]) * aw[size_t(c * W + w)])) * ah[size_t(c * H + h)]);
+        }
+  }
+  return {std::move(y)};
+}
+
+std::vector<Tensor> global_query_attention(const Node& n, const Inputs& in) {
+  const Tensor& q = *in[0];
+  const Tensor& k = *in[1];
+  const Tensor& v = *in[2];
+  const int64_t B = k.dim(0), D = k.dim(1), N = k.size() / (B * D);
+  const double scale = n.attr_float("scale", 1.f);
+  Tensor y({B, D, 1});
+  std::vector<double> score(static_cast<size_t>(N));  // O(N): one query, one score per position
+  for (int64_t b = 0; b < B; ++b) {
+    const float* qb = q.ptr() + b * D;
+    const float* kb = k.ptr() + b * D * N;
+    const float* vb = v.ptr() + b * D * N;
+    double mx = -INFINITY;
+    for (int64_t p = 0; p < N; ++p) {
+      double acc = 0;
+      for (int64_t c = 0; c < D; ++c) acc += double(qb[c]) * double(kb[c * N + p]);
+      score[size_t(p)] = scale * acc;
+      mx = std::max(mx, score[size_t(p)]);
+    }
+    double sum = 0;
+    for (int64_t p = 0; p < N; ++p) sum += (score[size_t(p)] = std::exp(score[size_t(p)] - mx));
+    for (int64_t c = 0; c < D; ++c) {
+      double acc = 0;
+      for (int64_t p = 0; p < N; ++p) acc += double(vb[c * N + p]) * (score[size_t(p)] / sum);
+      y.data[size_t(b * D + c)] = float(acc);
+    }
+  }
+  return {std::move(y)};
+}
+
+std::vector<Tensor> gate_blend(const Node&, const Inputs& in) {
+  const Shape os = ir::broadcast_shapes(ir::broadcast_shapes(in[0]->shape, in[1]->shape), in[2]->shape);
+  const auto ss = broadcast_strides(in[0]->shape, os), sa = broadcast_strides(in[1]->shape, os),
+             sb = broadcast_strides(in[2]->shape, os);
+  Tensor y(os);
+  for_each_index(os, [&](int64_t flat, const std::vector<int64_t>& idx) {
+    const double g = in[0]->data[size_t(dot(idx, ss))];
+    y.data[size_t(flat)] = float(g * in[1]->data[size_t(dot(idx, sa))] + (1.0 - g) * in[2]->data[size_t(dot(idx, sb))]);
+  });
+  return {std::move(y)};
+}
+
 std::vector<Tensor> identity(const Node&, const Inputs& in) { return {*in[0]}; }
 
 using KernelFn = std::vector<Tensor> (*)(const Node&, const Inputs&);
@@ -423,6 +605,10 @@ constexpr KernelRow kKernels[] = {
     {OpType::LayerNorm, layer_norm}, {OpType::Concat, concat}, {OpType::Reshape, reshape_like},
     {OpType::Transpose, transpose}, {OpType::Slice, slice}, {OpType::Flatten, reshape_like},
     {OpType::Resize, resize}, {OpType::Dropout, identity}, {OpType::Identity, identity},
+    // compiler-internal ops (compiler/passes)
+    {OpType::FusedConv, fused_conv}, {OpType::SqueezeExcite, squeeze_excite}, {OpType::Eca, eca},
+    {OpType::CoordAttention, coord_attention}, {OpType::GlobalQueryAttention, global_query_attention},
+    {OpType::GateBlend, gate_blend},
 };
 
 KernelFn kernel_for(OpType op) {

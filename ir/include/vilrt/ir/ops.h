@@ -30,6 +30,9 @@ enum class OpType {
   Concat, Reshape, Transpose, Slice, Flatten, Resize,
   // no-ops at inference
   Dropout, Identity,
+  // compiler-internal: fused/dedicated ops created by compiler passes (compiler/passes, see
+  // docs/passes.md); never produced by frontends. Reference kernels define their semantics.
+  FusedConv, SqueezeExcite, Eca, CoordAttention, GlobalQueryAttention, GateBlend,
   kCount  // keep last
 };
 

@@ -6,6 +6,7 @@
 // Unsupported on attribute values the op does not implement.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "vilrt/ir/graph.h"
@@ -26,5 +27,8 @@ float hardswish(float x);
 float sigmoid(float x);
 float gelu(float x);       // exact: 0.5 x (1 + erf(x / sqrt 2))
 float gelu_tanh(float x);  // tanh approximation
+// Epilogue activation by name ("none", "relu", "hardswish", "hardsigmoid" (alpha, beta), "sigmoid",
+// "gelu", "gelu_tanh"), as the compiler-internal fused ops spell it; Unsupported otherwise.
+float activate(const std::string& kind, float x, float alpha = 0.2f, float beta = 0.5f);
 
 }  // namespace vilrt::ref
