@@ -507,10 +507,14 @@ def count_params(model: nn.Module) -> "OrderedDict[str, int]":
     return out
 
 
-def count_macs(model: LiteViLNet, height: int = 384, width: int = 1248) -> "OrderedDict[str, int]":
-    """MACs of one eval forward pass at batch 1, counted with forward hooks.
+MAC_TERMS: Tuple[str, ...] = ("conv", "linear", "matmul", "bn", "layernorm", "upsample", "pool")
 
-    Returns per-term totals (fvcore's conventions, see docs/model.md):
+
+def count_macs_by_part(model: LiteViLNet, height: int = 384, width: int = 1248
+                       ) -> "OrderedDict[str, OrderedDict[str, int]]":
+    """MACs of one eval forward pass at batch 1, per part and term, via forward hooks.
+
+    Terms (fvcore's conventions, see docs/model.md):
       conv      Conv1d/Conv2d: Cout * Cin/groups * prod(k) * prod(out spatial) (no bias)
       linear    in * out per row
       matmul    the two CMA products: prod(A.shape) * B.shape[-1]
@@ -521,61 +525,51 @@ def count_macs(model: LiteViLNet, height: int = 384, width: int = 1248) -> "Orde
                 (ECA and CMA GAP, torchvision SE GAP, and Coordinate Attention's two
                 directional means, which fvcore sees as adaptive_avg_pool2d in the
                 official layout)
-    plus conv_linear (= conv + linear, the "core" figure) and total. Activations,
-    softmax and element-wise ops count 0, as in fvcore.
+    Activations, softmax and element-wise ops count 0, as in fvcore. The auxiliary
+    heads are bypassed in eval and count 0.
     """
-    counts = {k: 0 for k in ("conv", "linear", "matmul", "bn", "layernorm", "upsample", "pool")}
+    counts: "OrderedDict[str, OrderedDict[str, int]]" = OrderedDict(
+        (p, OrderedDict((t, 0) for t in MAC_TERMS)) for p in PARTS)
     hooks = []
 
-    def conv_hook(m, inp, out):
-        counts["conv"] += m.weight.numel() * out[0, 0].numel() * out.shape[0]
+    def add(part: str, term: str, n: int) -> None:
+        counts[part][term] += int(n)
 
-    def linear_hook(m, inp, out):
-        counts["linear"] += inp[0].numel() * m.out_features
-
-    def bn_hook(m, inp, out):
-        counts["bn"] += inp[0].numel() * (2 if m.affine else 1)
-
-    def ln_hook(m, inp, out):
-        counts["layernorm"] += inp[0].numel() * (5 if m.elementwise_affine else 4)
-
-    def pool_hook(m, inp, out):          # modules whose forward starts with a GAP of its input
-        counts["pool"] += inp[0].numel()
-
-    def ca_hook(m, inp, out):            # two directional means over the input
-        counts["pool"] += 2 * inp[0].numel()
-
-    def cma_hook(m, inp, out):
-        rgb, geo = inp
-        b, d, h, w = rgb.shape
-        counts["pool"] += rgb.numel()                    # GAP for the query
-        counts["matmul"] += 2 * b * d * h * w            # Q K^T (1 x d x N), V alpha^T (d x N x 1)
-
-    se_cls = torchvision.ops.misc.SqueezeExcitation
-    for m in model.modules():
+    def make_hook(part: str, m: nn.Module):
         if isinstance(m, (nn.Conv1d, nn.Conv2d)):
-            hooks.append(m.register_forward_hook(conv_hook))
-        elif isinstance(m, nn.Linear):
-            hooks.append(m.register_forward_hook(linear_hook))
-        elif isinstance(m, nn.BatchNorm2d):
-            hooks.append(m.register_forward_hook(bn_hook))
-        elif isinstance(m, nn.LayerNorm):
-            hooks.append(m.register_forward_hook(ln_hook))
-        elif isinstance(m, (ECA, se_cls)):
-            hooks.append(m.register_forward_hook(pool_hook))
-        elif isinstance(m, CoordAtt):
-            hooks.append(m.register_forward_hook(ca_hook))
-        elif isinstance(m, CrossModalAttention):
-            hooks.append(m.register_forward_hook(cma_hook))
-        elif isinstance(m, UpBlock):
-            # x2 bilinear of the block input: output numel = 4 * input numel
-            hooks.append(m.register_forward_hook(
-                lambda mod, inp, out: counts.__setitem__(
-                    "upsample", counts["upsample"] + 4 * 4 * inp[0].numel())))
-    # final x2 upsample of the head output
+            return lambda mod, inp, out: add(part, "conv", mod.weight.numel() * out[0, 0].numel() * out.shape[0])
+        if isinstance(m, nn.Linear):
+            return lambda mod, inp, out: add(part, "linear", inp[0].numel() * mod.out_features)
+        if isinstance(m, nn.BatchNorm2d):
+            return lambda mod, inp, out: add(part, "bn", inp[0].numel() * (2 if mod.affine else 1))
+        if isinstance(m, nn.LayerNorm):
+            return lambda mod, inp, out: add(part, "layernorm",
+                                             inp[0].numel() * (5 if mod.elementwise_affine else 4))
+        if isinstance(m, (ECA, torchvision.ops.misc.SqueezeExcitation)):
+            # the module's forward starts with a global average pool of its input
+            return lambda mod, inp, out: add(part, "pool", inp[0].numel())
+        if isinstance(m, CoordAtt):
+            # two directional means over the input
+            return lambda mod, inp, out: add(part, "pool", 2 * inp[0].numel())
+        if isinstance(m, CrossModalAttention):
+            def cma(mod, inp, out):
+                rgb = inp[0]
+                add(part, "pool", rgb.numel())           # GAP for the query
+                add(part, "matmul", 2 * rgb.numel())     # Q K^T (1xd @ dxN), V alpha^T (dxN @ Nx1)
+            return cma
+        if isinstance(m, UpBlock):
+            # x2 bilinear of the block input: 4 * (4 * input numel)
+            return lambda mod, inp, out: add(part, "upsample", 16 * inp[0].numel())
+        return None
+
+    for part in PARTS:
+        for m in getattr(model, part).modules():
+            h = make_hook(part, m)
+            if h is not None:
+                hooks.append(m.register_forward_hook(h))
+    # final x2 bilinear of the head output: 4 * (4 * head output numel)
     hooks.append(model.head.register_forward_hook(
-        lambda mod, inp, out: counts.__setitem__(
-            "upsample", counts["upsample"] + 4 * 4 * out.numel())))
+        lambda mod, inp, out: add("head", "upsample", 16 * out.numel())))
     was_training = model.training
     model.eval()
     try:
@@ -586,9 +580,20 @@ def count_macs(model: LiteViLNet, height: int = 384, width: int = 1248) -> "Orde
         for h in hooks:
             h.remove()
         model.train(was_training)
-    res: "OrderedDict[str, int]" = OrderedDict(counts)
-    res["conv_linear"] = counts["conv"] + counts["linear"]
-    res["total"] = sum(counts.values())
+    for c in counts.values():
+        c["conv_linear"] = c["conv"] + c["linear"]
+        c["total"] = sum(c[t] for t in MAC_TERMS)
+    return counts
+
+
+def count_macs(model: LiteViLNet, height: int = 384, width: int = 1248) -> "OrderedDict[str, int]":
+    """Whole-network MACs per term (see count_macs_by_part), plus conv_linear
+    (conv + linear, the "core" figure) and total."""
+    by_part = count_macs_by_part(model, height, width)
+    res: "OrderedDict[str, int]" = OrderedDict(
+        (t, sum(c[t] for c in by_part.values())) for t in MAC_TERMS)
+    res["conv_linear"] = res["conv"] + res["linear"]
+    res["total"] = sum(res[t] for t in MAC_TERMS)
     return res
 
 
@@ -607,6 +612,11 @@ def main() -> None:
     for k, v in count_params(model).items():
         print(f"params {k:10s} {_fmt(v):>12s}")
     if not args.no_macs:
+        by_part = count_macs_by_part(model, args.height, args.width)
+        print(f"MACs at {args.height}x{args.width} (fvcore convention):")
+        print(f"{'part':10s}" + "".join(f"{t:>15s}" for t in MAC_TERMS + ("total",)))
+        for part, c in by_part.items():
+            print(f"{part:10s}" + "".join(f"{_fmt(c[t]):>15s}" for t in MAC_TERMS + ("total",)))
         for k, v in count_macs(model, args.height, args.width).items():
             print(f"macs   {k:12s} {_fmt(v):>16s}  ({v / 1e9:.4f} G)")
 
