@@ -20,6 +20,7 @@ from _common import L, TEST_H, TEST_W, seeded_model
 
 import export_onnx as E  # noqa: E402  (path set up by _common)
 import export_weights as W  # noqa: E402
+import onnx_exec  # noqa: E402
 
 VARIANTS = [(13, False), (13, True), (17, False), (17, True)]
 
@@ -143,6 +144,28 @@ class TestOnnxExport(unittest.TestCase):
         # the shared reduction conv is one initializer used by two Conv nodes
         uses = sum(1 for n in p.graph.node for i in n.input if i == "msfm.0.reduce.weight")
         self.assertEqual(uses, 2)
+
+
+class TestOnnxSemantics(unittest.TestCase):
+    """Run the exported graphs with an independent ONNX interpreter (onnx_exec.py)."""
+
+    def test_exports_reproduce_pytorch(self):
+        model = seeded_model()
+        rgb, geo = E.make_inputs(TEST_H, TEST_W)
+        with torch.no_grad():
+            ref = model(rgb, geo).numpy()
+        for opset, keep_bn in VARIANTS:
+            with self.subTest(opset=opset, keep_bn=keep_bn):
+                out = onnx_exec.run(exported(opset, keep_bn), {"rgb": rgb, "geo": geo})["logits"]
+                self.assertEqual(out.shape, ref.shape)
+                np.testing.assert_allclose(out, ref, rtol=0, atol=2e-5)
+
+    def test_interpreter_resize_is_independent_of_torch(self):
+        # the interpreter's Resize follows the ONNX half_pixel formula; torch agrees
+        x = torch.randn(1, 3, 5, 7)
+        ref = torch.nn.functional.interpolate(x, scale_factor=2.0, mode="bilinear",
+                                              align_corners=False)
+        torch.testing.assert_close(onnx_exec._bilinear_half_pixel(x, 2.0, 2.0), ref)
 
 
 class TestCli(unittest.TestCase):
