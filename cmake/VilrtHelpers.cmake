@@ -25,11 +25,11 @@ function(vilrt_add_subdirs)
   endforeach()
 endfunction()
 
-# vilrt_add_gtest(NAME src... LIBS lib...)
+# vilrt_add_gtest(NAME SOURCES src... LIBS lib... [PROPERTIES prop value ...])
 # One GoogleTest executable, discovered by ctest. Tests find real data via VILRT_DATA_DIR
 # and the repository via VILRT_SOURCE_DIR (compile definitions, not environment variables).
 function(vilrt_add_gtest name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;PROPERTIES" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
@@ -37,5 +37,5 @@ function(vilrt_add_gtest name)
     VILRT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     VILRT_BINARY_DIR="${CMAKE_BINARY_DIR}")
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} TEST_PREFIX "${name}." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ${T_PROPERTIES})
 endfunction()

@@ -1,0 +1,28 @@
+# The vilrt command line, end to end through the built binary.
+set(VILRT_BIN $<TARGET_FILE:vilrt>)
+set(T ${CMAKE_BINARY_DIR}/testdata/cli)
+file(MAKE_DIRECTORY ${T})
+
+function(vilrt_cli_test name regex)
+  add_test(NAME cli.${name} COMMAND ${ARGN})
+  set_tests_properties(cli.${name} PROPERTIES PASS_REGULAR_EXPRESSION "${regex}" TIMEOUT 300)
+endfunction()
+
+vilrt_cli_test(help "inspect.*run.*export-litevilnet" ${VILRT_BIN} --help)
+vilrt_cli_test(export_help "--height.*--width" ${VILRT_BIN} export-litevilnet --help)
+add_test(NAME cli.export COMMAND ${VILRT_BIN} export-litevilnet --height 64 --width 96 -o ${T}/lv64.vgraph)
+set_tests_properties(cli.export PROPERTIES FIXTURES_SETUP cli_model PASS_REGULAR_EXPRESSION "14.04M parameters")
+vilrt_cli_test(inspect "parameters +14039247 +\\(14.04M\\).*msfm +10358987" ${VILRT_BIN} inspect ${T}/lv64.vgraph)
+vilrt_cli_test(inspect_gmac "GMACs +10.166" ${VILRT_BIN} inspect ${CMAKE_BINARY_DIR}/testdata/cli/lv_full.vgraph)
+add_test(NAME cli.export_full COMMAND ${VILRT_BIN} export-litevilnet -o ${T}/lv_full.vgraph)
+set_tests_properties(cli.export_full PROPERTIES FIXTURES_SETUP cli_full)
+set_tests_properties(cli.inspect_gmac PROPERTIES FIXTURES_REQUIRED cli_full)
+# A 12-byte input file for a 1x3x64x96 input: the error states both sizes.
+file(WRITE ${T}/short.f32 "0123456789ab")
+vilrt_cli_test(run_wrong_size "size is 12 bytes, expected 73728 bytes \\(float32 tensor of shape 1x3x64x96\\)"
+  ${VILRT_BIN} run ${T}/lv64.vgraph --load-inputs rgb:${T}/short.f32)
+vilrt_cli_test(run_bad_name "'depth' is not an input of" ${VILRT_BIN} run ${T}/lv64.vgraph --load-inputs depth:${T}/short.f32)
+vilrt_cli_test(run_dump "output logits +1x1x64x96 .*-> .*logits.f32" ${VILRT_BIN} run ${T}/lv64.vgraph --dump-outputs ${T}/out)
+vilrt_cli_test(inspect_missing "no such file" ${VILRT_BIN} inspect ${T}/missing.vgraph)
+vilrt_cli_test(inspect_not_a_model "not a .vgraph|not an ONNX|not ONNX|parse" ${VILRT_BIN} inspect ${T}/short.f32)
+set_tests_properties(cli.inspect cli.run_wrong_size cli.run_bad_name cli.run_dump PROPERTIES FIXTURES_REQUIRED cli_model)
