@@ -1,0 +1,196 @@
+// vilrt/compiler/plan.h — the compiled plan: an ordered kernel list over one activation arena.
+//
+// A Plan is the in-memory form of a .plan file (docs/plan-format.md). Backends (CPU, Vulkan) and the
+// plain plan executor consume it: every kernel names its kind (kernel_kind.h), its operands
+// (bindings = views into the arena with explicit shape, layout, dtype and strides; weight refs into
+// the plan's weight blob), typed conv/epilogue parameters, the source op's attributes, precision and
+// dispatch hints. Nothing is implied: a binding's layout, dtype and strides are all a backend reads.
+//
+// Ownership: value type; a Plan owns its weight blob. Thread-safety: const access from many threads.
+// Failure: deserialize / load_plan / verify throw vilrt::Error (Io for files, InvalidModel for
+// content) whose message names the check that failed (size/header, checksum, flatbuffers verifier,
+// format version, binding / weight / kernel at fault). Never crash on bad bytes.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "vilrt/compiler/kernel_kind.h"
+#include "vilrt/ir/attr.h"
+#include "vilrt/tensor.h"
+
+namespace vilrt::plan {
+
+inline constexpr uint32_t kFormatVersion = 1;
+inline constexpr size_t kHeaderBytes = 32;
+inline constexpr char kMagic[8] = {'V', 'I', 'L', 'R', 'T', 'P', 'L', 'N'};
+inline constexpr uint64_t kWeightAlignment = 16;
+
+enum class DType : uint8_t { F32 = 0, F16 = 1 };
+enum class Layout : uint8_t { Plain = 0, NC4HW4 = 1 };
+enum class Backend : uint8_t { Cpu = 0, Vulkan = 1 };
+enum class Activation : uint8_t { None = 0, Relu, HardSwish, HardSigmoid, Sigmoid, Gelu, GeluTanh };
+
+const char* to_string(DType d);
+const char* to_string(Layout l);
+const char* to_string(Backend b);
+const char* to_string(Activation a);
+size_t dtype_size(DType d);
+Activation activation_from_name(const std::string& ir_name);  // "relu" ... (ir FusedConv spelling)
+const char* activation_ir_name(Activation a);
+
+// Physical element strides of a dense tensor of `shape` in `layout` (NC4HW4: rank 4 only; strides of
+// N, C-block, H, W, with the 4 lanes of a block contiguous).
+std::vector<int64_t> dense_strides(Layout layout, const Shape& shape);
+// Elements a dense tensor occupies (NC4HW4 pads C up to a multiple of 4).
+int64_t dense_elements(Layout layout, const Shape& shape);
+
+struct Binding {
+  std::string name;
+  DType dtype = DType::F32;
+  Layout layout = Layout::Plain;
+  Shape shape;
+  std::vector<int64_t> strides;
+  uint64_t offset = 0;   // bytes into the arena
+  uint64_t extent = 0;   // bytes from offset to one past the last element (padding lanes included)
+  int32_t buffer = -1;   // memory-plan buffer
+  int32_t view_of = -1;  // binding whose storage this aliases, or -1
+
+  // Element position (relative to offset) of a logical index.
+  int64_t position(const std::vector<int64_t>& idx) const;
+  // Bytes spanned: (largest position + 1) * dtype size (+ the lanes of the last channel block).
+  uint64_t span_bytes() const;
+  bool is_dense() const { return strides == dense_strides(layout, shape); }
+};
+
+struct WeightRef {
+  std::string name;
+  DType dtype = DType::F32;
+  Shape shape;
+  uint64_t offset = 0;  // into Plan::weights
+  uint64_t size = 0;
+};
+
+struct Operand {
+  enum class Type : uint8_t { None = 0, Binding = 1, Weight = 2 };
+  Type type = Type::None;
+  uint32_t index = 0;
+};
+
+struct ConvParams {
+  int32_t kernel_h = 1, kernel_w = 1, stride_h = 1, stride_w = 1;
+  int32_t pad_top = 0, pad_left = 0, pad_bottom = 0, pad_right = 0;
+  int32_t dilation_h = 1, dilation_w = 1, groups = 1;
+};
+
+struct Epilogue {
+  Activation activation = Activation::None;
+  float alpha = 0.2f, beta = 0.5f;
+  bool has_bias = false, has_residual = false, has_blend = false;
+};
+
+struct SpecConstant {
+  uint32_t id = 0;
+  int32_t value = 0;
+};
+
+// Specialization-constant ids every kernel carries (docs/plan-format.md).
+enum SpecId : uint32_t {
+  kSpecStorageF16 = 0,  // 1: bindings written by this kernel are FP16
+  kSpecActivation = 1,  // Activation value (conv kinds)
+  kSpecKernelH = 2, kSpecKernelW = 3, kSpecStrideH = 4, kSpecStrideW = 5, kSpecGroups = 6,
+  kSpecHasBias = 7, kSpecHasResidual = 8, kSpecHasBlend = 9,
+};
+
+struct Kernel {
+  KernelKind kind = KernelKind::Copy;
+  std::string name;
+  std::vector<std::string> fused_from;
+  std::vector<Operand> operands;
+  std::vector<uint32_t> outputs;
+  ir::Attrs attrs;
+  bool has_conv = false;  // conv kinds: conv + epilogue are meaningful
+  ConvParams conv;
+  Epilogue epilogue;
+  DType storage = DType::F32;
+  DType accumulate = DType::F32;
+  std::string fp32_reason;
+  std::vector<uint32_t> dispatch;   // x, y, z
+  std::vector<uint32_t> workgroup;  // x, y, z
+  std::vector<SpecConstant> spec_constants;
+  double macs = 0;
+};
+
+struct Buffer {
+  uint64_t offset = 0, size = 0;
+  int32_t first_kernel = -1, last_kernel = 0;
+};
+
+struct MemoryPlan {
+  uint64_t arena_bytes = 0;
+  uint32_t alignment = 256;
+  uint64_t no_reuse_bytes = 0;
+  std::vector<Buffer> buffers;
+};
+
+struct IoTensor {
+  std::string name;
+  uint32_t binding = 0;
+  Shape shape;
+  DType dtype = DType::F32;
+  Layout layout = Layout::Plain;
+  std::vector<float> mean, std;
+  std::string description;
+};
+
+struct DeviceFeatures {
+  bool fp16_storage = false;
+  bool fp16_arithmetic = false;
+  uint32_t subgroup_size = 0;
+};
+
+struct Plan {
+  uint32_t format_version = kFormatVersion;
+  std::string compiler_version;
+  std::string model_name;
+  uint64_t model_hash = 0;
+  Backend backend = Backend::Cpu;
+  DeviceFeatures features;
+  bool fp16 = false;
+  std::vector<IoTensor> inputs, outputs;
+  std::vector<Binding> bindings;
+  std::vector<Kernel> kernels;
+  MemoryPlan memory;
+  std::vector<WeightRef> weight_refs;
+  std::vector<uint8_t> weights;  // the blob, 16-byte aligned entries
+  std::map<std::string, std::string> metadata;
+
+  // Weight decoded to FP32 (FP16 entries widened).
+  Tensor weight(uint32_t index) const;
+};
+
+// Semantic checks (after the byte-level ones): version, every binding inside the arena and its
+// buffer, views inside their parent, weights inside the blob and the size their shape says,
+// kernel operands and outputs valid, conv parameters consistent, I/O bindings plain FP32.
+void verify(const Plan& p);
+
+// File bytes: header + flatbuffers payload; identical Plans give identical bytes.
+std::vector<uint8_t> serialize(const Plan& p);
+// Checks, in order: size and magic, header fields, checksum, flatbuffers verifier, then verify().
+Plan deserialize(std::span<const uint8_t> bytes, const std::string& origin = "<memory>");
+
+void save_plan(const Plan& p, const std::filesystem::path& file);
+Plan load_plan(const std::filesystem::path& file);
+
+// Recomputes the header checksum of serialized bytes in place (tests use it to craft files).
+void reseal(std::vector<uint8_t>& file_bytes);
+
+// `vilrt inspect FILE.plan`: header, I/O, memory plan, then one line per kernel with its operand
+// shapes, layouts, precisions and arena offsets.
+std::string describe_plan(const Plan& p);
+
+}  // namespace vilrt::plan
