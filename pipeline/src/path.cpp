@@ -1,5 +1,6 @@
 #include "vilrt/pipeline/path.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
@@ -75,13 +76,24 @@ CenterPath extract_center_path(const cv::Mat& mask, const PathOptions& o) {
     p.raw_u = (prev.left + prev.right) / 2.0;
     path.points.push_back(p);
   }
+  // Smoother: running median (rejects single-row glitches such as a half-labelled row), then a
+  // running mean (removes jitter), both over smooth_window rows centred on the point and cut at
+  // the ends of the path (the window keeps only the rows that exist).
   const int n = static_cast<int>(path.points.size());
   const int half = o.smooth_window / 2;
+  std::vector<double> med(n), buf;
   for (int i = 0; i < n; ++i) {
-    const int h = std::min({half, i, n - 1 - i});
+    buf.clear();
+    for (int j = std::max(0, i - half); j <= std::min(n - 1, i + half); ++j) buf.push_back(path.points[j].raw_u);
+    std::sort(buf.begin(), buf.end());
+    const std::size_t m = buf.size();
+    med[i] = m % 2 ? buf[m / 2] : (buf[m / 2 - 1] + buf[m / 2]) / 2.0;
+  }
+  for (int i = 0; i < n; ++i) {
     double s = 0;
-    for (int j = i - h; j <= i + h; ++j) s += path.points[j].raw_u;
-    path.points[i].u = s / (2 * h + 1);
+    int c = 0;
+    for (int j = std::max(0, i - half); j <= std::min(n - 1, i + half); ++j, ++c) s += med[j];
+    path.points[i].u = s / c;
   }
   return path;
 }

@@ -4,12 +4,14 @@
 //   project_to_sparse_height -> interpolate_heights (21x21 IDW) -> altitude_gradient (7x7)
 //   -> normalize_gradient (b = 20(a - min), sqrt, Gaussian sigma 2, clip [0,1]).
 // compute_adi runs all of them at camera resolution; adi_to_tensor resizes to the network input.
-// Ownership: every function returns new cv::Mat buffers. Thread-safety: reentrant; each call may
+// Ownership: the free functions return new cv::Mat buffers; AdiComputer owns its buffers and hands
+// out references into them. Thread-safety: free functions are reentrant; each call may
 // use up to AdiOptions::num_threads worker threads of its own (no global state is changed).
 // Failure modes: vilrt::Error (InvalidArgument) for bad options, empty image size or non-finite
 // point coordinates (message gives the point index).
 #pragma once
 
+#include <memory>
 #include <span>
 
 #include <Eigen/Core>
@@ -62,9 +64,35 @@ cv::Mat altitude_gradient(const DenseHeight& dense, const AdiOptions& options = 
 // A (CV_32F in [0,1]) from a_p; all zero when no a_p > 0.
 cv::Mat normalize_gradient(const cv::Mat& a, const AdiOptions& options = {});
 
-// Whole ADI at camera resolution (CV_32F, [0,1]).
+// Whole ADI at camera resolution (CV_32F, [0,1]). One-shot: allocates every buffer; for a stream
+// of frames use AdiComputer, which reuses them (fresh memory costs page faults every frame).
 cv::Mat compute_adi(std::span<const LidarPoint> points, const KittiCalib& calib, cv::Size image_size,
                     const AdiOptions& options = {});
+
+// Reusable ADI computation: keeps every intermediate buffer between calls. Not thread-safe (one
+// per stream/thread). The returned references point into the computer and are overwritten by the
+// next compute() — clone() what must outlive it.
+class AdiComputer {
+ public:
+  struct Buffers;
+  explicit AdiComputer(AdiOptions options = {});
+  ~AdiComputer();
+  AdiComputer(AdiComputer&&) noexcept;
+  AdiComputer& operator=(AdiComputer&&) noexcept;
+
+  const cv::Mat& compute(std::span<const LidarPoint> points, const KittiCalib& calib, cv::Size image_size);
+  const cv::Mat& compute(std::span<const LidarPoint> points, const Eigen::Matrix<double, 3, 4>& velo_to_image,
+                         cv::Size image_size);
+  // Intermediates of the last compute().
+  const SparseHeight& sparse() const;
+  const DenseHeight& dense() const;
+  const cv::Mat& gradient() const;
+  const AdiOptions& options() const { return options_; }
+
+ private:
+  AdiOptions options_;
+  std::unique_ptr<Buffers> b_;
+};
 
 // Network input: bilinear resize of the camera-resolution ADI to `input_size` (skipped when equal),
 // replicated to 3 channels, (A - mean[c]) / stddev[c].

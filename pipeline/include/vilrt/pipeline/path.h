@@ -4,8 +4,9 @@
 // (maximal horizontal segment of road pixels, at least min_run_px wide) containing the start
 // column, else the one nearest to it, is taken; every following row takes the run that overlaps
 // the previous row's run the most (ties: the earlier, i.e. leftmost, run); the path ends at the
-// first row without an overlapping run. Centre = (left + right) / 2; the centres are smoothed
-// with a centred moving average over smooth_window rows (window shrunk symmetrically at the ends).
+// first row without an overlapping run. Centre = (left + right) / 2; the centres are smoothed by
+// a running median and then a running mean, both over smooth_window rows centred on the point
+// (cut at the path's ends).
 // Pure pursuit: path pixels are projected onto a flat ground plane (pinhole intrinsics, camera
 // height, pitch); the target is the first path point at least lookahead_m away (else the farthest
 // projectable one); curvature = 2 * lateral / distance^2, omega = v * curvature.
@@ -26,7 +27,7 @@ namespace vilrt::pipeline {
 
 struct PathOptions {
   int min_run_px = 5;          // runs narrower than this are ignored (mask noise)
-  int smooth_window = 15;      // rows of the centred moving average (odd; 1 = no smoothing)
+  int smooth_window = 15;      // rows of the running median and mean (odd; 1 = no smoothing)
   double start_column = -1;    // column the path starts from; < 0 = image centre (width - 1) / 2
   int max_start_rows = -1;     // rows searched upwards for the start run; < 0 = half the height
 };
