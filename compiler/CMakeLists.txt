@@ -1,0 +1,1 @@
+vilrt_add_subdirs()

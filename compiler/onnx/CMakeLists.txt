@@ -1,0 +1,12 @@
+# compiler/onnx: the ONNX frontend (ONNX opsets 11..17 -> ir::Graph), on Debian's libonnx-dev
+# (generated onnx-ml.pb.h + libonnx_proto) and libprotobuf-dev.
+find_package(Protobuf REQUIRED)
+find_package(ONNX CONFIG REQUIRED)
+
+add_library(vilrt_onnx STATIC
+  src/importer.cpp src/op_table.cpp src/ops_nn.cpp src/ops_shape.cpp src/context.cpp
+  src/const.cpp src/proto.cpp src/passes.cpp)
+target_include_directories(vilrt_onnx PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+target_link_libraries(vilrt_onnx PUBLIC vilrt_ir PRIVATE vilrt_reference onnx_proto protobuf::libprotobuf)
+target_compile_options(vilrt_onnx PRIVATE -Wall -Wextra)

@@ -1,0 +1,189 @@
+// Importers of compute ops: convolution, normalisation, dense, activations, elementwise, reductions.
+#include <onnx/onnx_pb.h>
+
+#include "ops.h"
+
+namespace vilrt::onnx::detail {
+
+using ir::OpType;
+
+int64_t normalize_axis(int64_t axis, int64_t rank, const char* what) {
+  const int64_t a = axis < 0 ? axis + rank : axis;
+  if (a < 0 || a >= rank) invalid("{} {} is out of range for rank {}", what, axis, rank);
+  return a;
+}
+
+std::string scalar_weight(NodeCtx& n, float v, const std::string& suffix) {
+  const std::string nm = n.ctx.fresh(n.name + "/" + suffix);
+  n.ctx.graph().add_weight(nm, Tensor(Shape{}, std::vector<float>{v}));
+  return nm;
+}
+
+// ---- Conv ----
+
+void check_conv(const NodeCtx& n) {
+  const std::string ap = n.attr_string("auto_pad", "NOTSET");
+  if (ap != "NOTSET" && ap != "VALID")
+    unsupported("attribute 'auto_pad' = '{}' is not supported (export with explicit pads: NOTSET or VALID)", ap);
+  n.attr_int("group", 1);
+  n.attr_ints("strides");
+  n.attr_ints("pads");
+  n.attr_ints("dilations");
+}
+
+void import_conv(NodeCtx& n) {
+  const std::string x = n.data(0), w = n.data(1);
+  const size_t rank = n.shape(0).size();
+  if (rank != 3 && rank != 4)
+    unsupported("input 0 has rank {} (shape {}): only 1-D and 2-D convolutions are supported", rank, shape_str(n.shape(0)));
+  ir::Attrs a;
+  a["group"] = n.attr_int("group", 1);
+  if (n.has_attr("strides")) a["strides"] = n.attr_ints("strides");
+  if (n.has_attr("dilations")) a["dilations"] = n.attr_ints("dilations");
+  if (n.has_attr("pads") && n.attr_string("auto_pad", "NOTSET") == "NOTSET") a["pads"] = n.attr_ints("pads");
+  if (n.has_attr("kernel_shape")) a["kernel_shape"] = n.attr_ints("kernel_shape");
+  std::vector<std::string> ins{x, w};
+  if (n.has_input(2)) ins.push_back(n.data(2));
+  n.emit(OpType::Conv, ins, a);
+}
+
+// ---- BatchNormalization ----
+
+void check_batchnorm(const NodeCtx& n) {
+  if (n.attr_int("training_mode", 0) != 0)
+    unsupported("attribute 'training_mode' = {} is not supported (export the model in eval mode)", n.attr_int("training_mode", 0));
+  for (size_t k = 1; k < n.num_outputs(); ++k)
+    if (n.output_used(k))
+      unsupported("output {} '{}' (running statistics) exists only in training mode", k, n.output(k));
+  if (n.attr_int("spatial", 1) != 1) unsupported("attribute 'spatial' = 0 is not supported");
+}
+
+void import_batchnorm(NodeCtx& n) {
+  if (n.shape(0).size() < 2) invalid("input 0 has rank {}, BatchNormalization needs rank >= 2", n.shape(0).size());
+  std::vector<std::string> ins;
+  for (size_t k = 0; k < 5; ++k) ins.push_back(n.data(k));
+  n.emit(OpType::BatchNorm, ins, {{"epsilon", n.attr_float("epsilon", 1e-5f)}});
+}
+
+// ---- Gemm / MatMul ----
+
+void import_gemm(NodeCtx& n) {
+  ir::Attrs a;
+  a["alpha"] = n.attr_float("alpha", 1.f);
+  a["beta"] = n.attr_float("beta", 1.f);
+  a["transA"] = n.attr_int("transA", 0);
+  a["transB"] = n.attr_int("transB", 0);
+  std::vector<std::string> ins{n.data(0), n.data(1)};
+  if (n.has_input(2) && n.attr_float("beta", 1.f) != 0.f) ins.push_back(n.data(2));
+  n.emit(OpType::Gemm, ins, a);
+}
+
+void import_matmul(NodeCtx& n) { n.emit(OpType::MatMul, {n.data(0), n.data(1)}); }
+
+// ---- elementwise ----
+
+void import_unary(NodeCtx& n) {
+  const std::string& op = n.op();
+  if (n.is_const(0) && op != "HardSigmoid" && op != "HardSwish") {
+    n.set_const(0, unary(op, n.constant(0)));
+    return;
+  }
+  if (op == "Relu") n.emit(OpType::Relu, {n.data(0)});
+  else if (op == "Sigmoid") n.emit(OpType::Sigmoid, {n.data(0)});
+  else if (op == "Erf") n.emit(OpType::Erf, {n.data(0)});
+  else if (op == "Sqrt") n.emit(OpType::Sqrt, {n.data(0)});
+  else if (op == "HardSwish") n.emit(OpType::HardSwish, {n.data(0)});
+  else if (op == "HardSigmoid")
+    n.emit(OpType::HardSigmoid, {n.data(0)}, {{"alpha", n.attr_float("alpha", 0.2f)}, {"beta", n.attr_float("beta", 0.5f)}});
+  else if (op == "Neg") n.emit(OpType::Mul, {n.data(0), scalar_weight(n, -1.f, "minus_one")});
+  else if (op == "Reciprocal") n.emit(OpType::Div, {scalar_weight(n, 1.f, "one"), n.data(0)});
+  else unsupported("{} is only supported on constants (shape computations); here input 0 depends on the graph inputs", op);
+}
+
+void import_binary(NodeCtx& n) {
+  const std::string& op = n.op();
+  if (n.all_inputs_const()) {
+    if (n.num_inputs() != 2) unsupported("{} with {} inputs (only 2 are supported)", op, n.num_inputs());
+    n.set_const(0, binary(op, n.constant(0), n.constant(1)));
+    return;
+  }
+  OpType t;
+  if (op == "Add") t = OpType::Add;
+  else if (op == "Sub") t = OpType::Sub;
+  else if (op == "Mul") t = OpType::Mul;
+  else if (op == "Div") t = OpType::Div;
+  else if (op == "Pow") t = OpType::Pow;
+  else unsupported("{} is only supported on constants (shape computations); here an input depends on the graph inputs", op);
+  n.emit(t, {n.data(0), n.data(1, t == OpType::Pow)});
+}
+
+// ---- reductions ----
+
+void check_reduce_mean(const NodeCtx& n) {
+  if (n.attr_int("noop_with_empty_axes", 0) != 0) unsupported("attribute 'noop_with_empty_axes' = 1 is not supported");
+}
+
+void import_reduce_mean(NodeCtx& n) {
+  ir::Attrs a;
+  std::vector<int64_t> axes = n.attr_ints("axes");
+  if (n.has_input(1)) axes = n.const_ints(1);
+  const int64_t rank = int64_t(n.shape(0).size());
+  for (auto& ax : axes) ax = normalize_axis(ax, rank, "axis");
+  if (!axes.empty()) a["axes"] = axes;
+  a["keepdims"] = n.attr_int("keepdims", 1) != 0 ? int64_t(1) : int64_t(0);
+  n.emit(OpType::ReduceMean, {n.data(0)}, a);
+}
+
+void import_global_avg_pool(NodeCtx& n) {
+  if (n.shape(0).size() < 3) invalid("input 0 has rank {}, GlobalAveragePool needs rank >= 3", n.shape(0).size());
+  n.emit(OpType::GlobalAveragePool, {n.data(0)});
+}
+
+void import_softmax(NodeCtx& n) {
+  const Shape& s = n.shape(0);
+  const int64_t rank = int64_t(s.size());
+  if (rank == 0) invalid("input 0 is a scalar");
+  const int64_t ax = normalize_axis(n.attr_int("axis", n.opset < 13 ? 1 : -1), rank, "attribute 'axis'");
+  const std::string x = n.data(0);
+  if (n.opset >= 13 || ax == rank - 1) {
+    n.emit(OpType::Softmax, {x}, {{"axis", ax}});
+    return;
+  }
+  // Opsets < 13 flatten to 2-D at `axis` and normalise over everything from `axis` on.
+  const int64_t outer = numel(Shape(s.begin(), s.begin() + ax)), inner = numel(Shape(s.begin() + ax, s.end()));
+  const std::string r = n.emit(OpType::Reshape, {x}, {{"shape", std::vector<int64_t>{outer, inner}}}, -1, "to_2d");
+  const std::string sm = n.emit(OpType::Softmax, {r}, {{"axis", int64_t(1)}}, -1, "softmax");
+  n.emit(OpType::Reshape, {sm}, {{"shape", std::vector<int64_t>(s.begin(), s.end())}});
+}
+
+void check_layernorm(const NodeCtx& n) {
+  if (n.attr_int("stash_type", 1) != 1) unsupported("attribute 'stash_type' = {} is not supported (1 = float32)", n.attr_int("stash_type", 1));
+  for (size_t k = 1; k < n.num_outputs(); ++k)
+    if (n.output_used(k)) unsupported("output {} '{}' (mean / inverse std-dev) is not supported", k, n.output(k));
+}
+
+void import_layernorm(NodeCtx& n) {
+  const int64_t rank = int64_t(n.shape(0).size());
+  const int64_t ax = normalize_axis(n.attr_int("axis", -1), rank, "attribute 'axis'");
+  std::vector<std::string> ins{n.data(0), n.data(1)};
+  if (n.has_input(2)) ins.push_back(n.data(2));
+  n.emit(OpType::LayerNorm, ins, {{"axis", ax}, {"epsilon", n.attr_float("epsilon", 1e-5f)}});
+}
+
+// ---- no-ops ----
+
+void check_dropout(const NodeCtx& n) {
+  if (n.output_used(1)) unsupported("output 1 '{}' (the mask) is not supported", n.output(1));
+}
+
+void import_dropout(NodeCtx& n) {
+  if (n.has_input(2)) {
+    const auto t = n.const_ints(2);
+    if (!t.empty() && t[0] != 0) unsupported("input 2 'training_mode' is true; export the model in eval mode");
+  }
+  n.alias(0, 0);
+}
+
+void import_identity(NodeCtx& n) { n.alias(0, 0); }
+
+}  // namespace vilrt::onnx::detail
