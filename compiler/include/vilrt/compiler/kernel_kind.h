@@ -5,7 +5,7 @@
 // reference kernel defines the semantics (the plain plan executor runs that), whether the kind
 // accepts the channel-packed NC4HW4 layout on its rank-4 activations, and whether it is an FP32
 // island under --fp16 (numerically sensitive: softmax logits, normalisation statistics, attention
-// sums). Operand order = the IR op's input order (ir/src/op_table.cpp).
+// sums) and whether its inputs must be stored FP32 as well (softmax logits, LayerNorm input). Operand order = the IR op's input order (ir/src/op_table.cpp).
 // Thread-safety: immutable static data.
 #pragma once
 
@@ -50,7 +50,8 @@ struct KernelKindInfo {
   const char* name;
   std::optional<ir::OpType> op;  // reference semantics; nullopt for Copy / Reorder
   bool packed_ok;                // rank-4 activations may be NC4HW4
-  bool fp32_island;              // kept FP32 (storage of its inputs and outputs) under --fp16
+  bool fp32_island;              // under --fp16: output stored FP32, weights FP32
+  bool fp32_inputs;              // under --fp16: its activation inputs are stored FP32 too
 };
 
 const KernelKindInfo& kernel_kind_info(KernelKind k);  // throws Internal on an invalid kind

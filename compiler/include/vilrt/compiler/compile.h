@@ -1,0 +1,80 @@
+// vilrt/compiler/compile.h — model graph -> plan: graph passes, lowering, memory planning.
+//
+// compile() copies the graph, runs the pass pipeline (passes.h), lowers the result to a kernel list
+// (kernel kinds, layouts with explicit reorders, reshape views, concat elimination, precision),
+// plans the activation arena and packs the weights, and returns the plan with a summary the CLI
+// prints (format_summary). Same graph + same options -> byte-identical plan.
+//
+// Thread-safety: compile() has no shared state; concurrent calls are safe.
+// Failure: vilrt::Error(InvalidModel) if the graph does not verify, Unsupported for an op the
+// lowering cannot express, InvalidArgument for a bad option (e.g. an unknown --fp32-node name),
+// Internal for a compiler bug (a pass that breaks the graph).
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "vilrt/compiler/passes.h"
+#include "vilrt/compiler/plan.h"
+#include "vilrt/ir/graph.h"
+
+namespace vilrt::compiler {
+
+enum class LayoutPolicy { Auto, Plain, Packed };  // Auto = Packed (NC4HW4) for both backends
+
+struct CompileOptions {
+  bool fp16 = false;                    // FP16 storage of weights and activations, FP32 arithmetic
+  plan::Backend backend = plan::Backend::Cpu;
+  std::vector<std::string> fp32_nodes;  // source node names kept FP32 under fp16 (--fp32-node)
+  bool verbose = false;                 // format_summary lists every rewrite
+  LayoutPolicy layout = LayoutPolicy::Auto;
+  bool concat_elimination = true;
+  bool memory_reuse = true;             // false: every buffer gets its own arena range
+  uint32_t arena_alignment = 256;       // bytes; a power of two (Vulkan storage-buffer offsets)
+  std::vector<std::string> disable_passes;  // pass names (passes.h default_pipeline) to skip
+};
+
+struct CompileSummary {
+  std::string model_name;
+  std::vector<std::string> configuration;  // the effective options, one "key: value" per line
+  size_t nodes_before = 0;                 // source graph, inference nodes
+  size_t nodes_training_only = 0;          // source graph, training-only nodes
+  size_t nodes_after = 0;                  // optimised graph
+  std::map<std::string, int64_t> ops_before, ops_after;
+  std::vector<PassStats> passes;
+  std::vector<std::string> lowering_log;
+  size_t kernels = 0;
+  std::map<std::string, int> kernels_by_kind;
+  int reorders = 0, views = 0, concats_eliminated = 0, fp32_kernels = 0;
+  uint64_t weight_bytes = 0, arena_bytes = 0, no_reuse_bytes = 0;
+  double gmacs = 0;  // source graph, fvcore convention
+  double ms_passes = 0, ms_lowering = 0, ms_total = 0;
+};
+
+struct CompileResult {
+  plan::Plan plan;
+  ir::Graph optimized;  // the graph after the passes (what was lowered)
+  CompileSummary summary;
+};
+
+CompileResult compile(const ir::Graph& g, const CompileOptions& opts = {});
+
+// The graph passes alone (the default pipeline minus opts.disable_passes), on a copy of g.
+ir::Graph optimize(const ir::Graph& g, const CompileOptions& opts, PassContext& ctx, std::vector<PassStats>* stats);
+
+// Lowers an optimised graph to a plan (no passes). ctx supplies fused-node origins.
+plan::Plan lower(const ir::Graph& optimized, const PassContext& ctx, const CompileOptions& opts, CompileSummary* summary);
+
+// xxh64 of the graph's .vgraph serialization (the plan's model_hash).
+uint64_t model_hash(const ir::Graph& g);
+
+// The `vilrt compile` report: nodes before/after, per-pass rewrites, kernels by kind, weight MB,
+// arena MB vs no-reuse, GMACs, time. verbose adds every rewrite line.
+std::string format_summary(const CompileResult& r, bool verbose = false);
+
+// The compiler's version string written into plans.
+const char* compiler_version();
+
+}  // namespace vilrt::compiler

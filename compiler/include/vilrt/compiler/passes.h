@@ -1,0 +1,85 @@
+// vilrt/compiler/passes.h — graph-to-graph compiler passes and the pass manager.
+//
+// Every pass rewrites an ir::Graph in place and keeps what the graph computes: the reference
+// executor gives the same outputs before and after (FP32, within 1e-5 relative; each pass has a test
+// proving it, tests/compiler). A pass returns how many rewrites it made and logs one line per
+// rewrite into the PassContext. Preconditions and guarantees of each pass: docs/passes.md.
+// Input graphs must be verified (ir::verify); passes leave them verified (topologically ordered,
+// shapes inferred). Fused ops created here are the compiler-internal IR ops (ir/include/vilrt/ir/ops.h).
+//
+// Thread-safety: none (passes mutate the graph). Failure: vilrt::Error(Internal) when a rewrite
+// would break the graph (verification after the pass fails) — a compiler bug, never bad input.
+#pragma once
+
+#include <cstddef>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "vilrt/ir/graph.h"
+
+namespace vilrt::compiler {
+
+struct PassContext {
+  std::vector<std::string> log;  // one line per rewrite, "pass: what"
+  // Source nodes folded into each surviving node (by name); a node absent here stands for itself.
+  std::map<std::string, std::vector<std::string>> origins;
+  std::string current_pass;
+
+  void note(const std::string& line) { log.push_back(current_pass.empty() ? line : current_pass + ": " + line); }
+  // `keeper` now also computes what `absorbed` computed.
+  void absorb(const std::string& keeper, const std::string& absorbed);
+  std::vector<std::string> origins_of(const std::string& node) const;
+};
+
+using PassFn = int (*)(ir::Graph&, PassContext&);
+
+struct Pass {
+  const char* name;
+  const char* summary;
+  PassFn run;
+};
+
+// ---- the passes (each returns the number of rewrites) ----
+// Removes training-only nodes and outputs, nodes nothing uses, and weights no node reads.
+int eliminate_dead_code(ir::Graph& g, PassContext& ctx);
+// Removes Identity and Dropout (inference: identity).
+int eliminate_noops(ir::Graph& g, PassContext& ctx);
+// Evaluates nodes whose inputs are all weights into new weights.
+int fold_constants(ir::Graph& g, PassContext& ctx);
+// Merges nodes computing the same op on the same inputs with the same attributes, and identical weights.
+int eliminate_common_subexpressions(ir::Graph& g, PassContext& ctx);
+// Collapses Reshape/Flatten chains into one Reshape, drops shape-preserving reshapes, and turns a
+// Transpose that only moves size-1 dims into a Reshape.
+int collapse_reshapes(ir::Graph& g, PassContext& ctx);
+// Recognises decomposed ops: x*HardSigmoid(x) -> HardSwish, erf-form GELU -> Gelu, the
+// ReduceMean/Sub/Pow/Sqrt/Div form of LayerNorm -> LayerNorm.
+int canonicalize_ops(ir::Graph& g, PassContext& ctx);
+// Folds BatchNorm into the preceding Conv / Gemm, else into a following 1x1 unpadded Conv, else
+// rewrites it as a per-channel affine (depthwise 1x1 Conv).
+int fold_batchnorm(ir::Graph& g, PassContext& ctx);
+// LiteViLNet block patterns -> dedicated ops.
+int fuse_squeeze_excite(ir::Graph& g, PassContext& ctx);
+int fuse_eca(ir::Graph& g, PassContext& ctx);
+int fuse_coord_attention(ir::Graph& g, PassContext& ctx);
+int fuse_global_query_attention(ir::Graph& g, PassContext& ctx);
+int fuse_gate_blend(ir::Graph& g, PassContext& ctx);
+// Conv -> FusedConv, then folds into it a following activation, a GateBlend whose gate it
+// produces, and a residual Add.
+int fuse_conv_epilogue(ir::Graph& g, PassContext& ctx);
+
+// The default pipeline, in order.
+const std::vector<Pass>& default_pipeline();
+
+struct PassStats {
+  std::string pass;
+  int rewrites = 0;
+  size_t nodes_before = 0, nodes_after = 0;
+  double ms = 0;
+  std::vector<std::string> log;
+};
+
+// Runs `passes` in order (verifying the graph after each); returns per-pass statistics.
+std::vector<PassStats> run_passes(ir::Graph& g, PassContext& ctx, const std::vector<Pass>& passes);
+
+}  // namespace vilrt::compiler
