@@ -118,7 +118,16 @@ void interpolate_into(const SparseHeight& sparse, const AdiOptions& options, Den
   b.den.create(H, W, CV_32F);
   out.z.create(H, W, CV_32F);
   out.valid.create(H, W, CV_8U);
-  detail::parallel_ranges(H, detail::resolve_threads(options.num_threads), [&](int r0, int r1) {
+  // Cost of output row py: the observed pixels whose window reaches it (times the window width)
+  // plus the final per-pixel pass.
+  std::vector<double> cost(H, 0.0);
+  {
+    std::vector<double> obs(H + 1, 0.0);  // prefix sums of observed pixels per row
+    for (int y = 0; y < H; ++y) obs[y + 1] = obs[y] + (b.row_start[y + 1] - b.row_start[y]);
+    for (int y = 0; y < H; ++y)
+      cost[y] = (obs[std::min(H, y + R + 1)] - obs[std::max(0, y - R)]) * K + 0.05 * W;
+  }
+  detail::parallel_weighted(cost, detail::resolve_threads(options.num_threads), [&](int r0, int r1) {
     b.num.rowRange(r0, r1).setTo(0);
     b.den.rowRange(r0, r1).setTo(0);
     for (int qy = std::max(0, r0 - R); qy < std::min(H, r1 + R); ++qy) {
@@ -197,27 +206,42 @@ void gradient_into(const DenseHeight& dense, const AdiOptions& options, cv::Mat&
       double c2 = (dx != 0 ? 1.0 / (dx * dx) : 0.0) + (dy != 0 ? 1.0 / (dy * dy) : 0.0);
       offs.push_back({dx, dy, static_cast<float>(std::sqrt(c2))});
     }
+  // Only the span [first, last] of valid pixels of a row needs work (a_p = 0 where m~_p = 0).
+  std::vector<int> first(H, W), last(H, -1);
+  std::vector<double> cost(H, 1.0);
+  for (int y = 0; y < H; ++y) {
+    const std::uint8_t* vr = valid.ptr<std::uint8_t>(y);
+    for (int x = 0; x < W; ++x)
+      if (vr[x]) {
+        first[y] = std::min(first[y], x);
+        last[y] = x;
+      }
+    cost[y] += last[y] >= first[y] ? static_cast<double>(last[y] - first[y] + 1) * offs.size() : 0.0;
+  }
   a.create(H, W, CV_32F);
-  detail::parallel_ranges(H, detail::resolve_threads(options.num_threads), [&](int r0, int r1) {
+  detail::parallel_weighted(cost, detail::resolve_threads(options.num_threads), [&](int r0, int r1) {
     std::vector<float> sum(W), cnt(W);
     for (int y = r0; y < r1; ++y) {
-      std::fill(sum.begin(), sum.end(), 0.f);
-      std::fill(cnt.begin(), cnt.end(), 0.f);
-      const float* zc = b.zpad.ptr<float>(y + R) + R;
+      float* ar = a.ptr<float>(y);
+      std::fill(ar, ar + W, 0.f);
+      if (last[y] < first[y]) continue;
+      const int x0 = first[y], n = last[y] - first[y] + 1;
+      std::fill(sum.begin(), sum.begin() + n, 0.f);
+      std::fill(cnt.begin(), cnt.begin() + n, 0.f);
+      const float* zc = b.zpad.ptr<float>(y + R) + R + x0;
       for (const Off& o : offs) {
-        const float* zq = b.zpad.ptr<float>(y + R + o.dy) + R + o.dx;
-        const float* vq = b.vpad.ptr<float>(y + R + o.dy) + R + o.dx;
+        const float* zq = b.zpad.ptr<float>(y + R + o.dy) + R + o.dx + x0;
+        const float* vq = b.vpad.ptr<float>(y + R + o.dy) + R + o.dx + x0;
         const float c = o.c;
         float* __restrict s = sum.data();
-        float* __restrict n = cnt.data();
-        for (int x = 0; x < W; ++x) {
+        float* __restrict k = cnt.data();
+        for (int x = 0; x < n; ++x) {
           s[x] += vq[x] * std::fabs(zq[x] - zc[x]) * c;
-          n[x] += vq[x];
+          k[x] += vq[x];
         }
       }
-      const std::uint8_t* vr = valid.ptr<std::uint8_t>(y);
-      float* ar = a.ptr<float>(y);
-      for (int x = 0; x < W; ++x) ar[x] = vr[x] ? sum[x] / cnt[x] : 0.f;
+      const std::uint8_t* vr = valid.ptr<std::uint8_t>(y) + x0;
+      for (int x = 0; x < n; ++x) ar[x0 + x] = vr[x] ? sum[x] / cnt[x] : 0.f;
     }
   });
 }

@@ -68,4 +68,30 @@ void parallel_ranges(int n, int threads, F&& f) {
   f(0, chunk(1));
 }
 
+// Like parallel_ranges, but the chunk borders are chosen so that every chunk carries about the
+// same total of cost[i] (cost.size() == n items).
+template <typename F>
+void parallel_weighted(const std::vector<double>& cost, int threads, F&& f) {
+  const int n = static_cast<int>(cost.size());
+  threads = std::max(1, std::min(threads, n));
+  if (threads == 1) {
+    f(0, n);
+    return;
+  }
+  double total = 0;
+  for (double c : cost) total += c;
+  std::vector<int> border(threads + 1, n);
+  border[0] = 0;
+  double acc = 0;
+  int t = 1;
+  for (int i = 0; i < n && t < threads; ++i) {
+    acc += cost[i];
+    while (t < threads && acc >= total * t / threads) border[t++] = i + 1;
+  }
+  std::vector<std::jthread> pool;
+  pool.reserve(threads - 1);
+  for (int k = 1; k < threads; ++k) pool.emplace_back([&, k] { f(border[k], border[k + 1]); });
+  f(border[0], border[1]);
+}
+
 }  // namespace vilrt::pipeline::detail

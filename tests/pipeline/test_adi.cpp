@@ -1,5 +1,6 @@
 // ADI stages against a naive, direct-from-equation reference (double precision) and hand cases.
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <random>
 
@@ -411,7 +412,10 @@ TEST(PipelineAdi, RealScansLookRight) {
   auto dir = vilrt::pipeline::test::scratch("adi");
   for (const std::string id : {"000000", "000001"}) {
     RealFrame f = load_frame(id);
-    cv::Mat A = compute_adi(f.pts, f.calib, f.rgb.size());
+    AdiComputer comp;
+    cv::Mat A = comp.compute(f.pts, f.calib, f.rgb.size()).clone();
+    // The regions compared below must be covered by (interpolated) LiDAR, else "dark" is vacuous.
+    auto covered = [&](cv::Rect r) { return cv::countNonZero(comp.dense().valid(r)) / double(r.area()); };
     ASSERT_EQ(A.size(), f.rgb.size());
     double mn, mx;
     cv::minMaxLoc(A, &mn, &mx);
@@ -422,14 +426,20 @@ TEST(PipelineAdi, RealScansLookRight) {
       // label_2: Pedestrian box (712, 143)-(810, 307). Road: the ego lane just ahead, bottom centre.
       const double ped = mean_in(A, cv::Rect(712, 143, 98, 164));
       const double road = mean_in(A, cv::Rect(480, 300, 200, 60));
+      EXPECT_GT(covered(cv::Rect(480, 300, 200, 60)), 0.95);
+      EXPECT_GT(covered(cv::Rect(712, 143, 98, 164)), 0.8);
       EXPECT_GT(ped, road + 0.2) << "pedestrian " << ped << " road " << road;
+      std::printf("[ ADI %s ] pedestrian %.3f road %.3f\n", id.c_str(), ped, road);
     } else {
       // label_2: Car box (387, 181)-(423, 203); Truck (599, 156)-(629, 189).
       const double car = mean_in(A, cv::Rect(388, 182, 35, 21));
       const double truck = mean_in(A, cv::Rect(600, 157, 29, 32));
       const double road = mean_in(A, cv::Rect(520, 300, 200, 60));
+      EXPECT_GT(covered(cv::Rect(520, 300, 200, 60)), 0.95);
+      EXPECT_GT(covered(cv::Rect(388, 182, 35, 21)), 0.8);
       EXPECT_GT(car, road + 0.2) << "car " << car << " road " << road;
       EXPECT_GT(truck, road + 0.2) << "truck " << truck << " road " << road;
+      std::printf("[ ADI %s ] car %.3f truck %.3f road %.3f\n", id.c_str(), car, truck, road);
     }
   }
 }
