@@ -154,7 +154,8 @@ ir::Graph import_model(const ::onnx::ModelProto& m, const std::string& origin, c
       ctx.poison(t.name());
     }
   }
-  for (const auto& [nm, s] : opts.input_shapes) {
+  for (const auto& kv : opts.input_shapes) {
+    const std::string& nm = kv.first;
     const bool found = std::any_of(gp.input().begin(), gp.input().end(), [&](const auto& vi) { return vi.name() == nm; });
     if (!found) fail(ErrorCategory::InvalidArgument, "'{}': ImportOptions::input_shapes names '{}', which is not a graph input", origin, nm);
   }

@@ -41,6 +41,7 @@ const std::vector<OpEntry>& op_table() {
       {"Flatten", 1, {"axis"}, nullptr, import_flatten, "as IR Reshape"},
       {"Transpose", 1, {"perm"}, nullptr, import_transpose, ""},
       {"Slice", 10, {}, nullptr, import_slice, "starts/ends/axes/steps must be constant"},
+      {"Split", 1, {"axis", "split", "num_outputs"}, nullptr, import_split, "as one IR Slice per output; split sizes constant"},
       {"Squeeze", 1, {"axes"}, nullptr, import_squeeze, "as IR Reshape; axes constant"},
       {"Unsqueeze", 1, {"axes"}, nullptr, import_unsqueeze, "as IR Reshape; axes constant"},
       {"Resize", 11, {"mode", "coordinate_transformation_mode", "nearest_mode", "cubic_coeff_a", "exclude_outside",

@@ -41,6 +41,7 @@ void import_reshape(NodeCtx&);
 void import_flatten(NodeCtx&);
 void import_transpose(NodeCtx&);
 void import_slice(NodeCtx&);
+void import_split(NodeCtx&);
 void import_squeeze(NodeCtx&);
 void import_unsqueeze(NodeCtx&);
 void check_resize(const NodeCtx&);

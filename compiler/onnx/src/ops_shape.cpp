@@ -216,6 +216,40 @@ void import_slice(NodeCtx& n) {
   n.emit(OpType::Slice, {n.data(0)}, a);
 }
 
+void import_split(NodeCtx& n) {
+  const Shape& s = n.shape(0);
+  const int64_t ax = normalize_axis(n.attr_int("axis", 0), int64_t(s.size()), "attribute 'axis'");
+  const int64_t len = s[size_t(ax)];
+  const int64_t parts = int64_t(n.num_outputs());
+  std::vector<int64_t> split = n.opset >= 13 ? (n.has_input(1) ? n.const_ints(1) : std::vector<int64_t>{}) : n.attr_ints("split");
+  if (split.empty()) {
+    if (parts < 1) invalid("Split has no outputs");
+    const int64_t chunk = (len + parts - 1) / parts;  // the last part may be smaller (opset 18 semantics)
+    for (int64_t k = 0, left = len; k < parts; ++k, left -= chunk) split.push_back(std::max<int64_t>(0, std::min(chunk, left)));
+  }
+  if (int64_t(split.size()) != parts) invalid("split has {} sizes for {} outputs", split.size(), parts);
+  int64_t sum = 0;
+  for (int64_t v : split) {
+    if (v < 0) invalid("split size {} is negative", v);
+    sum += v;
+  }
+  if (sum != len) invalid("split sizes sum to {}, the axis has {}", sum, len);
+  int64_t start = 0;
+  for (int64_t k = 0; k < parts; ++k) {
+    const int64_t end = start + split[size_t(k)];
+    if (n.output_used(size_t(k))) {
+      if (n.is_const(0)) {
+        n.set_const(size_t(k), slice(n.constant(0), {start}, {end}, {ax}, {}));
+      } else {
+        n.emit(OpType::Slice, {n.data(0)},
+               {{"starts", std::vector<int64_t>{start}}, {"ends", std::vector<int64_t>{end}}, {"axes", std::vector<int64_t>{ax}}},
+               int(k), fmt::format("part{}", k));
+      }
+    }
+    start = end;
+  }
+}
+
 void import_squeeze(NodeCtx& n) {
   const Shape& s = n.shape(0);
   std::vector<int64_t> axes = axes_of(n, 1);
