@@ -208,7 +208,9 @@ void verify(Graph& g) {
     if (int(n.outputs.size()) != s.num_outputs)
       fail(ErrorCategory::InvalidModel, "{}: has {} outputs, {} produces {}", node_context(i, n), n.outputs.size(), s.name,
            s.num_outputs);
-    for (const auto& [k, v] : n.attrs) {
+    for (const auto& kv : n.attrs) {
+      const std::string& k = kv.first;  // (not a structured binding: clang < 16 cannot capture those)
+      const AttrValue& v = kv.second;
       auto spec = std::find_if(s.attrs.begin(), s.attrs.end(), [&](const AttrSpec& a) { return k == a.name; });
       if (spec == s.attrs.end()) fail(ErrorCategory::InvalidModel, "{}: unknown attribute '{}'", node_context(i, n), k);
       if (spec->kind != kind_of(v))
