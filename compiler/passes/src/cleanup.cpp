@@ -1,6 +1,7 @@
 // Dead-code elimination, no-op removal, constant folding, CSE, reshape-chain collapsing.
 #include <cstring>
 #include <functional>
+#include <string_view>
 #include <unordered_map>
 
 #include "graph_util.h"
@@ -138,13 +139,19 @@ std::string attrs_key(const ir::Attrs& a) {
 int eliminate_common_subexpressions(ir::Graph& g, PassContext& ctx) {
   int n = 0;
   // identical weights (same shape and bytes): keep the first by name
-  std::unordered_map<std::string, std::string> seen_w;
+  std::unordered_map<size_t, std::vector<std::string>> by_hash;
   std::vector<std::pair<std::string, std::string>> dup_w;
   for (const auto& [name, t] : g.weights) {
-    std::string key = shape_str(t.shape) + "|";
-    key.append(reinterpret_cast<const char*>(t.data.data()), t.data.size() * sizeof(float));
-    auto [it, inserted] = seen_w.emplace(std::move(key), name);
-    if (!inserted) dup_w.emplace_back(name, it->second);
+    const size_t h = std::hash<std::string_view>()(std::string_view(reinterpret_cast<const char*>(t.data.data()), t.data.size() * sizeof(float))) ^
+                     std::hash<std::string>()(shape_str(t.shape));
+    auto& bucket = by_hash[h];
+    std::string same;
+    for (const auto& other : bucket) {
+      const Tensor& o = g.weights.at(other);
+      if (o.shape == t.shape && o.data == t.data) { same = other; break; }
+    }
+    if (same.empty()) bucket.push_back(name);
+    else dup_w.emplace_back(name, same);
   }
   for (const auto& [dup, keep] : dup_w) {
     if (std::find(g.outputs.begin(), g.outputs.end(), dup) != g.outputs.end()) continue;

@@ -6,21 +6,74 @@
 #include <xxhash.h>
 
 #include "vilrt/error.h"
-#include "vilrt/ir/serialize.h"
 #include "vilrt/ir/stats.h"
 
 namespace vilrt::compiler {
 
 const char* compiler_version() { return "vilrt-compiler 0.1.0"; }
 
+namespace {
+
+// Streams a canonical encoding of the graph (everything serialize() writes, in the same order,
+// each field length-prefixed) into xxh64: no 50 MB serialization just to hash it.
+struct Hasher {
+  XXH64_state_t* st = XXH64_createState();
+  Hasher() { XXH64_reset(st, 0); }
+  ~Hasher() { XXH64_freeState(st); }
+  void bytes(const void* p, size_t n) { XXH64_update(st, p, n); }
+  void u64(uint64_t v) { bytes(&v, 8); }
+  void str(const std::string& s) { u64(s.size()); bytes(s.data(), s.size()); }
+  void shape(const Shape& s) { u64(s.size()); bytes(s.data(), s.size() * sizeof(int64_t)); }
+};
+
+}  // namespace
+
 uint64_t model_hash(const ir::Graph& g) {
-  const auto bytes = ir::serialize(g);
-  return XXH64(bytes.data(), bytes.size(), 0);
+  Hasher h;
+  h.u64(g.ir_version);
+  h.str(g.name);
+  h.str(g.producer);
+  h.u64(g.inputs.size());
+  for (const auto& in : g.inputs) { h.str(in.name); h.shape(in.shape); }
+  h.u64(g.outputs.size());
+  for (const auto& o : g.outputs) h.str(o);
+  h.u64(g.training_outputs.size());
+  for (const auto& o : g.training_outputs) h.str(o);
+  h.u64(g.weights.size());
+  for (const auto& [name, w] : g.weights) {
+    h.str(name);
+    h.shape(w.shape);
+    h.bytes(w.data.data(), w.data.size() * sizeof(float));
+  }
+  h.u64(g.nodes.size());
+  for (const auto& n : g.nodes) {
+    h.str(n.name);
+    h.str(ir::op_name(n.op));
+    h.u64(n.inputs.size());
+    for (const auto& i : n.inputs) h.str(i);
+    h.u64(n.outputs.size());
+    for (const auto& o : n.outputs) h.str(o);
+    h.u64(n.attrs.size());
+    for (const auto& [k, v] : n.attrs) {
+      h.str(k);
+      h.u64(v.index());
+      if (auto* p = std::get_if<int64_t>(&v)) h.u64(uint64_t(*p));
+      else if (auto* p = std::get_if<float>(&v)) h.bytes(p, 4);
+      else if (auto* p = std::get_if<std::vector<int64_t>>(&v)) h.shape(*p);
+      else if (auto* p = std::get_if<std::vector<float>>(&v)) { h.u64(p->size()); h.bytes(p->data(), p->size() * 4); }
+      else if (auto* p = std::get_if<std::string>(&v)) h.str(*p);
+    }
+    h.u64(n.training_only);
+  }
+  h.u64(g.metadata.size());
+  for (const auto& [k, v] : g.metadata) { h.str(k); h.str(v); }
+  return XXH64_digest(h.st);
 }
 
-ir::Graph optimize(const ir::Graph& src, const CompileOptions& opts, PassContext& ctx, std::vector<PassStats>* stats) {
-  ir::Graph g = src;
-  ir::verify(g);
+namespace {
+
+// The pipeline on g itself (verified).
+void optimize_in_place(ir::Graph& g, const CompileOptions& opts, PassContext& ctx, std::vector<PassStats>* stats) {
   for (const auto& d : opts.disable_passes) {
     const auto& pl = default_pipeline();
     if (std::none_of(pl.begin(), pl.end(), [&](const Pass& p) { return d == p.name; }))
@@ -35,6 +88,14 @@ ir::Graph optimize(const ir::Graph& src, const CompileOptions& opts, PassContext
   g.nodes.erase(std::remove_if(g.nodes.begin(), g.nodes.end(), [](const ir::Node& n) { return n.training_only; }), g.nodes.end());
   g.training_outputs.clear();
   ir::verify(g);
+}
+
+}  // namespace
+
+ir::Graph optimize(const ir::Graph& src, const CompileOptions& opts, PassContext& ctx, std::vector<PassStats>* stats) {
+  ir::Graph g = src;
+  ir::verify(g);
+  optimize_in_place(g, opts, ctx, stats);
   return g;
 }
 
@@ -69,14 +130,16 @@ CompileResult compile(const ir::Graph& src, const CompileOptions& opts) {
     for (const auto& n : opts.disable_passes) l += (l.empty() ? "" : ", ") + n;
     s.configuration.push_back("disabled passes: " + l);
   }
+  const uint64_t hash = model_hash(g);
   PassContext ctx;
   const auto t1 = std::chrono::steady_clock::now();
-  r.optimized = optimize(g, opts, ctx, &s.passes);
+  optimize_in_place(g, opts, ctx, &s.passes);
+  r.optimized = std::move(g);
   const auto t2 = std::chrono::steady_clock::now();
   s.nodes_after = r.optimized.nodes.size();
   s.ops_after = ir::op_histogram(r.optimized, false);
   r.plan = lower(r.optimized, ctx, opts, &s);
-  r.plan.model_hash = model_hash(src);
+  r.plan.model_hash = hash;
   plan::verify(r.plan);
   const auto t3 = std::chrono::steady_clock::now();
   s.ms_passes = std::chrono::duration<double, std::milli>(t2 - t1).count();

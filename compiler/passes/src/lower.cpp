@@ -438,7 +438,20 @@ plan::Plan lower(const ir::Graph& g, const PassContext& ctx, const CompileOption
     b.extent = b.span_bytes();
     b.view_of = v.alias >= 0 ? binding_of[size_t(v.alias)] : -1;
   }
-  // weights, packed in first-use order
+  // weights, packed in first-use order (blob sized once: no regrowth copies of ~50 MB)
+  {
+    uint64_t total = 0;
+    std::set<std::pair<std::string, int>> seen;
+    for (const auto& k : ks)
+      for (const auto& in : k.ins)
+        if (in.t == LIn::T::Weight) {
+          const Tensor& t = g.weights.at(in.weight);
+          const bool f16 = opts.fp16 && !k.fp32 && t.shape.size() >= 2;
+          if (seen.emplace(in.weight, int(f16)).second)
+            total = align_up(total, plan::kWeightAlignment) + t.data.size() * (f16 ? 2 : 4);
+        }
+    p.weights.reserve(total);
+  }
   std::map<std::pair<std::string, int>, uint32_t> wref;
   auto weight_ref = [&](const std::string& name, DType dt) {
     auto key = std::make_pair(name, int(dt));
