@@ -8,6 +8,7 @@
 #include <string>
 
 #include "vilrt/compiler/compile.h"
+#include "vilrt/error.h"
 #include "vilrt/compiler/passes.h"
 #include "vilrt/ir/graph.h"
 #include "vilrt/plan_exec/plan_executor.h"

@@ -1,0 +1,165 @@
+// The plan file: round trip, determinism, and refusal of truncated, corrupted, newer and
+// semantically broken plans with a message naming the failed check.
+#include <cstring>
+#include <filesystem>
+
+#include "test_util.h"
+#include "vilrt/compiler/half.h"
+
+namespace vilrt::testing {
+namespace {
+
+using namespace vilrt::compiler;
+
+ir::Graph small_net() {
+  G b;
+  b.g.name = "small";
+  b.g.add_input("x", {1, 3, 8, 8});
+  b.g.metadata["input.x.mean"] = "0.5,0.5,0.5";
+  b.g.metadata["input.x.std"] = "0.25,0.25,0.25";
+  std::string y = b.op(OpType::Relu, "r", {b.bn("bn", b.conv("c1", "x", 3, 8, 3, 2, 1, false), 8)});
+  std::string z = b.conv("c2", y, 8, 8, 3, 1, 8);
+  b.g.add_output(b.op(OpType::Add, "res", {y, z}));
+  ir::verify(b.g);
+  return b.g;
+}
+
+std::string error_of(const std::vector<uint8_t>& bytes) {
+  try {
+    plan::deserialize(bytes, "test.plan");
+  } catch (const Error& e) {
+    EXPECT_EQ(e.category(), ErrorCategory::InvalidModel);
+    return e.what();
+  }
+  return "";
+}
+
+TEST(PlanFormat, RoundTripIsExact) {
+  const auto r = compile(small_net());
+  const auto bytes = plan::serialize(r.plan);
+  ASSERT_GT(bytes.size(), plan::kHeaderBytes);
+  EXPECT_EQ(std::memcmp(bytes.data(), "VILRTPLN", 8), 0);
+  const plan::Plan back = plan::deserialize(bytes);
+  EXPECT_EQ(plan::serialize(back), bytes);
+  EXPECT_EQ(back.kernels.size(), r.plan.kernels.size());
+  EXPECT_EQ(back.inputs.at(0).mean, (std::vector<float>{0.5f, 0.5f, 0.5f}));
+  EXPECT_EQ(back.model_hash, model_hash(small_net()));
+  EXPECT_LE(plan_vs_reference(small_net(), back), 1e-5);
+  const auto path = std::filesystem::temp_directory_path() / "vilrt_test_roundtrip.plan";
+  plan::save_plan(back, path);
+  EXPECT_EQ(plan::serialize(plan::load_plan(path)), bytes);
+  std::filesystem::remove(path);
+  const std::string d = plan::describe_plan(back);
+  EXPECT_NE(d.find("ConvDepthwise"), std::string::npos) << d;
+  EXPECT_NE(d.find("arena"), std::string::npos);
+}
+
+TEST(PlanFormat, CompilingTwiceGivesIdenticalBytes) {
+  CompileOptions o;
+  o.fp16 = true;
+  EXPECT_EQ(plan::serialize(compile(small_net(), o).plan), plan::serialize(compile(small_net(), o).plan));
+  EXPECT_NE(plan::serialize(compile(small_net()).plan), plan::serialize(compile(small_net(), o).plan));
+}
+
+TEST(PlanFormat, TruncatedPlansAreRefused) {
+  const auto bytes = plan::serialize(compile(small_net()).plan);
+  for (size_t keep : {size_t(0), size_t(7), size_t(31), size_t(32), bytes.size() / 2, bytes.size() - 1}) {
+    std::vector<uint8_t> cut(bytes.begin(), bytes.begin() + std::ptrdiff_t(keep));
+    const std::string e = error_of(cut);
+    EXPECT_NE(e.find("truncated"), std::string::npos) << keep << ": " << e;
+    EXPECT_NE(e.find("size check"), std::string::npos) << e;
+  }
+}
+
+TEST(PlanFormat, FlippedBytesFailTheChecksum) {
+  const auto bytes = plan::serialize(compile(small_net()).plan);
+  for (size_t at : {size_t(20), size_t(40), bytes.size() / 3, bytes.size() - 5}) {
+    auto bad = bytes;
+    bad[at] ^= 0x10;
+    const std::string e = error_of(bad);
+    EXPECT_TRUE(e.find("checksum check") != std::string::npos || e.find("size check") != std::string::npos) << at << ": " << e;
+  }
+  auto bad = bytes;
+  bad[bytes.size() / 2] ^= 0xFF;
+  EXPECT_NE(error_of(bad).find("checksum mismatch"), std::string::npos);
+  auto magic = bytes;
+  magic[0] = 'X';
+  EXPECT_NE(error_of(magic).find("magic"), std::string::npos);
+}
+
+TEST(PlanFormat, NewerFormatVersionIsRefused) {
+  auto bytes = plan::serialize(compile(small_net()).plan);
+  const uint32_t v = plan::kFormatVersion + 1;
+  std::memcpy(bytes.data() + 8, &v, 4);
+  plan::reseal(bytes);
+  const std::string e = error_of(bytes);
+  EXPECT_NE(e.find("newer than this build supports"), std::string::npos) << e;
+  // a payload claiming a newer version behind a current header is refused semantically too
+  plan::Plan p = compile(small_net()).plan;
+  p.format_version = plan::kFormatVersion + 1;
+  EXPECT_THROW(plan::verify(p), Error);
+}
+
+TEST(PlanFormat, GarbagePayloadFailsTheVerifier) {
+  auto bytes = plan::serialize(compile(small_net()).plan);
+  const uint32_t root = 0x7FFFFFF0u;  // root table offset far outside the buffer
+  std::memcpy(bytes.data() + plan::kHeaderBytes, &root, 4);
+  plan::reseal(bytes);
+  const std::string e = error_of(bytes);
+  EXPECT_NE(e.find("verifier check"), std::string::npos) << e;
+}
+
+TEST(PlanFormat, SemanticChecksNameWhatIsWrong) {
+  const plan::Plan good = compile(small_net()).plan;
+  auto refused = [](const plan::Plan& p) { return error_of(plan::serialize(p)); };
+  {
+    plan::Plan p = good;
+    p.bindings[1].offset = p.memory.arena_bytes;  // outside the arena
+    const std::string e = refused(p);
+    EXPECT_NE(e.find("semantic check failed"), std::string::npos) << e;
+    EXPECT_NE(e.find("outside the arena"), std::string::npos) << e;
+  }
+  {
+    plan::Plan p = good;
+    p.weight_refs[0].shape.push_back(2);  // shape says twice the bytes
+    EXPECT_NE(refused(p).find("needs"), std::string::npos);
+  }
+  {
+    plan::Plan p = good;
+    p.weight_refs[0].offset = p.weights.size();  // past the blob
+    EXPECT_NE(refused(p).find("weight blob"), std::string::npos);
+  }
+  {
+    plan::Plan p = good;
+    p.kernels[0].operands[0].index = 9999;
+    EXPECT_NE(refused(p).find("operand 0 names binding 9999"), std::string::npos);
+  }
+  {
+    plan::Plan p = good;
+    p.kernels[0].kind = plan::KernelKind(999);
+    EXPECT_NE(refused(p).find("unknown kernel kind"), std::string::npos);
+  }
+  {
+    plan::Plan p = good;
+    p.memory.arena_bytes = 16;
+    EXPECT_NE(refused(p).find("outside the arena"), std::string::npos);
+  }
+}
+
+TEST(Half, ConversionRoundsToNearestEven) {
+  using plan::float_to_half;
+  using plan::half_to_float;
+  EXPECT_EQ(float_to_half(1.f), 0x3C00);
+  EXPECT_EQ(float_to_half(-2.f), 0xC000);
+  EXPECT_EQ(float_to_half(65504.f), 0x7BFF);
+  EXPECT_EQ(float_to_half(65520.f), 0x7C00);  // rounds up to infinity
+  EXPECT_EQ(float_to_half(1e-9f), 0x0000);
+  EXPECT_EQ(float_to_half(5.9604645e-8f), 0x0001);  // smallest subnormal
+  EXPECT_EQ(float_to_half(1.f + 1.f / 2048.f), 0x3C00);  // tie -> even
+  EXPECT_EQ(float_to_half(1.f + 3.f / 2048.f), 0x3C02);  // tie -> even (up)
+  EXPECT_TRUE(std::isnan(half_to_float(float_to_half(NAN))));
+  for (uint32_t h = 0; h < 0x7C00; ++h) EXPECT_EQ(float_to_half(half_to_float(uint16_t(h))), h);
+}
+
+}  // namespace
+}  // namespace vilrt::testing
