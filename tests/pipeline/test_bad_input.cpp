@@ -26,7 +26,7 @@ TEST(PipelineBadInput, MissingAndCorruptImages) {
   const auto missing = dir / "nope.png";
   expect_error([&] { read_image_bgr(missing); }, ErrorCategory::Io, {missing.string(), "does not exist"});
   const auto corrupt = dir / "corrupt.png";
-  write_bytes(corrupt, std::string("\x89PNG\r\n\x1a\n garbage that is not a png", 40));
+  write_bytes(corrupt, std::string("\x89PNG\r\n\x1a\n") + "garbage that is not a png");
   expect_error([&] { read_image_bgr(corrupt); }, ErrorCategory::Io, {corrupt.string(), "not a decodable image"});
   // A truncated copy of a real frame.
   std::ifstream in(vilrt::pipeline::test::data("kitti_road/image_2/um_000000.png"), std::ios::binary);
