@@ -1,0 +1,25 @@
+// vilrt/cpu/isa.h — what the CPU supports and which kernel level runs (runtime dispatch).
+// Thread-safety: pure queries (cpuid via __builtin_cpu_supports). Failure: select_isa throws
+// Error(Device) when a forced level is not supported by this CPU.
+#pragma once
+
+#include <string>
+
+#include "vilrt/runtime/backend.h"
+
+namespace vilrt::cpu {
+
+struct CpuFeatures {
+  bool avx2 = false, fma = false, f16c = false;
+  bool avx512f = false, avx512bw = false, avx512vl = false, avx512dq = false, avx512bf16 = false;
+  std::string model;  // "AMD EPYC ..." from /proc/cpuinfo, read once at load (not on the hot path)
+  int cores = 1;      // hardware threads reported by the OS
+};
+
+const CpuFeatures& cpu_features();
+bool isa_supported(rt::CpuIsa isa);
+rt::CpuIsa best_isa();
+// Auto -> best_isa(); a forced level must be supported.
+rt::CpuIsa select_isa(rt::CpuIsa requested);
+
+}  // namespace vilrt::cpu

@@ -1,0 +1,136 @@
+// vilrt/cpu/kernels.h — the CPU kernels as standalone functions over explicit descriptors.
+//
+// One KernelTable per ISA level (scalar, avx2, avx512), each compiled in its own translation unit
+// with its own -m flags and chosen at run time (isa.h). The plan-executing backend (backend.cpp)
+// turns plan kernels into these descriptors at engine load (weights repacked there); tests call
+// them through single-kernel plans and compare with ref::run_node.
+//
+// Conventions: activations are planes — element (n, c, h, w) of a Planes lives at
+// p + n*sn + c*sc + h*W + w elements of dtype dt (rows dense, so a channel slice of a concat buffer
+// is a Planes too). Strided tensors address a rank-6 logical index with per-dim element strides (0
+// = broadcast). All arithmetic is FP32; FP16 storage is converted on load/store (F16C).
+// Thread-safety: pure functions over caller memory; parallelism through Exec::pool. No allocation:
+// per-thread scratch comes from Exec::scratch (sizes from the *_scratch_floats helpers).
+#pragma once
+
+#include <cstdint>
+
+#include "vilrt/compiler/plan.h"
+#include "vilrt/cpu/thread_pool.h"
+#include "vilrt/runtime/backend.h"
+
+namespace vilrt::cpu {
+
+using plan::Activation;
+using plan::DType;
+
+struct Act {
+  Activation kind = Activation::None;
+  float alpha = 0.2f, beta = 0.5f;  // HardSigmoid
+};
+
+struct Planes {
+  void* p = nullptr;
+  DType dt = DType::F32;
+  int64_t sn = 0, sc = 0;
+};
+
+constexpr int kMaxRank = 6;
+struct Strided {
+  void* p = nullptr;
+  DType dt = DType::F32;
+  int64_t st[kMaxRank] = {0, 0, 0, 0, 0, 0};
+};
+
+struct Exec {
+  ThreadPool* pool = nullptr;
+  float* const* scratch = nullptr;  // one buffer per pool thread
+  int64_t scratch_floats = 0;       // floats in each
+};
+
+struct ConvDesc {
+  int64_t n = 1, cin = 1, h = 1, w = 1, cout = 1, oh = 1, ow = 1;
+  int kh = 1, kw = 1, sh = 1, sw = 1, pt = 0, pl = 0, dh = 1, dw = 1, groups = 1;
+  Act act;
+  bool has_res = false, has_blend = false;  // epilogue: v = act(conv + bias); blend; v += res
+};
+
+// Weights repacked for the GEMM conv: per group, per block of `mr` output channels, [K][mr] with K =
+// (Cin/groups)*kh*kw in (c, kh, kw) order; rows past Cout/groups are zero. bias[g][cblocks*mr].
+struct PackedConv {
+  const float* a = nullptr;
+  const float* bias = nullptr;
+  int mr = 8;
+  int64_t k = 0, cblocks = 0;
+};
+
+struct ConvArgs {
+  Planes x, y, res, blend_a, blend_b;
+};
+
+enum class BinaryOp : uint8_t { Add, Sub, Mul, Div, Pow };
+enum class UnaryOp : uint8_t { Relu, HardSwish, HardSigmoid, Sigmoid, Gelu, GeluTanh, Erf, Sqrt };
+
+struct ResizeTables {  // per output coordinate: source indices and weight of the second
+  const int32_t *y0, *y1, *x0, *x1;
+  const float *wy, *wx;
+};
+
+struct KernelTable {
+  rt::CpuIsa isa;
+  int conv_mr;  // output channels per packed weight block
+  int conv_nt;  // output pixels per GEMM tile
+  int vec;      // floats per vector
+
+  // Dense / grouped conv as a blocked GEMM (implicit im2col, fused epilogue). Scratch: conv_scratch_floats.
+  void (*conv_gemm)(const ConvDesc&, const PackedConv&, const ConvArgs&, const Exec&);
+  // Depthwise conv (groups == Cin == Cout), weights [C][kh*kw], bias [C] (zeros when absent).
+  void (*conv_dw)(const ConvDesc&, const float* w, const float* bias, const ConvArgs&, const Exec&);
+
+  void (*unary)(UnaryOp, const Act&, const Strided& x, const Strided& y, const int64_t* dims, const Exec&);
+  void (*binary)(BinaryOp, const Strided& a, const Strided& b, const Strided& y, const int64_t* dims, const Exec&);
+  // y = g*a + (1-g)*b
+  void (*gate_blend)(const Strided& g, const Strided& a, const Strided& b, const Strided& y, const int64_t* dims, const Exec&);
+  // y[...] = x[...] with dtype conversion
+  void (*copy)(const Strided& x, const Strided& y, const int64_t* dims, const Exec&);
+  // y[n,c] = x[n,c,:]*scale[c] + shift[c] over hw elements (eval BatchNorm)
+  void (*channel_affine)(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t hw, const float* scale, const float* shift, const Exec&);
+  // y[n,c] = mean of plane (hw elements); y addressed as planes with hw 1
+  void (*global_avg_pool)(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t hw, const Exec&);
+  // y[o, i] = mean_m x[o, m, i]; x: (so, sm, 1 along i), y: (yo, 1 along i). inner == 1: row means.
+  void (*reduce_mean3)(const Strided& x, const Strided& y, int64_t outer, int64_t mid, int64_t inner, const Exec&);
+  // softmax / layer norm over contiguous rows of length len; row r at p + r*st[0]
+  void (*softmax_rows)(const Strided& x, const Strided& y, int64_t rows, int64_t len, const Exec&);
+  void (*layer_norm_rows)(const Strided& x, const Strided& y, int64_t rows, int64_t len, float eps, const float* scale, const float* bias, const Exec&);
+  // batched y[b,i,j] = sum_k a[b,i,k] * bm[b,k,j]; strides st[0..2] = (batch, row, col)
+  void (*matmul)(const Strided& a, const Strided& bm, const Strided& y, int64_t batch, int64_t m, int64_t k, int64_t n, const Exec&);
+  // y[i, j] = alpha * dot(a[i, :], bt[j, :]) + beta * c[j] (c may be null); a rows st[0], y rows st[0]
+  void (*gemm_bt)(const Strided& a, const float* bt, const float* c, float alpha, float beta, const Strided& y, int64_t m, int64_t k, int64_t n, const Exec&);
+  // bilinear (or nearest when nearest) resize over planes
+  void (*resize)(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t h, int64_t w, int64_t oh, int64_t ow,
+                 const ResizeTables& t, bool nearest, const Exec&);
+  // Fused attention blocks; scratch sizes from the helpers below.
+  void (*squeeze_excite)(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t hw, int64_t s, const float* w1, const float* b1,
+                         const float* w2, const float* b2, const Act& act, const Act& gate, const Exec&);
+  void (*eca)(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t hw, const float* w, int64_t k, int64_t pad, const Exec&);
+  void (*coord_attention)(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t h, int64_t w, int64_t m, const float* w1,
+                          const float* b1, const float* wh, const float* bh, const float* ww, const float* bw, const Act& act, const Exec&);
+  // q: [B, D] (row stride qs), k/v: [B, D, N] as planes with hw = N; y: [B, D]
+  void (*global_query_attention)(const Strided& q, const Planes& k, const Planes& v, const Strided& y, int64_t b, int64_t d, int64_t n,
+                                 float scale, const Exec&);
+};
+
+const KernelTable& kernel_table(rt::CpuIsa isa);  // isa must be supported (select_isa)
+const KernelTable& kernel_table_scalar();
+const KernelTable& kernel_table_avx2();
+const KernelTable& kernel_table_avx512();
+
+// Per-thread scratch (floats) the kernels need.
+int64_t conv_scratch_floats(const KernelTable& t, const ConvDesc& d);
+int64_t resize_scratch_floats(int64_t w, int64_t ow);
+int64_t se_scratch_floats(int64_t c, int64_t s);
+int64_t eca_scratch_floats(int64_t c);
+int64_t ca_scratch_floats(int64_t c, int64_t h, int64_t w, int64_t m);
+int64_t gqa_scratch_floats(int64_t d, int64_t n, int threads);
+
+}  // namespace vilrt::cpu

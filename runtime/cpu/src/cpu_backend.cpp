@@ -1,0 +1,123 @@
+// The CPU Backend: segments of Ops, contexts with a thread pool and scratch, profiling hooks.
+#include "vilrt/cpu/cpu_backend.h"
+
+#include <fmt/format.h>
+
+#include <cstdlib>
+
+#include "ops.h"
+#include "vilrt/cpu/isa.h"
+#include "vilrt/error.h"
+#include "vilrt/runtime/registry.h"
+
+namespace vilrt::cpu {
+namespace {
+
+class CpuSegment;
+
+class CpuSegmentContext final : public rt::SegmentContext {
+ public:
+  CpuSegmentContext(const CpuSegment& s, int threads, int64_t scratch_floats);
+  ~CpuSegmentContext() override {
+    for (float* p : scratch_) std::free(p);
+  }
+  void execute(const rt::RunArgs& args) override;
+
+ private:
+  const CpuSegment& seg_;
+  ThreadPool pool_;
+  std::vector<float*> scratch_;
+  int64_t scratch_floats_;
+};
+
+class CpuSegment final : public rt::PreparedSegment {
+ public:
+  CpuSegment(const plan::Plan& p, uint32_t first, uint32_t last, const rt::BackendOptions& o) : first_(first), last_(last) {
+    isa_ = select_isa(o.cpu_isa);
+    table_ = &kernel_table(isa_);
+    threads_ = o.threads > 0 ? o.threads : cpu_features().cores;
+    for (uint32_t k = first; k < last; ++k) {
+      ops_.push_back(make_op(p, k, *table_, threads_));
+      scratch_ = std::max(scratch_, ops_.back()->scratch_floats(threads_));
+      weights_ += ops_.back()->weight_bytes();
+      generic_ += ops_.back()->generic() ? 1 : 0;
+    }
+  }
+  std::unique_ptr<rt::SegmentContext> create_context() const override {
+    return std::make_unique<CpuSegmentContext>(*this, threads_, scratch_);
+  }
+  uint64_t weight_bytes() const override { return weights_; }
+  uint64_t context_scratch_bytes() const override { return uint64_t(scratch_) * 4 * uint64_t(threads_); }
+  std::string describe() const override {
+    return fmt::format("cpu: {} ({}), {} thread(s), kernels {}..{} ({} on the reference fallback)", rt::to_string(isa_),
+                       cpu_features().model, threads_, first_, last_, generic_);
+  }
+
+  uint32_t first_, last_;
+  rt::CpuIsa isa_ = rt::CpuIsa::Scalar;
+  const KernelTable* table_ = nullptr;
+  int threads_ = 1;
+  std::vector<std::unique_ptr<Op>> ops_;
+  int64_t scratch_ = 0;
+  uint64_t weights_ = 0;
+  int generic_ = 0;
+};
+
+CpuSegmentContext::CpuSegmentContext(const CpuSegment& s, int threads, int64_t scratch_floats)
+    : seg_(s), pool_(threads), scratch_floats_(scratch_floats) {
+  for (int t = 0; t < threads; ++t) {
+    const size_t bytes = (size_t(std::max<int64_t>(scratch_floats, 16)) * 4 + 63) / 64 * 64;
+    float* p = static_cast<float*>(std::aligned_alloc(64, bytes));
+    if (!p) fail(ErrorCategory::Device, "cannot allocate {} bytes of CPU scratch", bytes);
+    scratch_.push_back(p);
+  }
+}
+
+void CpuSegmentContext::execute(const rt::RunArgs& args) {
+  RunEnv env{args.binding_ptrs, Exec{&pool_, scratch_.data(), scratch_floats_}};
+  if (!args.profile) {
+    for (const auto& op : seg_.ops_) op->run(env);
+    return;
+  }
+  const int64_t base = args.profile->run_start_ns;
+  for (size_t i = 0; i < seg_.ops_.size(); ++i) {
+    const int64_t t0 = rt::now_ns();
+    seg_.ops_[i]->run(env);
+    const int64_t t1 = rt::now_ns();
+    auto& r = args.profile->kernels[seg_.first_ + i];
+    r.start_ns = t0 - base;
+    r.end_ns = t1 - base;
+    r.backend = args.backend_id;
+  }
+}
+
+class CpuBackend final : public rt::Backend {
+ public:
+  const char* name() const override { return "cpu"; }
+  rt::Availability availability(const rt::BackendOptions& o) const override {
+    rt::Availability a;
+    if (!isa_supported(o.cpu_isa)) {
+      a.reason = fmt::format("CPU ISA level '{}' is not supported by this CPU (best: {})", rt::to_string(o.cpu_isa), rt::to_string(best_isa()));
+      return a;
+    }
+    a.available = true;
+    a.device = fmt::format("{} ({} hardware threads, {})", cpu_features().model, cpu_features().cores,
+                           rt::to_string(o.cpu_isa == rt::CpuIsa::Auto ? best_isa() : o.cpu_isa));
+    return a;
+  }
+  bool supports(const plan::Plan&, uint32_t, std::string*) const override { return true; }
+  std::unique_ptr<rt::PreparedSegment> prepare(const plan::Plan& p, uint32_t first, uint32_t last, const rt::SegmentIo&,
+                                               const rt::BackendOptions& o) const override {
+    return std::make_unique<CpuSegment>(p, first, last, o);
+  }
+};
+
+}  // namespace
+
+std::unique_ptr<rt::Backend> make_backend() { return std::make_unique<CpuBackend>(); }
+
+}  // namespace vilrt::cpu
+
+namespace vilrt::rt {
+std::unique_ptr<Backend> make_cpu_backend() { return cpu::make_backend(); }
+}  // namespace vilrt::rt

@@ -1,0 +1,63 @@
+#include "vilrt/cpu/isa.h"
+
+#include <fstream>
+#include <thread>
+
+#include "vilrt/error.h"
+
+namespace vilrt::cpu {
+
+const CpuFeatures& cpu_features() {
+  static const CpuFeatures f = [] {
+    CpuFeatures c;
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_cpu_init();
+    c.avx2 = __builtin_cpu_supports("avx2");
+    c.fma = __builtin_cpu_supports("fma");
+    c.f16c = __builtin_cpu_supports("f16c");
+    c.avx512f = __builtin_cpu_supports("avx512f");
+    c.avx512bw = __builtin_cpu_supports("avx512bw");
+    c.avx512vl = __builtin_cpu_supports("avx512vl");
+    c.avx512dq = __builtin_cpu_supports("avx512dq");
+    c.avx512bf16 = __builtin_cpu_supports("avx512bf16");
+#endif
+    std::ifstream in("/proc/cpuinfo");
+    std::string line;
+    while (std::getline(in, line))
+      if (line.rfind("model name", 0) == 0) {
+        const auto p = line.find(':');
+        if (p != std::string::npos) c.model = line.substr(p + 2);
+        break;
+      }
+    c.cores = int(std::max(1u, std::thread::hardware_concurrency()));
+    return c;
+  }();
+  return f;
+}
+
+bool isa_supported(rt::CpuIsa isa) {
+  const auto& f = cpu_features();
+  switch (isa) {
+    case rt::CpuIsa::Auto:
+    case rt::CpuIsa::Scalar: return true;
+    case rt::CpuIsa::Avx2: return f.avx2 && f.fma && f.f16c;
+    case rt::CpuIsa::Avx512: return f.avx512f && f.avx512bw && f.avx512vl && f.avx512dq && f.fma && f.f16c;
+  }
+  return false;
+}
+
+rt::CpuIsa best_isa() {
+  if (isa_supported(rt::CpuIsa::Avx512)) return rt::CpuIsa::Avx512;
+  if (isa_supported(rt::CpuIsa::Avx2)) return rt::CpuIsa::Avx2;
+  return rt::CpuIsa::Scalar;
+}
+
+rt::CpuIsa select_isa(rt::CpuIsa r) {
+  if (r == rt::CpuIsa::Auto) return best_isa();
+  if (!isa_supported(r))
+    fail(ErrorCategory::Device, "CPU ISA level '{}' was requested, but this CPU ('{}') does not support it (best: {})",
+         rt::to_string(r), cpu_features().model, rt::to_string(best_isa()));
+  return r;
+}
+
+}  // namespace vilrt::cpu

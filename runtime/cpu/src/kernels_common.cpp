@@ -1,0 +1,26 @@
+// ISA selection of the kernel table and the scratch-size helpers (portable code).
+#include "vilrt/cpu/kernels.h"
+#include "vilrt/error.h"
+
+namespace vilrt::cpu {
+
+const KernelTable& kernel_table(rt::CpuIsa isa) {
+  switch (isa) {
+    case rt::CpuIsa::Avx512: return kernel_table_avx512();
+    case rt::CpuIsa::Avx2: return kernel_table_avx2();
+    case rt::CpuIsa::Scalar: return kernel_table_scalar();
+    case rt::CpuIsa::Auto: break;
+  }
+  fail(ErrorCategory::Internal, "kernel_table: resolve CpuIsa::Auto with select_isa first");
+}
+
+int64_t conv_scratch_floats(const KernelTable& t, const ConvDesc& d) {
+  return (d.cin / d.groups) * d.kh * d.kw * t.conv_nt + 64;
+}
+int64_t resize_scratch_floats(int64_t w, int64_t) { return w + 64; }
+int64_t se_scratch_floats(int64_t c, int64_t s) { return 2 * c + s + 64; }
+int64_t eca_scratch_floats(int64_t c) { return 2 * c + 64; }
+int64_t ca_scratch_floats(int64_t c, int64_t h, int64_t w, int64_t m) { return (2 * c + m) * (h + w) + 64; }
+int64_t gqa_scratch_floats(int64_t d, int64_t n, int threads) { return n + 2 * threads + d + 64; }
+
+}  // namespace vilrt::cpu

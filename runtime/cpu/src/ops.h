@@ -1,0 +1,36 @@
+// Plan kernels bound to CPU kernel functions: one Op per plan kernel, built at engine load
+// (descriptors resolved, weights repacked), run with the context's binding pointers.
+#pragma once
+
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "vilrt/compiler/plan.h"
+#include "vilrt/cpu/kernels.h"
+
+namespace vilrt::cpu {
+
+struct RunEnv {
+  std::span<uint8_t* const> ptrs;  // binding addresses
+  Exec ex;
+};
+
+class Op {
+ public:
+  virtual ~Op() = default;
+  virtual void run(const RunEnv& env) const = 0;
+  virtual int64_t scratch_floats(int threads) const { (void)threads; return 0; }
+  virtual uint64_t weight_bytes() const { return 0; }
+  virtual bool generic() const { return false; }  // runs through the reference fallback
+};
+
+// Builds the Op for plan kernel k. Never fails for a verified plan: kernels without a fast path get
+// the generic reference op (allocating; counted in describe()).
+std::unique_ptr<Op> make_op(const plan::Plan& p, uint32_t k, const KernelTable& t, int threads);
+
+// Whether a fast path exists (for describe() / tests); why not in *why.
+bool has_fast_path(const plan::Plan& p, uint32_t k, std::string* why);
+
+}  // namespace vilrt::cpu

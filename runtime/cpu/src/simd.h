@@ -1,0 +1,226 @@
+// SIMD layer for the CPU kernels: one vector type per ISA level with the same static interface.
+// Included by exactly one translation unit per level (kernels_<isa>.cpp), each compiled with its
+// own -m flags and defining VILRT_CPU_ISA_AVX512 / _AVX2 / _SCALAR first. Everything here has
+// internal linkage (anonymous namespace), so the per-level copies never meet at link time.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+
+#if defined(VILRT_CPU_ISA_AVX512) || defined(VILRT_CPU_ISA_AVX2)
+#include <immintrin.h>
+#endif
+
+#include "vilrt/compiler/half.h"
+
+namespace {
+
+using half_t = uint16_t;  // FP16 storage
+
+#if defined(VILRT_CPU_ISA_AVX512)
+struct V {
+  using R = __m512;
+  using M = __mmask16;
+  static constexpr int W = 16;
+  static R zero() { return _mm512_setzero_ps(); }
+  static R set1(float f) { return _mm512_set1_ps(f); }
+  static R load(const float* p) { return _mm512_loadu_ps(p); }
+  static R load(const half_t* p) { return _mm512_cvtph_ps(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p))); }
+  static R load(M m, const float* p) { return _mm512_maskz_loadu_ps(m, p); }
+  static R load(M m, const half_t* p) { return _mm512_cvtph_ps(_mm256_maskz_loadu_epi16(m, p)); }
+  static void store(float* p, R v) { _mm512_storeu_ps(p, v); }
+  static void store(half_t* p, R v) {
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(p), _mm512_cvtps_ph(v, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC));
+  }
+  static void store(M m, float* p, R v) { _mm512_mask_storeu_ps(p, m, v); }
+  static void store(M m, half_t* p, R v) {
+    _mm256_mask_storeu_epi16(p, m, _mm512_cvtps_ph(v, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC));
+  }
+  static M first(int n) { return n >= 16 ? M(0xFFFF) : M((1u << (n < 0 ? 0 : n)) - 1u); }
+  // Lanes l with lo <= l < hi.
+  static M range(int lo, int hi) { return M(first(hi) & ~first(lo)); }
+  static R add(R a, R b) { return _mm512_add_ps(a, b); }
+  static R sub(R a, R b) { return _mm512_sub_ps(a, b); }
+  static R mul(R a, R b) { return _mm512_mul_ps(a, b); }
+  static R div(R a, R b) { return _mm512_div_ps(a, b); }
+  static R fma(R a, R b, R c) { return _mm512_fmadd_ps(a, b, c); }
+  static R fnma(R a, R b, R c) { return _mm512_fnmadd_ps(a, b, c); }  // c - a*b
+  static R max(R a, R b) { return _mm512_max_ps(a, b); }
+  static R min(R a, R b) { return _mm512_min_ps(a, b); }
+  static R sqrt(R a) { return _mm512_sqrt_ps(a); }
+  static R abs(R a) { return _mm512_abs_ps(a); }
+  static R round(R a) { return _mm512_roundscale_ps(a, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC); }
+  static R pow2i(R n) {  // 2^n for integral n in [-126, 127]
+    return _mm512_castsi512_ps(_mm512_slli_epi32(_mm512_add_epi32(_mm512_cvtps_epi32(n), _mm512_set1_epi32(127)), 23));
+  }
+  static R copysign(R mag, R sgn) {
+    const __m512i m = _mm512_set1_epi32(int(0x80000000u));
+    return _mm512_castsi512_ps(_mm512_or_si512(_mm512_andnot_si512(m, _mm512_castps_si512(mag)),
+                                               _mm512_and_si512(m, _mm512_castps_si512(sgn))));
+  }
+  static float sum(R a) { return _mm512_reduce_add_ps(a); }
+  static float hmax(R a) { return _mm512_reduce_max_ps(a); }
+  // Even-indexed elements of p[0 .. 2W) (stride-2 loads); m selects valid pairs' lanes.
+  template <typename T>
+  static R load_s2(M m, const T* p) {
+    const M lo = M(m & 0xFF), hi = M((m >> 8) & 0xFF);
+    const M mlo = _pdep_u32(lo, 0x5555u), mhi = _pdep_u32(hi, 0x5555u);
+    const R a = load(M(mlo), p), b = load(M(mhi), p + 16);
+    const __m512i idx = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
+    return _mm512_permutex2var_ps(a, idx, b);
+  }
+};
+#elif defined(VILRT_CPU_ISA_AVX2)
+struct V {
+  using R = __m256;
+  using M = __m256i;
+  static constexpr int W = 8;
+  static R zero() { return _mm256_setzero_ps(); }
+  static R set1(float f) { return _mm256_set1_ps(f); }
+  static R load(const float* p) { return _mm256_loadu_ps(p); }
+  static R load(const half_t* p) { return _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p))); }
+  static R load(M m, const float* p) { return _mm256_maskload_ps(p, m); }
+  static R load(M m, const half_t* p) {
+    alignas(32) int32_t mk[8];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(mk), m);
+    alignas(16) half_t t[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    for (int i = 0; i < 8; ++i)
+      if (mk[i]) t[i] = p[i];
+    return _mm256_cvtph_ps(_mm_load_si128(reinterpret_cast<const __m128i*>(t)));
+  }
+  static void store(float* p, R v) { _mm256_storeu_ps(p, v); }
+  static void store(half_t* p, R v) {
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(p), _mm256_cvtps_ph(v, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC));
+  }
+  static void store(M m, float* p, R v) { _mm256_maskstore_ps(p, m, v); }
+  static void store(M m, half_t* p, R v) {
+    alignas(32) int32_t mk[8];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(mk), m);
+    alignas(16) half_t t[8];
+    _mm_store_si128(reinterpret_cast<__m128i*>(t), _mm256_cvtps_ph(v, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC));
+    for (int i = 0; i < 8; ++i)
+      if (mk[i]) p[i] = t[i];
+  }
+  static M range(int lo, int hi) {
+    const __m256i i = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    return _mm256_and_si256(_mm256_cmpgt_epi32(i, _mm256_set1_epi32(lo - 1)), _mm256_cmpgt_epi32(_mm256_set1_epi32(hi), i));
+  }
+  static M first(int n) { return range(0, n); }
+  static R add(R a, R b) { return _mm256_add_ps(a, b); }
+  static R sub(R a, R b) { return _mm256_sub_ps(a, b); }
+  static R mul(R a, R b) { return _mm256_mul_ps(a, b); }
+  static R div(R a, R b) { return _mm256_div_ps(a, b); }
+  static R fma(R a, R b, R c) { return _mm256_fmadd_ps(a, b, c); }
+  static R fnma(R a, R b, R c) { return _mm256_fnmadd_ps(a, b, c); }
+  static R max(R a, R b) { return _mm256_max_ps(a, b); }
+  static R min(R a, R b) { return _mm256_min_ps(a, b); }
+  static R sqrt(R a) { return _mm256_sqrt_ps(a); }
+  static R abs(R a) { return _mm256_andnot_ps(_mm256_set1_ps(-0.f), a); }
+  static R round(R a) { return _mm256_round_ps(a, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC); }
+  static R pow2i(R n) {
+    return _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_add_epi32(_mm256_cvtps_epi32(n), _mm256_set1_epi32(127)), 23));
+  }
+  static R copysign(R mag, R sgn) {
+    const R m = _mm256_set1_ps(-0.f);
+    return _mm256_or_ps(_mm256_andnot_ps(m, mag), _mm256_and_ps(m, sgn));
+  }
+  static float sum(R a) {
+    __m128 s = _mm_add_ps(_mm256_castps256_ps128(a), _mm256_extractf128_ps(a, 1));
+    s = _mm_add_ps(s, _mm_movehl_ps(s, s));
+    s = _mm_add_ss(s, _mm_shuffle_ps(s, s, 1));
+    return _mm_cvtss_f32(s);
+  }
+  static float hmax(R a) {
+    __m128 s = _mm_max_ps(_mm256_castps256_ps128(a), _mm256_extractf128_ps(a, 1));
+    s = _mm_max_ps(s, _mm_movehl_ps(s, s));
+    s = _mm_max_ss(s, _mm_shuffle_ps(s, s, 1));
+    return _mm_cvtss_f32(s);
+  }
+  template <typename T>
+  static R load_s2(M m, const T* p) {
+    alignas(32) int32_t mk[8];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(mk), m);
+    alignas(32) float t[8];
+    for (int i = 0; i < 8; ++i) t[i] = mk[i] ? to_f(p[2 * i]) : 0.f;
+    return _mm256_load_ps(t);
+  }
+  static float to_f(float x) { return x; }
+  static float to_f(half_t x) { return vilrt::plan::half_to_float(x); }
+};
+#else
+struct V {
+  using R = float;
+  using M = bool;
+  static constexpr int W = 1;
+  static R zero() { return 0.f; }
+  static R set1(float f) { return f; }
+  static R load(const float* p) { return *p; }
+  static R load(const half_t* p) { return vilrt::plan::half_to_float(*p); }
+  static R load(M m, const float* p) { return m ? *p : 0.f; }
+  static R load(M m, const half_t* p) { return m ? vilrt::plan::half_to_float(*p) : 0.f; }
+  static void store(float* p, R v) { *p = v; }
+  static void store(half_t* p, R v) { *p = vilrt::plan::float_to_half(v); }
+  static void store(M m, float* p, R v) { if (m) *p = v; }
+  static void store(M m, half_t* p, R v) { if (m) *p = vilrt::plan::float_to_half(v); }
+  static M first(int n) { return n > 0; }
+  static M range(int lo, int hi) { return lo <= 0 && 0 < hi; }
+  static R add(R a, R b) { return a + b; }
+  static R sub(R a, R b) { return a - b; }
+  static R mul(R a, R b) { return a * b; }
+  static R div(R a, R b) { return a / b; }
+  static R fma(R a, R b, R c) { return a * b + c; }
+  static R fnma(R a, R b, R c) { return c - a * b; }
+  static R max(R a, R b) { return a > b ? a : b; }
+  static R min(R a, R b) { return a < b ? a : b; }
+  static R sqrt(R a) { return std::sqrt(a); }
+  static R abs(R a) { return std::fabs(a); }
+  static R round(R a) { return std::nearbyint(a); }
+  static R pow2i(R n) { return std::ldexp(1.f, int(n)); }
+  static R copysign(R mag, R sgn) { return std::copysign(mag, sgn); }
+  static float sum(R a) { return a; }
+  static float hmax(R a) { return a; }
+  template <typename T>
+  static R load_s2(M m, const T* p) { return load(m, p); }
+};
+#endif
+
+// ---- math on vectors (shared by every level) ----
+
+// exp(x), relative error ~2e-7 over the float range (Cephes polynomial after range reduction).
+inline V::R vexp(V::R x) {
+  x = V::min(V::max(x, V::set1(-87.3f)), V::set1(88.3f));
+  const V::R fx = V::round(V::mul(x, V::set1(1.44269504088896341f)));
+  x = V::fnma(fx, V::set1(0.693359375f), x);
+  x = V::fnma(fx, V::set1(-2.12194440e-4f), x);
+  V::R y = V::set1(1.9875691500e-4f);
+  y = V::fma(y, x, V::set1(1.3981999507e-3f));
+  y = V::fma(y, x, V::set1(8.3334519073e-3f));
+  y = V::fma(y, x, V::set1(4.1665795894e-2f));
+  y = V::fma(y, x, V::set1(1.6666665459e-1f));
+  y = V::fma(y, x, V::set1(5.0000001201e-1f));
+  y = V::fma(y, V::mul(x, x), V::add(x, V::set1(1.f)));
+  return V::mul(y, V::pow2i(fx));
+}
+
+// erf(x), absolute error <= 1.5e-7 (Abramowitz & Stegun 7.1.26).
+inline V::R verf(V::R x) {
+  const V::R ax = V::abs(x);
+  const V::R t = V::div(V::set1(1.f), V::fma(V::set1(0.3275911f), ax, V::set1(1.f)));
+  V::R y = V::set1(1.061405429f);
+  y = V::fma(y, t, V::set1(-1.453152027f));
+  y = V::fma(y, t, V::set1(1.421413741f));
+  y = V::fma(y, t, V::set1(-0.284496736f));
+  y = V::fma(y, t, V::set1(0.254829592f));
+  y = V::mul(y, t);
+  const V::R e = vexp(V::mul(V::sub(V::zero(), ax), ax));
+  return V::copysign(V::fnma(y, e, V::set1(1.f)), x);
+}
+
+inline V::R vsigmoid(V::R x) { return V::div(V::set1(1.f), V::add(V::set1(1.f), vexp(V::sub(V::zero(), x)))); }
+
+inline V::R vtanh(V::R x) {  // 2 sigmoid(2x) - 1
+  return V::sub(V::mul(V::set1(2.f), vsigmoid(V::add(x, x))), V::set1(1.f));
+}
+
+}  // namespace
