@@ -1,0 +1,74 @@
+// vilrt/vulkan/allocator.h — the one device-memory allocator of a device: large VkBuffer blocks,
+// sub-allocated (first fit, coalescing free list) for the activation arena, the weights, parameter
+// blocks and staging buffers.
+//
+// Ownership: the Allocator owns every block; an Allocation is a handle (buffer + range) that its user
+// must give back with release() before the allocator dies (Device destroys it last).
+// Thread-safety: allocate/release are serialised by a mutex. Failure: Error(Device) naming the
+// request (bytes, usage) and the VkResult.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <vector>
+
+#include "vilrt/vulkan/capabilities.h"
+
+namespace vilrt::vk {
+
+enum class MemoryUsage : uint8_t {
+  Device,    // kernels read/write it; host-visible too where the device offers unified memory
+  Upload,    // host writes, device reads (staging); host-visible, coherent
+  Readback,  // device writes, host reads; host-visible, cached where possible
+};
+
+struct Allocation {
+  VkBuffer buffer = VK_NULL_HANDLE;
+  VkDeviceSize offset = 0, size = 0;
+  uint8_t* mapped = nullptr;  // host pointer to byte `offset`, or null when not host-visible
+  bool coherent = true;
+  int32_t block = -1;
+  explicit operator bool() const { return buffer != VK_NULL_HANDLE; }
+};
+
+class Allocator {
+ public:
+  Allocator(VkPhysicalDevice pd, VkDevice dev, const Capabilities& caps, VkDeviceSize block_bytes = 64ull << 20);
+  ~Allocator();
+  Allocator(const Allocator&) = delete;
+  Allocator& operator=(const Allocator&) = delete;
+
+  // `alignment` 0 = the device's storage-buffer offset alignment (at least 16).
+  Allocation allocate(VkDeviceSize bytes, MemoryUsage usage, VkDeviceSize alignment = 0);
+  void release(Allocation& a);  // no-op on an empty allocation; resets it
+  // Host caches: flush after host writes / invalidate before host reads (no-ops when coherent).
+  void flush(const Allocation& a) const;
+  void invalidate(const Allocation& a) const;
+
+  VkDeviceSize bytes_reserved() const;  // sum of block sizes
+  bool device_is_host_visible() const { return device_host_visible_; }
+
+ private:
+  struct Block {
+    VkDeviceMemory memory = VK_NULL_HANDLE;
+    VkBuffer buffer = VK_NULL_HANDLE;
+    VkDeviceSize size = 0;
+    uint8_t* mapped = nullptr;
+    bool coherent = true;
+    MemoryUsage usage = MemoryUsage::Device;
+    std::map<VkDeviceSize, VkDeviceSize> free;  // offset -> size
+  };
+  int32_t new_block(VkDeviceSize bytes, MemoryUsage usage);
+  uint32_t memory_type(uint32_t type_bits, MemoryUsage usage, bool& host_visible, bool& coherent) const;
+
+  VkPhysicalDevice pd_;
+  VkDevice dev_;
+  VkDeviceSize block_bytes_, align_;
+  VkPhysicalDeviceMemoryProperties mem_{};
+  bool device_host_visible_ = false;
+  mutable std::mutex mutex_;
+  std::vector<Block> blocks_;
+};
+
+}  // namespace vilrt::vk

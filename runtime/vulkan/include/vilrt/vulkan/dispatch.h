@@ -1,0 +1,81 @@
+// vilrt/vulkan/dispatch.h — what one compute dispatch needs, independent of plans: device tensor
+// views, the 512-byte parameter block every shader reads (binding 0), the pipeline key and the
+// workgroup count. Kernel-family encoders (kernels.h) produce these; the recorder turns a sequence
+// of them into one command buffer with the barriers they need.
+//
+// Value types; no ownership of Vulkan objects (buffers belong to the allocator's users).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "vilrt/compiler/plan.h"
+#include "vilrt/tensor.h"
+#include "vilrt/vulkan/pipelines.h"
+
+namespace vilrt::vk {
+
+// A tensor in device memory as a kernel sees it: logical dims padded at the front to rank 4 (n, c,
+// h, w), element strides per logical dim (0 = broadcast), NC4HW4 packing of the c dim, dtype.
+struct DTensor {
+  VkBuffer buffer = VK_NULL_HANDLE;
+  VkDeviceSize byte_offset = 0;  // of element 0
+  VkDeviceSize extent = 0;       // bytes from byte_offset to one past the last element
+  plan::DType dtype = plan::DType::F32;
+  std::array<int64_t, 4> dims{1, 1, 1, 1};
+  std::array<int64_t, 4> st{0, 0, 0, 0};
+  bool packed = false;           // NC4HW4: element (n,c,h,w) at n*st0 + (c/4)*st1 + h*st2 + w*st3 + c%4
+  int rank = 4;                  // the logical rank before padding
+
+  size_t elem_size() const { return plan::dtype_size(dtype); }
+  int64_t numel() const { return dims[0] * dims[1] * dims[2] * dims[3]; }
+  // Plain and dense over (n, c, h, w) in this order.
+  bool is_dense_plain() const;
+  // Same tensor, strides broadcast against `to` (numpy rules on the padded dims).
+  DTensor broadcast_to(const std::array<int64_t, 4>& to) const;
+};
+
+// A dense tensor of `shape` (rank <= 4) at byte_offset of buffer.
+DTensor dense_tensor(VkBuffer buffer, VkDeviceSize byte_offset, const Shape& shape, plan::DType dtype,
+                     plan::Layout layout = plan::Layout::Plain);
+// A plan binding placed in `arena` (whose byte 0 is arena_offset in the VkBuffer).
+DTensor binding_tensor(const plan::Binding& b, VkBuffer arena, VkDeviceSize arena_offset);
+std::array<int64_t, 4> pad4(const Shape& s);  // front-padded to rank 4; throws Unsupported above 4
+
+// The uniform parameter block (GLSL: shaders/common.glsl, `Params`). std140: ivec4 / vec4 arrays.
+struct alignas(16) ParamBlock {
+  int32_t i[24][4] = {};
+  float f[8][4] = {};
+};
+static_assert(sizeof(ParamBlock) == 512, "ParamBlock must match shaders/common.glsl Params (512 bytes)");
+inline constexpr uint32_t kMaxViews = 8;
+inline constexpr uint32_t kFirstExtra = 16;  // pi[16..23]: family-specific integers
+
+struct BufferRange {
+  VkBuffer buffer = VK_NULL_HANDLE;
+  VkDeviceSize offset = 0, range = 0;
+};
+
+struct Dispatch {
+  PipelineKey key;                                 // family, precision, spec constants (local size: 10..12)
+  std::array<BufferRange, kMaxBuffers> buffers{};  // binding i+1; empty = the dummy buffer
+  std::array<bool, kMaxBuffers> writes{};          // binding i+1 is written by this dispatch
+  ParamBlock params;
+  std::array<uint32_t, 3> groups{1, 1, 1};
+  std::string label;
+
+  // Binds t to storage binding `slot` + 1 and fills view `slot` (slot < kMaxViews), aligning the
+  // descriptor offset down to `align` and putting the remainder into the view's element offset.
+  void bind(uint32_t slot, const DTensor& t, VkDeviceSize align, bool written = false);
+  // Binds a raw range (no view) to storage binding slot + 1.
+  void bind_raw(uint32_t slot, const BufferRange& r, bool written = false);
+  void set_spec(uint32_t id, int32_t value);  // keeps key.spec sorted
+  void set_local(uint32_t x, uint32_t y = 1, uint32_t z = 1);
+  std::array<uint32_t, 3> local() const;
+};
+
+inline uint32_t div_up(int64_t a, int64_t b) { return uint32_t((a + b - 1) / b); }
+
+}  // namespace vilrt::vk

@@ -1,0 +1,81 @@
+// vilrt/vulkan/kernels.h — host side of the kernel families: turn one plan kernel (kind, conv and
+// epilogue parameters, attributes) over device tensors into dispatches of the embedded shaders.
+// The dispatch table is keyed by plan::KernelKind (kernel_table.cpp); each family's encoder lives in
+// its own file (kernels_<family>.cpp).
+//
+// Thread-safety: pure functions (scratch allocation goes through the caller's callback).
+// Failure: Error(Unsupported) with the reason when a kernel cannot run on this device or has no
+// shader for its form (the caller then runs it on the CPU); Error(Internal) on inconsistent input.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "vilrt/compiler/plan.h"
+#include "vilrt/shaders/spirv.h"
+#include "vilrt/vulkan/capabilities.h"
+#include "vilrt/vulkan/dispatch.h"
+
+namespace vilrt::vk {
+
+struct EncodeEnv {
+  const Capabilities& caps;
+  // Device scratch memory for intermediates a kernel family needs (partials, pooled vectors);
+  // owned by the caller, alive as long as the dispatches.
+  std::function<DTensor(const Shape&, plan::DType)> scratch;
+  VkDeviceSize align() const { return std::max<VkDeviceSize>(caps.min_storage_offset_alignment, 4); }
+};
+
+struct KernelArgs {
+  const plan::Kernel& k;
+  shaders::Precision precision;            // variant every dispatch of this kernel uses
+  std::vector<std::optional<DTensor>> in;  // operands in plan order (weights too); nullopt = omitted
+  DTensor out;
+};
+
+using EncodeFn = void (*)(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
+
+struct KernelRow {
+  plan::KernelKind kind;
+  EncodeFn encode;
+  bool fp32_math_only;  // the family accumulates in FP32 whatever the variant (no f16a build)
+};
+
+// The row for a kind, or nullptr when the Vulkan backend has no shader for it.
+const KernelRow* kernel_row(plan::KernelKind kind);
+// Encodes a kernel; throws Error(Unsupported, reason) when this form cannot run on the device.
+std::vector<Dispatch> encode_kernel(const KernelArgs& a, EncodeEnv& env);
+
+// storage dtype of a precision variant
+inline plan::DType storage_of(shaders::Precision p) {
+  return p == shaders::Precision::F32 ? plan::DType::F32 : plan::DType::F16;
+}
+
+// ---- family encoders (kernels_*.cpp) ----
+void encode_conv(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
+void encode_eltwise(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
+void encode_batchnorm(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
+void encode_copy(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
+void encode_concat(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
+void encode_slice(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
+void encode_transpose(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
+void encode_reduce(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
+void encode_softmax(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
+void encode_layernorm(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
+void encode_resize(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
+void encode_eca(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
+void encode_se(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
+void encode_coordatt(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
+void encode_gqa(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
+void encode_matmul(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
+
+// A copy/convert dispatch from src to dst (same logical dims; layouts and dtypes may differ).
+Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const std::string& label);
+
+// Common helpers for encoders.
+Dispatch new_dispatch(const std::string& family, shaders::Precision p, const std::string& label);
+[[noreturn]] void unsupported(const plan::Kernel& k, const std::string& why);
+
+}  // namespace vilrt::vk

@@ -1,0 +1,283 @@
+#include "vilrt/vulkan/device.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cstring>
+
+#include <fmt/format.h>
+
+#include "vilrt/error.h"
+
+namespace vilrt::vk {
+
+namespace {
+
+constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
+
+VKAPI_ATTR VkBool32 VKAPI_CALL debug_callback(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
+                                              VkDebugUtilsMessageTypeFlagsEXT, const VkDebugUtilsMessengerCallbackDataEXT* data,
+                                              void* user) {
+  static_cast<Device*>(user)->on_validation_message(int(severity), data && data->pMessage ? data->pMessage : "");
+  return VK_FALSE;
+}
+
+bool has_layer(const char* name) {
+  uint32_t n = 0;
+  vkEnumerateInstanceLayerProperties(&n, nullptr);
+  std::vector<VkLayerProperties> ls(n);
+  vkEnumerateInstanceLayerProperties(&n, ls.data());
+  for (const auto& l : ls)
+    if (std::strcmp(l.layerName, name) == 0) return true;
+  return false;
+}
+
+bool has_instance_ext(const char* name, const char* layer = nullptr) {
+  uint32_t n = 0;
+  vkEnumerateInstanceExtensionProperties(layer, &n, nullptr);
+  std::vector<VkExtensionProperties> es(n);
+  vkEnumerateInstanceExtensionProperties(layer, &n, es.data());
+  for (const auto& e : es)
+    if (std::strcmp(e.extensionName, name) == 0) return true;
+  return false;
+}
+
+std::string lower(std::string s) {
+  for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+VkInstance make_instance(bool validation, bool debug_utils, void* user, VkDebugUtilsMessengerCreateInfoEXT* mci) {
+  VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
+  app.pApplicationName = "vilrt";
+  app.pEngineName = "vilrt";
+  uint32_t api = VK_API_VERSION_1_1;
+  if (vkEnumerateInstanceVersion) {
+    uint32_t v = 0;
+    if (vkEnumerateInstanceVersion(&v) == VK_SUCCESS && v >= VK_API_VERSION_1_3) api = VK_API_VERSION_1_3;
+    else if (v >= VK_API_VERSION_1_2) api = VK_API_VERSION_1_2;
+  }
+  app.apiVersion = api;
+  std::vector<const char*> layers, exts;
+  if (validation) layers.push_back(kValidationLayer);
+  if (debug_utils) exts.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
+  VkInstanceCreateInfo ci{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
+  ci.pApplicationInfo = &app;
+  ci.enabledLayerCount = uint32_t(layers.size());
+  ci.ppEnabledLayerNames = layers.data();
+  ci.enabledExtensionCount = uint32_t(exts.size());
+  ci.ppEnabledExtensionNames = exts.data();
+  if (debug_utils && mci) {
+    mci->sType = VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT;
+    mci->messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+    mci->messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
+                       VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
+    mci->pfnUserCallback = debug_callback;
+    mci->pUserData = user;
+    ci.pNext = mci;  // also reports instance creation / destruction
+  }
+  VkInstance inst = VK_NULL_HANDLE;
+  const VkResult r = vkCreateInstance(&ci, nullptr, &inst);
+  if (r == VK_ERROR_INCOMPATIBLE_DRIVER)
+    fail(ErrorCategory::Device, "no Vulkan driver: vkCreateInstance returned VK_ERROR_INCOMPATIBLE_DRIVER (no ICD installed?)");
+  check(r, "vkCreateInstance");
+  load_instance_functions(inst);
+  return inst;
+}
+
+std::vector<VkPhysicalDevice> physical_devices(VkInstance inst) {
+  uint32_t n = 0;
+  const VkResult r = vkEnumeratePhysicalDevices(inst, &n, nullptr);
+  if (r == VK_ERROR_INITIALIZATION_FAILED) return {};  // no ICD
+  check(r, "vkEnumeratePhysicalDevices");
+  std::vector<VkPhysicalDevice> pds(n);
+  if (n) check(vkEnumeratePhysicalDevices(inst, &n, pds.data()), "vkEnumeratePhysicalDevices");
+  pds.resize(n);
+  return pds;
+}
+
+}  // namespace
+
+std::vector<PhysicalDeviceInfo> list_devices(const DeviceOptions& opts) {
+  load_loader(opts.loader_library);
+  VkInstance inst = make_instance(false, false, nullptr, nullptr);
+  std::vector<PhysicalDeviceInfo> out;
+  const auto pds = physical_devices(inst);
+  for (size_t i = 0; i < pds.size(); ++i) {
+    VkPhysicalDeviceProperties p{};
+    vkGetPhysicalDeviceProperties(pds[i], &p);
+    out.push_back({int(i), p.deviceName, p.deviceType});
+  }
+  vkDestroyInstance(inst, nullptr);
+  return out;
+}
+
+void Device::on_validation_message(int severity, const char* msg) {
+  std::lock_guard lock(val_mutex_);
+  const bool err = severity & VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+  (err ? val_.errors : val_.warnings)++;
+  if (val_.messages.size() < 64) val_.messages.push_back(fmt::format("{}: {}", err ? "error" : "warning", msg));
+}
+
+ValidationStats Device::validation() const {
+  std::lock_guard lock(val_mutex_);
+  return val_;
+}
+
+std::shared_ptr<Device> Device::create(const DeviceOptions& opts) {
+  load_loader(opts.loader_library);
+  std::shared_ptr<Device> d(new Device());
+  d->opts_ = opts;
+  const bool layer = opts.validation && has_layer(kValidationLayer);
+  if (opts.validation && !layer && opts.require_validation)
+    fail(ErrorCategory::Device, "validation requested but {} is not installed (package vulkan-validationlayers)", kValidationLayer);
+  const bool dbg = layer && (has_instance_ext(VK_EXT_DEBUG_UTILS_EXTENSION_NAME) ||
+                             has_instance_ext(VK_EXT_DEBUG_UTILS_EXTENSION_NAME, kValidationLayer));
+  VkDebugUtilsMessengerCreateInfoEXT mci{};
+  d->instance_ = make_instance(layer, dbg, d.get(), &mci);
+  if (dbg && vkCreateDebugUtilsMessengerEXT)
+    check(vkCreateDebugUtilsMessengerEXT(d->instance_, &mci, nullptr, &d->messenger_), "vkCreateDebugUtilsMessengerEXT");
+
+  const auto pds = physical_devices(d->instance_);
+  if (pds.empty()) fail(ErrorCategory::Device, "no Vulkan device: the loader found no physical device (no ICD, or none usable)");
+  std::vector<Capabilities> caps;
+  for (auto pd : pds) caps.push_back(probe(pd));
+  auto list = [&] {
+    std::string s;
+    for (size_t i = 0; i < caps.size(); ++i) s += fmt::format("{}[{}] {} ({})", i ? ", " : "", i, caps[i].name, device_type_name(caps[i].type));
+    return s;
+  };
+  int pick = -1;
+  if (opts.index >= 0) {
+    if (size_t(opts.index) >= pds.size())
+      fail(ErrorCategory::Device, "--device {}: only {} Vulkan device(s): {}", opts.index, pds.size(), list());
+    pick = opts.index;
+  } else if (!opts.name.empty()) {
+    for (size_t i = 0; i < caps.size() && pick < 0; ++i)
+      if (lower(caps[i].name).find(lower(opts.name)) != std::string::npos) pick = int(i);
+    if (pick < 0) fail(ErrorCategory::Device, "no Vulkan device named like '{}'; devices: {}", opts.name, list());
+  } else {
+    for (size_t i = 0; i < caps.size(); ++i) {
+      if (caps[i].is_cpu() && !opts.allow_cpu_device) continue;
+      if (caps[i].max_workgroup_invocations == 0) continue;  // no compute queue
+      if (pick < 0 || device_type_rank(caps[i].type) < device_type_rank(caps[size_t(pick)].type)) pick = int(i);
+    }
+    if (pick < 0) fail(ErrorCategory::Device, "no usable Vulkan device (CPU implementations {}); devices: {}",
+                       opts.allow_cpu_device ? "allowed" : "excluded", list());
+  }
+  d->index_ = pick;
+  d->pd_ = pds[size_t(pick)];
+  d->caps_ = caps[size_t(pick)];
+  if (d->caps_.max_workgroup_invocations == 0) fail(ErrorCategory::Device, "Vulkan device '{}' has no compute queue", d->caps_.name);
+
+  // Logical device: one compute queue; 16-bit storage and float16 arithmetic when present.
+  const float prio = 1.f;
+  VkDeviceQueueCreateInfo qi{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
+  qi.queueFamilyIndex = d->caps_.compute_queue_family;
+  qi.queueCount = 1;
+  qi.pQueuePriorities = &prio;
+  VkPhysicalDevice16BitStorageFeatures s16{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_16BIT_STORAGE_FEATURES};
+  s16.storageBuffer16BitAccess = d->caps_.fp16_storage;
+  VkPhysicalDeviceShaderFloat16Int8Features f16{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_FLOAT16_INT8_FEATURES};
+  f16.shaderFloat16 = d->caps_.fp16_arithmetic;
+  s16.pNext = &f16;
+  VkPhysicalDeviceFeatures2 f2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
+  f2.pNext = &s16;
+  std::vector<const char*> exts;
+  {
+    uint32_t n = 0;
+    vkEnumerateDeviceExtensionProperties(d->pd_, nullptr, &n, nullptr);
+    std::vector<VkExtensionProperties> es(n);
+    vkEnumerateDeviceExtensionProperties(d->pd_, nullptr, &n, es.data());
+    auto has = [&](const char* e) {
+      return std::any_of(es.begin(), es.end(), [&](const VkExtensionProperties& p) { return std::strcmp(p.extensionName, e) == 0; });
+    };
+    // Vulkan 1.1 devices expose 16-bit storage as core; float16/int8 needs the KHR extension before 1.2.
+    if (d->caps_.api_version < VK_API_VERSION_1_2 && d->caps_.fp16_arithmetic && has(VK_KHR_SHADER_FLOAT16_INT8_EXTENSION_NAME))
+      exts.push_back(VK_KHR_SHADER_FLOAT16_INT8_EXTENSION_NAME);
+  }
+  VkDeviceCreateInfo di{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+  di.pNext = &f2;
+  di.queueCreateInfoCount = 1;
+  di.pQueueCreateInfos = &qi;
+  di.enabledExtensionCount = uint32_t(exts.size());
+  di.ppEnabledExtensionNames = exts.data();
+  check(vkCreateDevice(d->pd_, &di, nullptr, &d->dev_), "vkCreateDevice");
+  vkGetDeviceQueue(d->dev_, d->caps_.compute_queue_family, 0, &d->queue_);
+
+  d->allocator_ = std::make_unique<Allocator>(d->pd_, d->dev_, d->caps_);
+  d->cache_ = std::make_unique<PipelineCache>(d->dev_, d->caps_);
+  d->pipelines_ = std::make_unique<PipelineLibrary>(d->dev_, d->cache_->handle());
+  return d;
+}
+
+Device::~Device() {
+  if (dev_) vkDeviceWaitIdle(dev_);
+  pipelines_.reset();
+  cache_.reset();
+  allocator_.reset();
+  for (auto p : pools_) vkDestroyDescriptorPool(dev_, p, nullptr);
+  if (dev_) vkDestroyDevice(dev_, nullptr);
+  if (messenger_) vkDestroyDebugUtilsMessengerEXT(instance_, messenger_, nullptr);
+  if (instance_) vkDestroyInstance(instance_, nullptr);
+}
+
+std::vector<VkDescriptorSet> Device::allocate_sets(uint32_t count) {
+  std::lock_guard lock(pool_mutex_);
+  std::vector<VkDescriptorSet> sets(count);
+  if (count == 0) return sets;
+  std::vector<VkDescriptorSetLayout> layouts(count, pipelines_->set_layout());
+  auto try_pool = [&](VkDescriptorPool pool) {
+    VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+    ai.descriptorPool = pool;
+    ai.descriptorSetCount = count;
+    ai.pSetLayouts = layouts.data();
+    return vkAllocateDescriptorSets(dev_, &ai, sets.data());
+  };
+  if (!pools_.empty()) {
+    const VkResult r = try_pool(pools_.back());
+    if (r == VK_SUCCESS) return sets;
+    if (r != VK_ERROR_OUT_OF_POOL_MEMORY && r != VK_ERROR_FRAGMENTED_POOL) check(r, "vkAllocateDescriptorSets");
+  }
+  const uint32_t cap = std::max(opts_.descriptor_sets, count);
+  VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, cap}, {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, cap * kMaxBuffers}};
+  VkDescriptorPoolCreateInfo pi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+  pi.flags = VK_DESCRIPTOR_POOL_CREATE_FREE_DESCRIPTOR_SET_BIT;
+  pi.maxSets = cap;
+  pi.poolSizeCount = 2;
+  pi.pPoolSizes = sizes;
+  VkDescriptorPool pool = VK_NULL_HANDLE;
+  check(vkCreateDescriptorPool(dev_, &pi, nullptr, &pool), "vkCreateDescriptorPool");
+  pools_.push_back(pool);
+  check(try_pool(pool), "vkAllocateDescriptorSets");
+  return sets;
+}
+
+void Device::free_sets(const std::vector<VkDescriptorSet>& sets) {
+  std::lock_guard lock(pool_mutex_);
+  // Sets may come from any pool: free each against every pool it could belong to is not allowed, so
+  // remember nothing and free per pool by trying in order (pools are few).
+  for (VkDescriptorSet s : sets) {
+    if (!s) continue;
+    for (auto p : pools_)
+      if (vkFreeDescriptorSets(dev_, p, 1, &s) == VK_SUCCESS) break;
+  }
+}
+
+void Device::submit_and_wait(VkCommandBuffer cmd, VkFence fence) {
+  if (lost_) fail(ErrorCategory::Device, "Vulkan device '{}' was lost; rebuild the context", caps_.name);
+  std::lock_guard lock(queue_mutex_);
+  check(vkResetFences(dev_, 1, &fence), "vkResetFences");
+  VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
+  si.commandBufferCount = 1;
+  si.pCommandBuffers = &cmd;
+  VkResult r = vkQueueSubmit(queue_, 1, &si, fence);
+  if (r == VK_SUCCESS) r = vkWaitForFences(dev_, 1, &fence, VK_TRUE, opts_.submit_timeout_ns);
+  if (r == VK_SUCCESS) return;
+  lost_ = true;
+  if (r == VK_TIMEOUT)
+    fail(ErrorCategory::Device, "Vulkan submission on '{}' did not finish within {} s; device treated as lost",
+         caps_.name, double(opts_.submit_timeout_ns) * 1e-9);
+  fail(ErrorCategory::Device, "vkQueueSubmit/vkWaitForFences on '{}' failed: {}", caps_.name, result_name(r));
+}
+
+}  // namespace vilrt::vk

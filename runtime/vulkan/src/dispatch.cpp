@@ -1,0 +1,106 @@
+#include "vilrt/vulkan/dispatch.h"
+
+#include <algorithm>
+
+#include "vilrt/error.h"
+
+namespace vilrt::vk {
+
+std::array<int64_t, 4> pad4(const Shape& s) {
+  if (s.size() > 4) fail(ErrorCategory::Unsupported, "Vulkan kernels take tensors of rank <= 4, not {}", shape_str(s));
+  std::array<int64_t, 4> d{1, 1, 1, 1};
+  for (size_t i = 0; i < s.size(); ++i) d[4 - s.size() + i] = s[i];
+  return d;
+}
+
+bool DTensor::is_dense_plain() const {
+  if (packed) return false;
+  int64_t e = 1;
+  for (int i = 3; i >= 0; --i) {
+    if (dims[size_t(i)] != 1 && st[size_t(i)] != e) return false;
+    e *= dims[size_t(i)];
+  }
+  return true;
+}
+
+DTensor DTensor::broadcast_to(const std::array<int64_t, 4>& to) const {
+  DTensor t = *this;
+  for (size_t i = 0; i < 4; ++i) {
+    if (dims[i] == to[i]) continue;
+    if (dims[i] != 1) fail(ErrorCategory::Internal, "broadcast of dim {} from {} to {}", i, dims[i], to[i]);
+    t.st[i] = 0;
+    t.dims[i] = to[i];
+  }
+  return t;
+}
+
+DTensor dense_tensor(VkBuffer buffer, VkDeviceSize byte_offset, const Shape& shape, plan::DType dtype, plan::Layout layout) {
+  DTensor t;
+  t.buffer = buffer;
+  t.byte_offset = byte_offset;
+  t.dtype = dtype;
+  t.rank = int(shape.size());
+  t.dims = pad4(shape);
+  t.packed = layout == plan::Layout::NC4HW4;
+  const auto st = plan::dense_strides(layout, shape);
+  for (size_t i = 0; i < shape.size(); ++i) t.st[4 - shape.size() + i] = st[i];
+  for (size_t i = 0; i < 4; ++i)
+    if (t.dims[i] == 1 && i < 4 - shape.size()) t.st[i] = 0;
+  t.extent = VkDeviceSize(plan::dense_elements(layout, shape)) * plan::dtype_size(dtype);
+  return t;
+}
+
+DTensor binding_tensor(const plan::Binding& b, VkBuffer arena, VkDeviceSize arena_offset) {
+  DTensor t;
+  t.buffer = arena;
+  t.byte_offset = arena_offset + b.offset;
+  t.extent = b.extent;
+  t.dtype = b.dtype;
+  t.rank = int(b.shape.size());
+  t.dims = pad4(b.shape);
+  t.packed = b.layout == plan::Layout::NC4HW4;
+  for (size_t i = 0; i < b.shape.size(); ++i) t.st[4 - b.shape.size() + i] = b.strides[i];
+  return t;
+}
+
+void Dispatch::bind(uint32_t slot, const DTensor& t, VkDeviceSize align, bool written) {
+  if (slot >= kMaxViews) fail(ErrorCategory::Internal, "dispatch '{}': view slot {} out of range", label, slot);
+  const VkDeviceSize base = t.byte_offset / align * align;
+  const VkDeviceSize rem = t.byte_offset - base;
+  if (rem % t.elem_size()) fail(ErrorCategory::Internal, "dispatch '{}': offset {} not aligned to its element", label, t.byte_offset);
+  buffers[slot] = {t.buffer, base, std::max<VkDeviceSize>(rem + t.extent, 16)};
+  writes[slot] = written;
+  for (int d = 0; d < 4; ++d) {
+    if (t.st[size_t(d)] > INT32_MAX) fail(ErrorCategory::Unsupported, "dispatch '{}': stride beyond int32", label);
+    params.i[2 * slot][d] = int32_t(t.st[size_t(d)]);
+  }
+  params.i[2 * slot + 1][0] = int32_t(rem / t.elem_size());
+  params.i[2 * slot + 1][1] = t.packed ? 2 : 0;
+}
+
+void Dispatch::bind_raw(uint32_t slot, const BufferRange& r, bool written) {
+  buffers.at(slot) = r;
+  writes.at(slot) = written;
+}
+
+void Dispatch::set_spec(uint32_t id, int32_t value) {
+  for (auto& [k, v] : key.spec)
+    if (k == id) { v = value; return; }
+  key.spec.emplace_back(id, value);
+  std::sort(key.spec.begin(), key.spec.end());
+}
+
+void Dispatch::set_local(uint32_t x, uint32_t y, uint32_t z) {
+  set_spec(10, int32_t(x));
+  set_spec(11, int32_t(y));
+  set_spec(12, int32_t(z));
+}
+
+std::array<uint32_t, 3> Dispatch::local() const {
+  std::array<uint32_t, 3> l{1, 1, 1};
+  for (auto& [k, v] : key.spec)
+    if (k >= 10 && k <= 12) l[k - 10] = uint32_t(v);
+  return l;
+}
+
+}  // namespace vilrt::vk

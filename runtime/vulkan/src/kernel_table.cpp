@@ -1,0 +1,63 @@
+// The Vulkan dispatch table: plan kernel kind -> family encoder. A kind missing here runs on the CPU.
+#include <fmt/format.h>
+
+#include "vilrt/error.h"
+#include "vilrt/vulkan/kernels.h"
+
+namespace vilrt::vk {
+
+namespace {
+using K = plan::KernelKind;
+constexpr KernelRow kRows[] = {
+    {K::Conv2d, encode_conv, false},          {K::ConvDepthwise, encode_conv, false},
+    {K::ConvPointwise, encode_conv, false},   {K::Conv1d, encode_conv, false},
+    {K::Gemm, encode_matmul, true},           {K::MatMul, encode_matmul, true},
+    {K::Relu, encode_eltwise, false},         {K::HardSwish, encode_eltwise, false},
+    {K::HardSigmoid, encode_eltwise, false},  {K::Sigmoid, encode_eltwise, false},
+    {K::Gelu, encode_eltwise, false},         {K::Erf, encode_eltwise, false},
+    {K::Sqrt, encode_eltwise, false},         {K::Add, encode_eltwise, false},
+    {K::Sub, encode_eltwise, false},          {K::Mul, encode_eltwise, false},
+    {K::Div, encode_eltwise, false},          {K::Pow, encode_eltwise, false},
+    {K::GateBlend, encode_eltwise, false},    {K::BatchNorm, encode_batchnorm, false},
+    {K::GlobalAveragePool, encode_reduce, true}, {K::ReduceMean, encode_reduce, true},
+    {K::Softmax, encode_softmax, true},       {K::LayerNorm, encode_layernorm, true},
+    {K::Concat, encode_concat, false},        {K::Slice, encode_slice, false},
+    {K::Transpose, encode_transpose, false},  {K::Copy, encode_copy, false},
+    {K::Reorder, encode_copy, false},         {K::Resize, encode_resize, false},
+    {K::SqueezeExcite, encode_se, true},      {K::Eca, encode_eca, true},
+    {K::CoordAttention, encode_coordatt, true}, {K::GlobalQueryAttention, encode_gqa, true},
+};
+}  // namespace
+
+const KernelRow* kernel_row(plan::KernelKind kind) {
+  for (const auto& r : kRows)
+    if (r.kind == kind) return &r;
+  return nullptr;
+}
+
+std::vector<Dispatch> encode_kernel(const KernelArgs& a, EncodeEnv& env) {
+  const KernelRow* r = kernel_row(a.k.kind);
+  if (!r) unsupported(a.k, "no Vulkan shader for this kind");
+  std::vector<Dispatch> out;
+  if (r->fp32_math_only && a.precision == shaders::Precision::F16Arith) {  // no f16a build: f16 storage, f32 math
+    KernelArgs b{a.k, shaders::Precision::F16Storage, a.in, a.out};
+    r->encode(b, env, out);
+    return out;
+  }
+  r->encode(a, env, out);
+  return out;
+}
+
+Dispatch new_dispatch(const std::string& family, shaders::Precision p, const std::string& label) {
+  Dispatch d;
+  d.key.family = family;
+  d.key.precision = p;
+  d.label = label;
+  return d;
+}
+
+void unsupported(const plan::Kernel& k, const std::string& why) {
+  throw Error(ErrorCategory::Unsupported, fmt::format("{} '{}': {}", plan::kernel_kind_name(k.kind), k.name, why));
+}
+
+}  // namespace vilrt::vk

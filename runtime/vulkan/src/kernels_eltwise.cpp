@@ -1,0 +1,223 @@
+// Element-wise and data-movement kernels: unary, broadcast binary, gate blend, BatchNorm, and the
+// copies (reorder, reshape copy, concat slices, slice, transpose) — all eltwise.comp / convert.comp
+// over strided views.
+#include <fmt/format.h>
+
+#include "vilrt/error.h"
+#include "vilrt/ir/graph.h"
+#include "vilrt/vulkan/kernels.h"
+
+namespace vilrt::vk {
+
+namespace {
+
+using K = plan::KernelKind;
+
+void set_dims(Dispatch& d, const std::array<int64_t, 4>& dims) {
+  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(dims[size_t(i)]);
+}
+
+void grid_nchw(Dispatch& d, const std::array<int64_t, 4>& dims, EncodeEnv& env, const plan::Kernel* k = nullptr) {
+  const int64_t nc = dims[0] * dims[1];
+  if (dims[2] > env.caps.max_workgroup_count[1] || nc > env.caps.max_workgroup_count[2]) {
+    if (k) unsupported(*k, fmt::format("grid {}x{} exceeds the device's workgroup count", dims[2], nc));
+    fail(ErrorCategory::Unsupported, "{}: grid exceeds the device's workgroup count", d.label);
+  }
+  d.set_local(64, 1, 1);
+  d.groups = {div_up(dims[3], 64), uint32_t(dims[2]), uint32_t(nc)};
+}
+
+int unary_op(const plan::Kernel& k) {
+  switch (k.kind) {
+    case K::Relu: return 1;
+    case K::HardSwish: return 2;
+    case K::HardSigmoid: return 3;
+    case K::Sigmoid: return 4;
+    case K::Gelu: {
+      auto it = k.attrs.find("approximate");
+      const std::string ap = it == k.attrs.end() ? "none" : std::get<std::string>(it->second);
+      if (ap != "none" && ap != "tanh") unsupported(k, "Gelu approximate='" + ap + "'");
+      return ap == "tanh" ? 6 : 5;
+    }
+    case K::Erf: return 7;
+    case K::Sqrt: return 8;
+    case K::Add: return 20;
+    case K::Sub: return 21;
+    case K::Mul: return 22;
+    case K::Div: return 23;
+    case K::Pow: return 24;
+    case K::GateBlend: return 30;
+    default: unsupported(k, "not an element-wise kind");
+  }
+}
+
+float attr_f(const plan::Kernel& k, const char* name, float def) {
+  auto it = k.attrs.find(name);
+  if (it == k.attrs.end()) return def;
+  if (auto* f = std::get_if<float>(&it->second)) return *f;
+  if (auto* i = std::get_if<int64_t>(&it->second)) return float(*i);
+  return def;
+}
+int64_t attr_i(const plan::Kernel& k, const char* name, int64_t def) {
+  auto it = k.attrs.find(name);
+  if (it == k.attrs.end()) return def;
+  if (auto* i = std::get_if<int64_t>(&it->second)) return *i;
+  return def;
+}
+std::vector<int64_t> attr_is(const plan::Kernel& k, const char* name) {
+  auto it = k.attrs.find(name);
+  if (it == k.attrs.end()) return {};
+  if (auto* v = std::get_if<std::vector<int64_t>>(&it->second)) return *v;
+  return {};
+}
+
+shaders::Precision copy_precision(plan::DType dt) {
+  return dt == plan::DType::F32 ? shaders::Precision::F32 : shaders::Precision::F16Storage;
+}
+
+}  // namespace
+
+Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const std::string& label) {
+  const auto al = env.align();
+  if (src.dtype == dst.dtype) {
+    Dispatch d = new_dispatch("eltwise", copy_precision(dst.dtype), label);
+    d.set_spec(14, 0);
+    d.bind(0, dst, al, true);
+    d.bind(1, src, al);
+    set_dims(d, dst.dims);
+    grid_nchw(d, dst.dims, env);
+    return d;
+  }
+  if (!env.caps.fp16_storage) fail(ErrorCategory::Unsupported, "{}: FP16 tensors need storageBuffer16BitAccess", label);
+  Dispatch d = new_dispatch("convert", shaders::Precision::F32, label);
+  const bool to16 = dst.dtype == plan::DType::F16;
+  d.set_spec(14, to16 ? 0 : 1);
+  d.bind(to16 ? 0 : 2, dst, al, true);
+  d.bind(to16 ? 1 : 3, src, al);
+  set_dims(d, dst.dims);
+  grid_nchw(d, dst.dims, env);
+  return d;
+}
+
+void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
+  const plan::Kernel& k = a.k;
+  const int op = unary_op(k);
+  Dispatch d = new_dispatch("eltwise", a.precision, k.name);
+  d.set_spec(14, op);
+  const auto al = env.align();
+  d.bind(0, a.out, al, true);
+  const size_t nin = op < 20 ? 1 : op < 30 ? 2 : 3;
+  for (size_t i = 0; i < nin; ++i) {
+    if (i >= a.in.size() || !a.in[i]) unsupported(k, fmt::format("input {} missing", i));
+    d.bind(uint32_t(1 + i), a.in[i]->broadcast_to(a.out.dims), al);
+  }
+  d.params.f[0][0] = attr_f(k, "alpha", 0.2f);
+  d.params.f[0][1] = attr_f(k, "beta", 0.5f);
+  set_dims(d, a.out.dims);
+  grid_nchw(d, a.out.dims, env, &k);
+  out.push_back(std::move(d));
+}
+
+void encode_batchnorm(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
+  const plan::Kernel& k = a.k;
+  if (a.in.size() < 5) unsupported(k, "BatchNorm needs 5 inputs");
+  for (const auto& t : a.in)
+    if (!t) unsupported(k, "BatchNorm input missing");
+  if (a.in[0]->rank < 2) unsupported(k, "BatchNorm of rank < 2");
+  DTensor x = *a.in[0], y = a.out;
+  if (x.rank == 3) {  // [N, C, L] -> (N, C, 1, L)
+    x.dims = {x.dims[1], x.dims[2], 1, x.dims[3]}, x.st = {x.st[1], x.st[2], 0, x.st[3]};
+    y.dims = {y.dims[1], y.dims[2], 1, y.dims[3]}, y.st = {y.st[1], y.st[2], 0, y.st[3]};
+  } else if (x.rank == 2) {
+    x.dims = {x.dims[2], x.dims[3], 1, 1}, x.st = {x.st[2], x.st[3], 0, 0};
+    y.dims = {y.dims[2], y.dims[3], 1, 1}, y.st = {y.st[2], y.st[3], 0, 0};
+  }
+  Dispatch d = new_dispatch("batchnorm", a.precision, k.name);
+  const auto al = env.align();
+  d.bind(0, y, al, true);
+  d.bind(1, x, al);
+  for (uint32_t i = 1; i < 5; ++i) d.bind(1 + i, *a.in[i], al);
+  d.params.f[0][0] = attr_f(k, "epsilon", 1e-5f);
+  set_dims(d, y.dims);
+  grid_nchw(d, y.dims, env, &k);
+  out.push_back(std::move(d));
+}
+
+void encode_copy(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
+  const plan::Kernel& k = a.k;
+  if (a.in.empty() || !a.in[0]) unsupported(k, "copy without input");
+  DTensor src = *a.in[0], dst = a.out;
+  if (src.numel() != dst.numel()) unsupported(k, "copy between different element counts");
+  if (src.dims != dst.dims) {  // reshape copy: both dense plain, flat over the output's last dim
+    if (!src.is_dense_plain() || !dst.is_dense_plain()) unsupported(k, "reshape copy of a non-dense or packed tensor");
+    const int64_t X = dst.dims[3], R = dst.numel() / X;
+    src.dims = dst.dims = {1, 1, R, X};
+    src.st = dst.st = {0, 0, X, 1};
+    src.packed = dst.packed = false;
+  }
+  out.push_back(make_copy(src, dst, env, k.name));
+}
+
+void encode_concat(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
+  const plan::Kernel& k = a.k;
+  int64_t axis = attr_i(k, "axis", 0);
+  if (axis < 0) axis += a.out.rank;
+  const size_t ax = size_t(axis + (4 - a.out.rank));
+  if (ax > 3) unsupported(k, "concat axis out of range");
+  int64_t off = 0;
+  for (size_t i = 0; i < a.in.size(); ++i) {
+    if (!a.in[i]) continue;
+    DTensor dst = a.out;
+    dst.dims = a.in[i]->dims;
+    if (dst.packed && ax == 1) {
+      if (off % 4) unsupported(k, "concat into a packed tensor at a channel offset not a multiple of 4");
+      dst.byte_offset += VkDeviceSize(off / 4 * dst.st[1]) * dst.elem_size();
+    } else {
+      dst.byte_offset += VkDeviceSize(off * dst.st[ax]) * dst.elem_size();
+    }
+    dst.extent = a.out.extent - (dst.byte_offset - a.out.byte_offset);
+    out.push_back(make_copy(*a.in[i], dst, env, fmt::format("{}[{}]", k.name, i)));
+    off += a.in[i]->dims[ax];
+  }
+}
+
+void encode_slice(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
+  const plan::Kernel& k = a.k;
+  const DTensor& x = *a.in.at(0);
+  if (x.packed) unsupported(k, "slice of a packed tensor");
+  ir::Node n;
+  n.name = k.name;
+  n.op = ir::OpType::Slice;
+  n.attrs = k.attrs;
+  Shape xs(x.dims.begin() + (4 - x.rank), x.dims.end());
+  const auto dims = ir::slice_dims(n, xs);
+  DTensor src = x;
+  src.dims = a.out.dims;
+  for (size_t i = 0; i < dims.size(); ++i) {
+    const size_t d = i + size_t(4 - x.rank);
+    if (dims[i].step < 0) unsupported(k, "slice with a negative step");
+    src.byte_offset += VkDeviceSize(dims[i].start * x.st[d]) * x.elem_size();
+    src.st[d] = x.st[d] * dims[i].step;
+  }
+  src.extent = x.extent - (src.byte_offset - x.byte_offset);
+  out.push_back(make_copy(src, a.out, env, k.name));
+}
+
+void encode_transpose(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
+  const plan::Kernel& k = a.k;
+  const DTensor& x = *a.in.at(0);
+  if (x.packed || a.out.packed) unsupported(k, "transpose of a packed tensor");
+  auto perm = attr_is(k, "perm");
+  const int r = x.rank;
+  if (perm.empty())
+    for (int i = r - 1; i >= 0; --i) perm.push_back(i);
+  DTensor src = x;
+  src.dims = a.out.dims;
+  for (int i = 0; i < r; ++i) {
+    int64_t p = perm[size_t(i)] < 0 ? perm[size_t(i)] + r : perm[size_t(i)];
+    src.st[size_t(i + 4 - r)] = x.st[size_t(p + 4 - r)];
+  }
+  out.push_back(make_copy(src, a.out, env, k.name));
+}
+
+}  // namespace vilrt::vk

@@ -1,0 +1,89 @@
+// Gemm / MatMul (small, batched) and Resize.
+#include <fmt/format.h>
+
+#include "vilrt/error.h"
+#include "vilrt/vulkan/kernels.h"
+
+namespace vilrt::vk {
+
+namespace {
+template <typename T>
+T attr(const plan::Kernel& k, const char* name, T def) {
+  auto it = k.attrs.find(name);
+  if (it == k.attrs.end()) return def;
+  if (auto* v = std::get_if<T>(&it->second)) return *v;
+  return def;
+}
+}  // namespace
+
+void encode_matmul(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
+  const plan::Kernel& k = a.k;
+  if (a.in.size() < 2 || !a.in[0] || !a.in[1]) unsupported(k, "matmul without two inputs");
+  DTensor A = *a.in[0], B = *a.in[1], Y = a.out;
+  if (A.packed || B.packed || Y.packed) unsupported(k, "matmul of packed tensors");
+  float alpha = 1.f, beta = 1.f;
+  const DTensor* Cp = nullptr;
+  int64_t M, N, K, batch = 1;
+  if (k.kind == plan::KernelKind::Gemm) {
+    if (A.rank != 2 || B.rank != 2) unsupported(k, "Gemm of rank != 2");
+    if (attr<int64_t>(k, "transA", 0)) std::swap(A.dims[2], A.dims[3]), std::swap(A.st[2], A.st[3]);
+    if (attr<int64_t>(k, "transB", 0)) std::swap(B.dims[2], B.dims[3]), std::swap(B.st[2], B.st[3]);
+    alpha = attr<float>(k, "alpha", 1.f);
+    beta = attr<float>(k, "beta", 1.f);
+    M = A.dims[2], K = A.dims[3], N = B.dims[3];
+    if (a.in.size() > 2 && a.in[2]) Cp = &*a.in[2];
+  } else {
+    if (A.rank == 1 || B.rank == 1 || A.rank > 3 || B.rank > 3) unsupported(k, "MatMul of rank 1 or > 3");
+    M = A.dims[2], K = A.dims[3], N = B.dims[3];
+    batch = Y.dims[1];
+    if (A.dims[1] == 1) A.st[1] = 0;
+    if (B.dims[1] == 1) B.st[1] = 0;
+  }
+  if (N > int64_t(env.caps.max_workgroup_count[0]) * 64 || M > env.caps.max_workgroup_count[1]) unsupported(k, "matmul grid too large");
+  Dispatch d = new_dispatch("matmul", a.precision, k.name);
+  const auto al = env.align();
+  d.bind(0, Y, al, true);
+  d.bind(1, A, al);
+  d.bind(2, B, al);
+  if (Cp) d.bind(3, Cp->broadcast_to(Y.dims), al);
+  const int32_t ext[4] = {int32_t(batch), int32_t(M), int32_t(N), int32_t(K)};
+  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = ext[i];
+  d.params.i[kFirstExtra + 1][0] = Cp ? 1 : 0;
+  d.params.f[0][0] = alpha;
+  d.params.f[0][1] = beta;
+  d.set_local(64, 1, 1);
+  d.groups = {div_up(N, 64), uint32_t(M), uint32_t(batch)};
+  out.push_back(std::move(d));
+}
+
+void encode_resize(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
+  const plan::Kernel& k = a.k;
+  const DTensor& x = *a.in.at(0);
+  if (x.rank != 4) unsupported(k, "Resize of rank != 4");
+  const std::string mode = attr<std::string>(k, "mode", "linear");
+  const std::string ct = attr<std::string>(k, "coordinate_transformation_mode", "half_pixel");
+  const std::string nm = attr<std::string>(k, "nearest_mode", "round_prefer_floor");
+  int m = mode == "linear" ? 0 : mode == "nearest" ? 1 : -1;
+  int c = ct == "half_pixel" ? 0 : ct == "pytorch_half_pixel" ? 1 : ct == "align_corners" ? 2 : ct == "asymmetric" ? 3 : -1;
+  int r = nm == "round_prefer_floor" ? 0 : nm == "round_prefer_ceil" ? 1 : nm == "floor" ? 2 : nm == "ceil" ? 3 : -1;
+  if (m < 0 || c < 0 || r < 0) unsupported(k, fmt::format("Resize mode '{}' / '{}' / '{}'", mode, ct, nm));
+  const auto sc = attr<std::vector<float>>(k, "scales", {});
+  const int64_t H = x.dims[2], W = x.dims[3], OH = a.out.dims[2], OW = a.out.dims[3];
+  Dispatch d = new_dispatch("resize", a.precision, k.name);
+  const auto al = env.align();
+  d.bind(0, a.out, al, true);
+  d.bind(1, x, al);
+  d.set_spec(14, m);
+  d.set_spec(15, c);
+  d.set_spec(16, r);
+  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(x.dims[size_t(i)]);
+  d.params.i[kFirstExtra + 1][0] = int32_t(OH);
+  d.params.i[kFirstExtra + 1][1] = int32_t(OW);
+  d.params.f[0][0] = sc.size() == 4 ? sc[2] : float(double(OH) / double(H));
+  d.params.f[0][1] = sc.size() == 4 ? sc[3] : float(double(OW) / double(W));
+  d.set_local(64, 1, 1);
+  d.groups = {div_up(OW, 64), uint32_t(OH), uint32_t(x.dims[0] * x.dims[1])};
+  out.push_back(std::move(d));
+}
+
+}  // namespace vilrt::vk

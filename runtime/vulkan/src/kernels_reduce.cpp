@@ -1,0 +1,290 @@
+// Reductions and the attention families: GAP / ReduceMean, softmax, LayerNorm, ECA, SE, Coordinate
+// Attention, global-query attention (split-N partials + combine), all FP32 inside.
+#include <fmt/format.h>
+
+#include "vilrt/error.h"
+#include "vilrt/vulkan/kernels.h"
+
+namespace vilrt::vk {
+
+namespace {
+
+float attr_f(const plan::Kernel& k, const char* name, float def) {
+  auto it = k.attrs.find(name);
+  if (it == k.attrs.end()) return def;
+  if (auto* f = std::get_if<float>(&it->second)) return *f;
+  return def;
+}
+int64_t attr_i(const plan::Kernel& k, const char* name, int64_t def) {
+  auto it = k.attrs.find(name);
+  if (it == k.attrs.end()) return def;
+  if (auto* i = std::get_if<int64_t>(&it->second)) return *i;
+  return def;
+}
+std::vector<int64_t> attr_is(const plan::Kernel& k, const char* name) {
+  auto it = k.attrs.find(name);
+  if (it == k.attrs.end()) return {};
+  if (auto* v = std::get_if<std::vector<int64_t>>(&it->second)) return *v;
+  return {};
+}
+
+const DTensor& need(const KernelArgs& a, size_t i) {
+  if (i >= a.in.size() || !a.in[i]) unsupported(a.k, fmt::format("input {} missing", i));
+  return *a.in[i];
+}
+
+// x as (N, C, H, W): rank 4 as is, rank 3 [N, C, L] as (N, C, 1, L).
+DTensor nchw(DTensor t) {
+  if (t.rank == 3) {
+    t.dims = {t.dims[1], t.dims[2], 1, t.dims[3]};
+    t.st = {t.st[1], t.st[2], 0, t.st[3]};
+  }
+  return t;
+}
+
+// mean over h and/or w of x into a view (scratch f32 when f32_out).
+Dispatch reduce_dispatch(const DTensor& x, const DTensor& y, bool rh, bool rw, bool f32_out, shaders::Precision p, EncodeEnv& env,
+                         const std::string& label) {
+  Dispatch d = new_dispatch("reduce", p, label);
+  const auto al = env.align();
+  d.bind(f32_out ? 2 : 0, y, al, true);
+  d.bind(1, x, al);
+  d.set_spec(14, rh);
+  d.set_spec(15, rw);
+  d.set_spec(16, f32_out);
+  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(x.dims[size_t(i)]);
+  d.set_local(64, 1, 1);
+  d.groups = {rw ? 1u : uint32_t(x.dims[3]), rh ? 1u : uint32_t(x.dims[2]), uint32_t(x.dims[0] * x.dims[1])};
+  return d;
+}
+
+DTensor f32_scratch(EncodeEnv& env, const Shape& s) { return env.scratch(s, plan::DType::F32); }
+
+Dispatch chanscale(const DTensor& x, const DTensor& y, const DTensor& s, int mode, shaders::Precision p, EncodeEnv& env,
+                   const std::string& label) {
+  Dispatch d = new_dispatch("chanscale", p, label);
+  const auto al = env.align();
+  d.bind(0, y, al, true);
+  d.bind(1, x, al);
+  d.bind(2, s, al);
+  d.set_spec(14, mode);
+  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(x.dims[size_t(i)]);
+  d.set_local(64, 1, 1);
+  d.groups = {div_up(x.dims[3], 64), uint32_t(x.dims[2]), uint32_t(x.dims[0] * x.dims[1])};
+  return d;
+}
+
+}  // namespace
+
+void encode_reduce(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
+  const plan::Kernel& k = a.k;
+  const DTensor& x0 = need(a, 0);
+  bool rh = false, rw = false;
+  if (k.kind == plan::KernelKind::GlobalAveragePool) {
+    if (x0.rank != 4 && x0.rank != 3) unsupported(k, "GlobalAveragePool of rank other than 3/4");
+    rh = x0.rank == 4;
+    rw = true;
+  } else {
+    if (attr_i(k, "keepdims", 1) != 1) unsupported(k, "ReduceMean with keepdims=0");
+    auto axes = attr_is(k, "axes");
+    if (axes.empty()) unsupported(k, "ReduceMean over all axes");
+    for (int64_t ax : axes) {
+      const int64_t p = (ax < 0 ? ax + x0.rank : ax) + (4 - x0.rank);
+      if (p == 2) rh = true;
+      else if (p == 3) rw = true;
+      else unsupported(k, "ReduceMean over a leading axis");
+    }
+  }
+  out.push_back(reduce_dispatch(x0, a.out, rh, rw, false, a.precision, env, k.name));
+}
+
+void encode_softmax(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
+  const plan::Kernel& k = a.k;
+  const DTensor& x = need(a, 0);
+  if (!x.is_dense_plain() || !a.out.is_dense_plain()) unsupported(k, "softmax of a non-dense tensor");
+  int64_t axis = attr_i(k, "axis", -1);
+  if (axis < 0) axis += x.rank;
+  const size_t ax = size_t(axis + 4 - x.rank);
+  int64_t outer = 1, inner = 1;
+  for (size_t i = 0; i < ax; ++i) outer *= x.dims[i];
+  for (size_t i = ax + 1; i < 4; ++i) inner *= x.dims[i];
+  const int64_t len = x.dims[ax];
+  if (outer > env.caps.max_workgroup_count[1] || inner > env.caps.max_workgroup_count[0]) unsupported(k, "softmax grid too large");
+  DTensor xv = x, yv = a.out;
+  xv.st = yv.st = {0, len * inner, 1, inner};
+  Dispatch d = new_dispatch("softmax", a.precision, k.name);
+  const auto al = env.align();
+  d.bind(0, yv, al, true);
+  d.bind(1, xv, al);
+  d.params.i[kFirstExtra][0] = int32_t(outer);
+  d.params.i[kFirstExtra][1] = int32_t(inner);
+  d.params.i[kFirstExtra][2] = int32_t(len);
+  d.set_local(128, 1, 1);
+  d.groups = {uint32_t(inner), uint32_t(outer), 1};
+  out.push_back(std::move(d));
+}
+
+void encode_layernorm(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
+  const plan::Kernel& k = a.k;
+  const DTensor& x = need(a, 0);
+  if (!x.is_dense_plain() || !a.out.is_dense_plain()) unsupported(k, "LayerNorm of a non-dense tensor");
+  int64_t axis = attr_i(k, "axis", -1);
+  if (axis < 0) axis += x.rank;
+  int64_t rows = 1;
+  for (size_t i = 0; i < size_t(axis + 4 - x.rank); ++i) rows *= x.dims[i];
+  const int64_t len = x.numel() / rows;
+  if (rows > env.caps.max_workgroup_count[0]) unsupported(k, "LayerNorm: too many rows");
+  DTensor xv = x, yv = a.out;
+  xv.st = yv.st = {0, 0, len, 1};
+  Dispatch d = new_dispatch("layernorm", a.precision, k.name);
+  const auto al = env.align();
+  d.bind(0, yv, al, true);
+  d.bind(1, xv, al);
+  const bool sc = a.in.size() > 1 && a.in[1], bi = a.in.size() > 2 && a.in[2];
+  if (sc) d.bind(2, *a.in[1], al);
+  if (bi) d.bind(3, *a.in[2], al);
+  d.params.i[kFirstExtra][0] = int32_t(rows);
+  d.params.i[kFirstExtra][1] = int32_t(len);
+  d.params.i[kFirstExtra][2] = sc;
+  d.params.i[kFirstExtra][3] = bi;
+  d.params.f[0][0] = attr_f(k, "epsilon", 1e-5f);
+  d.set_local(128, 1, 1);
+  d.groups = {uint32_t(rows), 1, 1};
+  out.push_back(std::move(d));
+}
+
+void encode_eca(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
+  const plan::Kernel& k = a.k;
+  const DTensor x = nchw(need(a, 0));
+  const DTensor& w = need(a, 1);
+  const int64_t B = x.dims[0], C = x.dims[1], K = w.numel();
+  const int64_t pad = attr_i(k, "pad", (K - 1) / 2);
+  const DTensor pooled = f32_scratch(env, {B, C, 1, 1}), s = f32_scratch(env, {B, C});
+  out.push_back(reduce_dispatch(x, pooled, true, true, true, a.precision, env, k.name + ".pool"));
+  Dispatch d = new_dispatch("eca", a.precision, k.name + ".weights");
+  const auto al = env.align();
+  d.bind(0, s, al, true);
+  d.bind(1, pooled, al);
+  d.bind(2, w, al);
+  d.params.i[kFirstExtra][0] = int32_t(B);
+  d.params.i[kFirstExtra][1] = int32_t(C);
+  d.params.i[kFirstExtra][2] = int32_t(K);
+  d.params.i[kFirstExtra][3] = int32_t(pad);
+  d.set_local(64, 1, 1);
+  d.groups = {div_up(C, 64), uint32_t(B), 1};
+  out.push_back(std::move(d));
+  out.push_back(chanscale(x, nchw(a.out), s, 0, a.precision, env, k.name + ".scale"));
+}
+
+void encode_se(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
+  const plan::Kernel& k = a.k;
+  const DTensor x = nchw(need(a, 0));
+  const int64_t B = x.dims[0], C = x.dims[1], S = need(a, 1).numel() / C;
+  if (S > 1024) unsupported(k, "SqueezeExcite with more than 1024 squeeze channels");
+  const DTensor pooled = f32_scratch(env, {B, C, 1, 1}), s = f32_scratch(env, {B, C});
+  out.push_back(reduce_dispatch(x, pooled, true, true, true, a.precision, env, k.name + ".pool"));
+  Dispatch d = new_dispatch("se", a.precision, k.name + ".weights");
+  const auto al = env.align();
+  d.bind(0, s, al, true);
+  d.bind(1, pooled, al);
+  for (uint32_t i = 1; i <= 4; ++i) d.bind(1 + i, need(a, i), al);
+  auto act_of = [&](const char* name, const char* def) {
+    auto it = k.attrs.find(name);
+    return int32_t(plan::activation_from_name(it == k.attrs.end() ? def : std::get<std::string>(it->second)));
+  };
+  d.set_spec(1, act_of("activation", "relu"));
+  d.set_spec(14, act_of("gate", "hardsigmoid"));
+  d.params.i[kFirstExtra][0] = int32_t(B);
+  d.params.i[kFirstExtra][1] = int32_t(C);
+  d.params.i[kFirstExtra][2] = int32_t(S);
+  d.params.f[0][0] = attr_f(k, "alpha", 0.2f);
+  d.params.f[0][1] = attr_f(k, "beta", 0.5f);
+  d.set_local(64, 1, 1);
+  d.groups = {uint32_t(B), 1, 1};
+  out.push_back(std::move(d));
+  out.push_back(chanscale(x, nchw(a.out), s, 0, a.precision, env, k.name + ".scale"));
+}
+
+void encode_coordatt(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
+  const plan::Kernel& k = a.k;
+  const DTensor& x = need(a, 0);
+  if (x.rank != 4) unsupported(k, "CoordAttention of rank != 4");
+  const int64_t B = x.dims[0], C = x.dims[1], H = x.dims[2], W = x.dims[3], P = H + W;
+  const int64_t M = need(a, 1).numel() / C;
+  const auto al = env.align();
+  const DTensor pooled = f32_scratch(env, {B, C, P});
+  DTensor ph = pooled, pw = pooled;  // (n, c, h, 0) -> (nC + c)P + h ; (n, c, 0, w) -> (nC + c)P + H + w
+  ph.dims = {B, C, H, 1};
+  ph.st = {C * P, P, 1, 0};
+  pw.dims = {B, C, 1, W};
+  pw.st = {C * P, P, 0, 1};
+  pw.byte_offset += VkDeviceSize(H) * 4;
+  pw.extent -= VkDeviceSize(H) * 4;
+  out.push_back(reduce_dispatch(x, ph, false, true, true, a.precision, env, k.name + ".pool_w"));
+  out.push_back(reduce_dispatch(x, pw, true, false, true, a.precision, env, k.name + ".pool_h"));
+  auto act = [&] {
+    auto it = k.attrs.find("activation");
+    return int32_t(plan::activation_from_name(it == k.attrs.end() ? "hardswish" : std::get<std::string>(it->second)));
+  }();
+  const DTensor hid = f32_scratch(env, {B, M, P}), maps = f32_scratch(env, {B, C, P});
+  for (int mode = 0; mode < 2; ++mode) {
+    Dispatch d = new_dispatch("coordatt", a.precision, k.name + (mode ? ".maps" : ".hidden"));
+    d.bind(0, mode ? maps : hid, al, true);
+    d.bind(1, mode ? hid : pooled, al);
+    d.bind(2, need(a, mode ? 3 : 1), al);
+    d.bind(3, need(a, mode ? 4 : 2), al);
+    if (mode) {
+      d.bind(4, need(a, 5), al);
+      d.bind(5, need(a, 6), al);
+    }
+    d.set_spec(1, act);
+    d.set_spec(14, mode);
+    d.params.i[kFirstExtra][0] = int32_t(B);
+    d.params.i[kFirstExtra][1] = int32_t(C);
+    d.params.i[kFirstExtra][2] = int32_t(M);
+    d.params.i[kFirstExtra][3] = int32_t(P);
+    d.params.i[kFirstExtra + 1][0] = int32_t(H);
+    d.params.i[kFirstExtra + 1][1] = int32_t(W);
+    d.set_local(64, 1, 1);
+    d.groups = {div_up(P, 64), uint32_t(mode ? C : M), uint32_t(B)};
+    out.push_back(std::move(d));
+  }
+  out.push_back(chanscale(x, a.out, maps, 1, a.precision, env, k.name + ".apply"));
+}
+
+void encode_gqa(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
+  const plan::Kernel& k = a.k;
+  const DTensor &q = need(a, 0), &kt = need(a, 1), &vt = need(a, 2);
+  const int rk = kt.rank;
+  const int64_t B = kt.dims[size_t(4 - rk)], D = kt.dims[size_t(5 - rk)], N = kt.numel() / (B * D);
+  if (D > 512) unsupported(k, "global-query attention with more than 512 channels");
+  if (!q.is_dense_plain() || !kt.is_dense_plain() || !vt.is_dense_plain() || !a.out.is_dense_plain())
+    unsupported(k, "global-query attention over non-dense tensors");
+  if (q.numel() != B * D || vt.numel() != kt.numel() || a.out.numel() != B * D) unsupported(k, "inconsistent q / K / V sizes");
+  const uint32_t nt = 64, ch = 16 * nt, nwg = div_up(N, ch);
+  DTensor qv = q, kv = kt, vv = vt, yv = a.out;
+  qv.st = yv.st = {0, 0, D, 1};
+  kv.st = vv.st = {0, D * N, N, 1};
+  const DTensor part = f32_scratch(env, {B, int64_t(nwg), D + 2});
+  const auto al = env.align();
+  Dispatch d = new_dispatch("gqa", a.precision, k.name + ".partials");
+  d.bind(0, part, al, true);
+  d.bind(1, qv, al);
+  d.bind(2, kv, al);
+  d.bind(3, vv, al);
+  const int32_t ext[4] = {int32_t(B), int32_t(D), int32_t(N), int32_t(nwg)};
+  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = ext[i];
+  d.params.f[0][0] = attr_f(k, "scale", 1.f);
+  d.set_local(nt, 1, 1);
+  d.groups = {nwg, uint32_t(B), 1};
+  out.push_back(std::move(d));
+  Dispatch c = new_dispatch("gqa_combine", a.precision, k.name + ".combine");
+  c.bind(0, yv, al, true);
+  c.bind(1, part, al);
+  for (int i = 0; i < 4; ++i) c.params.i[kFirstExtra][i] = ext[i];
+  c.set_local(64, 1, 1);
+  c.groups = {uint32_t(B), 1, 1};
+  out.push_back(std::move(c));
+}
+
+}  // namespace vilrt::vk

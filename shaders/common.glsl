@@ -1,0 +1,94 @@
+// common.glsl — shared by every kernel family: precision macros, the parameter block, tensor views,
+// activations. Include right after #version.
+//
+// Precision: sfp = storage type of activations and weights in buffers, afp = arithmetic type.
+//   -DSFP_F32          : sfp float,     afp float
+//   -DSFP_F16          : sfp float16_t, afp float   (GL_EXT_shader_16bit_storage)
+//   -DSFP_F16 -DAFP_F16: sfp float16_t, afp float16_t (+ GL_EXT_shader_explicit_arithmetic_types_float16)
+#extension GL_EXT_control_flow_attributes : enable
+#if defined(SFP_F16)
+#extension GL_EXT_shader_16bit_storage : require
+#define sfp float16_t
+#define sfpvec4 f16vec4
+#else
+#define sfp float
+#define sfpvec4 vec4
+#endif
+#if defined(AFP_F16)
+#extension GL_EXT_shader_explicit_arithmetic_types_float16 : require
+#define afp float16_t
+#define afpvec4 f16vec4
+#else
+#define afp float
+#define afpvec4 vec4
+#endif
+
+// Workgroup size: spec constants 10..12 (the host picks them per device and kernel).
+layout(local_size_x_id = 10, local_size_y_id = 11, local_size_z_id = 12) in;
+
+// Parameter block (binding 0; C++ mirror: runtime/vulkan/src/params.h, 512 bytes).
+//   pi[0..15]  : eight tensor views (view k describes storage binding k + 1), two ivec4 each:
+//                strides (n, c, h, w) and (element offset, packshift, -, -)
+//   pi[16..23] : family-specific integers (extents ...)
+//   pf[0..7]   : family-specific floats
+layout(std140, binding = 0) uniform Params {
+  ivec4 pi[24];
+  vec4 pf[8];
+};
+
+// Element index of logical (n, c, h, w) in view k. packshift 2 = NC4HW4 (c >> 2 blocks, c & 3 lane),
+// 0 = plain strides. Broadcast dims have stride 0.
+#define VST(k) pi[2 * (k)]
+#define VOFF(k) pi[2 * (k) + 1].x
+#define VSH(k) pi[2 * (k) + 1].y
+int vat(int k, int n, int c, int h, int w) {
+  const ivec4 st = VST(k);
+  const int sh = VSH(k);
+  return VOFF(k) + n * st.x + (c >> sh) * st.y + h * st.z + w * st.w + (c & ((1 << sh) - 1));
+}
+
+#define BUF_RO(b, name) layout(std430, binding = b) readonly buffer name##_ { sfp name[]; };
+#define BUF_WO(b, name) layout(std430, binding = b) writeonly buffer name##_ { sfp name[]; };
+#define BUF_RW(b, name) layout(std430, binding = b) buffer name##_ { sfp name[]; };
+#define BUF_F32_RO(b, name) layout(std430, binding = b) readonly buffer name##_ { float name[]; };
+#define BUF_F32_RW(b, name) layout(std430, binding = b) buffer name##_ { float name[]; };
+
+// Activations (plan::Activation values). Evaluated in FP32 in every variant.
+#define ACT_NONE 0
+#define ACT_RELU 1
+#define ACT_HARDSWISH 2
+#define ACT_HARDSIGMOID 3
+#define ACT_SIGMOID 4
+#define ACT_GELU 5
+#define ACT_GELU_TANH 6
+
+// erf from erfc with fractional error < 1.2e-7 everywhere (Numerical Recipes' erfcc).
+float erf_approx(float x) {
+  const float z = abs(x);
+  const float t = 1.0 / (1.0 + 0.5 * z);
+  const float r = t * exp(-z * z - 1.26551223 + t * (1.00002368 + t * (0.37409196 + t * (0.09678418 +
+                  t * (-0.18628806 + t * (0.27886807 + t * (-1.13520398 + t * (1.48851587 +
+                  t * (-0.82215223 + t * 0.17087277)))))))));
+  return x >= 0.0 ? 1.0 - r : r - 1.0;
+}
+float sigmoid_f(float x) { return 1.0 / (1.0 + exp(-x)); }
+float activate(int act, float x, float alpha, float beta) {
+  if (act == ACT_RELU) return max(x, 0.0);
+  if (act == ACT_HARDSWISH) return x * clamp(x / 6.0 + 0.5, 0.0, 1.0);
+  if (act == ACT_HARDSIGMOID) return clamp(alpha * x + beta, 0.0, 1.0);
+  if (act == ACT_SIGMOID) return sigmoid_f(x);
+  if (act == ACT_GELU) {
+    // 0.5 x (1 + erf(x/sqrt2)); for x < 0 use 0.5 x erfc(|x|/sqrt2) directly (keeps relative accuracy).
+    const float z = abs(x) * 0.70710678118654752;
+    const float t = 1.0 / (1.0 + 0.5 * z);
+    const float erfc_z = t * exp(-z * z - 1.26551223 + t * (1.00002368 + t * (0.37409196 + t * (0.09678418 +
+                  t * (-0.18628806 + t * (0.27886807 + t * (-1.13520398 + t * (1.48851587 +
+                  t * (-0.82215223 + t * 0.17087277)))))))));
+    return x >= 0.0 ? x * (1.0 - 0.5 * erfc_z) : 0.5 * x * erfc_z;
+  }
+  if (act == ACT_GELU_TANH) {
+    const float u = 0.7978845608028654 * (x + 0.044715 * x * x * x);
+    return 0.5 * x * (1.0 + tanh(clamp(u, -15.0, 15.0)));
+  }
+  return x;
+}

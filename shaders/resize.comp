@@ -1,0 +1,47 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// resize — ONNX Resize on (n, c, h, w): bilinear or nearest, coordinate transformation modes.
+// Spec 14 mode (0 linear, 1 nearest), 15 coordinates (0 half_pixel, 1 pytorch_half_pixel,
+// 2 align_corners, 3 asymmetric), 16 nearest rounding (0 round_prefer_floor, 1 round_prefer_ceil,
+// 2 floor, 3 ceil). Views: 0 Y, 1 X. pi[16] = input (N, C, H, W), pi[17] = (OH, OW, -, -),
+// pf[0] = (scale_h, scale_w). Global id: x = ow, y = oh, z = n * C + c.
+#include "common.glsl"
+layout(constant_id = 14) const int MODE = 0;
+layout(constant_id = 15) const int COORD = 0;
+layout(constant_id = 16) const int NEAREST = 0;
+BUF_WO(1, Yb)
+BUF_RO(2, Xb)
+
+float src_coord(int o, int in_len, int out_len, float scale) {
+  if (COORD == 2) return out_len == 1 ? 0.0 : float(o) * float(in_len - 1) / float(out_len - 1);
+  if (COORD == 3) return float(o) / scale;
+  if (COORD == 1 && out_len == 1) return 0.0;
+  return (float(o) + 0.5) / scale - 0.5;
+}
+int nearest_index(float x, int in_len) {
+  int i;
+  if (NEAREST == 2) i = int(floor(x));
+  else if (NEAREST == 3) i = int(ceil(x));
+  else if (NEAREST == 1) i = int(floor(x + 0.5));
+  else i = int(ceil(x - 0.5));
+  return clamp(i, 0, in_len - 1);
+}
+
+void main() {
+  const int C = pi[16].y, H = pi[16].z, W = pi[16].w, OH = pi[17].x, OW = pi[17].y;
+  const int ox = int(gl_GlobalInvocationID.x), oy = int(gl_GlobalInvocationID.y);
+  const int nc = int(gl_GlobalInvocationID.z), n = nc / C, c = nc - n * C;
+  if (ox >= OW || oy >= OH) return;
+  const float fy = src_coord(oy, H, OH, pf[0].x), fx = src_coord(ox, W, OW, pf[0].y);
+  if (MODE == 1) {
+    Yb[vat(0, n, c, oy, ox)] = Xb[vat(1, n, c, nearest_index(fy, H), nearest_index(fx, W))];
+    return;
+  }
+  const float cy = clamp(fy, 0.0, float(H - 1)), cx = clamp(fx, 0.0, float(W - 1));
+  const int y0 = int(floor(cy)), x0 = int(floor(cx));
+  const int y1 = min(y0 + 1, H - 1), x1 = min(x0 + 1, W - 1);
+  const float ly = cy - float(y0), lx = cx - float(x0);
+  const float v00 = float(Xb[vat(1, n, c, y0, x0)]), v01 = float(Xb[vat(1, n, c, y0, x1)]);
+  const float v10 = float(Xb[vat(1, n, c, y1, x0)]), v11 = float(Xb[vat(1, n, c, y1, x1)]);
+  Yb[vat(0, n, c, oy, ox)] = sfp((1.0 - ly) * ((1.0 - lx) * v00 + lx * v01) + ly * ((1.0 - lx) * v10 + lx * v11));
+}
