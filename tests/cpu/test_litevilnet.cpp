@@ -1,0 +1,93 @@
+// LiteViLNet (96x320) compiled by the compiler, run by the CPU backend at every ISA level this CPU
+// supports, FP32 and FP16-storage plans, plain and NC4HW4 layouts, against the reference executor on
+// the uncompiled graph.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "vilrt/compiler/compile.h"
+#include "vilrt/cpu/isa.h"
+#include "vilrt/models/litevilnet.h"
+#include "vilrt/reference/executor.h"
+#include "vilrt/runtime/engine.h"
+
+namespace vilrt {
+namespace {
+
+const ir::Graph& net() {
+  static const ir::Graph g = [] {
+    models::LiteViLNetOptions o;
+    o.height = 96;
+    o.width = 320;
+    o.seed = 3;
+    return models::build_litevilnet(o);
+  }();
+  return g;
+}
+
+const std::map<std::string, Tensor>& inputs() {
+  static const auto in = [] {
+    std::map<std::string, Tensor> m;
+    uint64_t seed = 11;
+    for (const auto& i : net().inputs) {
+      Tensor t(i.shape);
+      fill_uniform(t, seed++, -2.f, 2.f);
+      m[i.name] = std::move(t);
+    }
+    return m;
+  }();
+  return in;
+}
+
+const Tensor& reference() {
+  static const Tensor t = ref::Executor(net()).run(inputs()).at("logits");
+  return t;
+}
+
+double rel_diff(std::span<const float> a, const Tensor& r) {
+  double d = 0, m = 1e-30;
+  for (size_t i = 0; i < r.data.size(); ++i) {
+    d = std::max(d, double(std::fabs(a[i] - r.data[i])));
+    m = std::max(m, double(std::fabs(r.data[i])));
+  }
+  return d / m;
+}
+
+struct Case {
+  bool fp16;
+  compiler::LayoutPolicy layout;
+  rt::CpuIsa isa;
+};
+
+class LiteViLNetCpu : public ::testing::TestWithParam<Case> {};
+
+TEST_P(LiteViLNetCpu, MatchesReferenceExecutor) {
+  const Case c = GetParam();
+  if (!cpu::isa_supported(c.isa)) GTEST_SKIP() << "CPU lacks " << rt::to_string(c.isa);
+  compiler::CompileOptions co;
+  co.fp16 = c.fp16;
+  co.layout = c.layout;
+  auto plan = compiler::compile(net(), co).plan;
+  rt::EngineOptions eo;
+  eo.backend = "cpu";
+  eo.threads = 2;
+  eo.cpu_isa = c.isa;
+  eo.log_config = false;
+  auto engine = rt::Engine::create(std::move(plan), eo);
+  auto ctx = engine->create_context();
+  for (const auto& [name, t] : inputs()) ctx->set_input(name, rt::ConstTensorView(t));
+  ctx->run();
+  const double rd = rel_diff(ctx->output("logits"), reference());
+  EXPECT_LT(rd, c.fp16 ? 2e-2 : 1e-4) << engine->describe();
+}
+
+INSTANTIATE_TEST_SUITE_P(All, LiteViLNetCpu,
+                         ::testing::Values(Case{false, compiler::LayoutPolicy::Plain, rt::CpuIsa::Avx512},
+                                           Case{false, compiler::LayoutPolicy::Plain, rt::CpuIsa::Avx2},
+                                           Case{false, compiler::LayoutPolicy::Plain, rt::CpuIsa::Scalar},
+                                           Case{false, compiler::LayoutPolicy::Auto, rt::CpuIsa::Auto},
+                                           Case{true, compiler::LayoutPolicy::Plain, rt::CpuIsa::Auto},
+                                           Case{true, compiler::LayoutPolicy::Auto, rt::CpuIsa::Auto}));
+
+}  // namespace
+}  // namespace vilrt
