@@ -3,15 +3,20 @@
 
 #include "commands.h"
 #include "model_io.h"
+#include "vilrt/compiler/plan.h"
 #include "vilrt/ir/stats.h"
 
 namespace vilrt::cli {
 
 namespace {
-struct InspectArgs { std::string model; bool nodes = false; };
+struct InspectArgs { std::string model, shapes; bool nodes = false; };
 
 void inspect(const InspectArgs& a) {
-  ir::Graph g = load_model(a.model);
+  if (is_plan_file(a.model)) {
+    fmt::print("{}", plan::describe_plan(plan::load_plan(a.model)));
+    return;
+  }
+  ir::Graph g = load_model(a.model, a.shapes);
   fmt::print("model     {}\n", a.model);
   fmt::print("name      {} (producer: {}, ir_version {})\n", g.name.empty() ? "-" : g.name,
              g.producer.empty() ? "-" : g.producer, g.ir_version);
@@ -47,9 +52,10 @@ void inspect(const InspectArgs& a) {
 
 void add_inspect(CLI::App& app) {
   auto a = std::make_shared<InspectArgs>();
-  auto* c = app.add_subcommand("inspect", "Describe a model (.vgraph or .onnx): I/O, ops, parameters, GMACs");
+  auto* c = app.add_subcommand("inspect", "Describe a model (.vgraph or .onnx: I/O, ops, parameters, GMACs) or a plan (kernels, buffers)");
   c->add_option("model", a->model, "model file")->required();
   c->add_flag("--nodes", a->nodes, "also list every node with its output shape");
+  add_shapes_option(c, a->shapes);
   c->callback([a] { inspect(*a); });
 }
 

@@ -8,13 +8,14 @@
 #include "commands.h"
 #include "model_io.h"
 #include "vilrt/error.h"
+#include "vilrt/plan_exec/plan_executor.h"
 #include "vilrt/reference/executor.h"
 
 namespace vilrt::cli {
 
 namespace {
 struct RunArgs {
-  std::string model, load_inputs, dump_dir;
+  std::string model, load_inputs, dump_dir, shapes, backend = "reference";
   uint64_t seed = 1;
   bool aux = false;
 };
@@ -35,14 +36,18 @@ std::map<std::string, std::string> parse_bindings(const std::string& spec) {
   return r;
 }
 
-void run(const RunArgs& a) {
-  ir::Graph g = load_model(a.model);
+struct InputSpec { std::string name; Shape shape; };
+
+std::map<std::string, Tensor> make_inputs(const RunArgs& a, const std::vector<InputSpec>& specs) {
   const auto files = parse_bindings(a.load_inputs);
-  for (const auto& [name, f] : files)
-    if (!g.is_input(name)) fail(ErrorCategory::InvalidArgument, "--load-inputs: '{}' is not an input of '{}'", name, a.model);
+  for (const auto& [name, f] : files) {
+    bool known = false;
+    for (const auto& s : specs) known |= s.name == name;
+    if (!known) fail(ErrorCategory::InvalidArgument, "--load-inputs: '{}' is not an input of '{}'", name, a.model);
+  }
   std::map<std::string, Tensor> inputs;
   uint64_t seed = a.seed;
-  for (const auto& in : g.inputs) {
+  for (const auto& in : specs) {
     if (auto it = files.find(in.name); it != files.end()) {
       inputs[in.name] = load_raw_f32(it->second, in.shape);
       fmt::print("input  {:8s} {} <- {}\n", in.name, shape_str(in.shape), it->second);
@@ -53,13 +58,32 @@ void run(const RunArgs& a) {
       fmt::print("input  {:8s} {} <- seeded uniform[-1,1) (seed {})\n", in.name, shape_str(in.shape), seed - 1);
     }
   }
-  ref::ExecOptions opts;
-  opts.run_training_only = a.aux;
-  ref::Executor ex(g, opts);
+  return inputs;
+}
+
+void run(const RunArgs& a) {
+  std::map<std::string, Tensor> out;
   const auto t0 = std::chrono::steady_clock::now();
-  const auto out = ex.run(inputs);
+  std::string engine;
+  if (is_plan_file(a.model)) {
+    const plan::Plan p = plan::load_plan(a.model);
+    std::vector<InputSpec> specs;
+    for (const auto& in : p.inputs) specs.push_back({in.name, in.shape});
+    const auto inputs = make_inputs(a, specs);
+    engine = "plan executor";
+    out = plan_exec::run_plan(p, inputs);
+  } else {
+    ir::Graph g = load_model(a.model, a.shapes);
+    std::vector<InputSpec> specs;
+    for (const auto& in : g.inputs) specs.push_back({in.name, in.shape});
+    const auto inputs = make_inputs(a, specs);
+    ref::ExecOptions opts;
+    opts.run_training_only = a.aux;
+    engine = "reference executor";
+    out = ref::Executor(g, opts).run(inputs);
+  }
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  fmt::print("reference executor: {:.1f} ms\n", ms);
+  fmt::print("{}: {:.1f} ms\n", engine, ms);
   if (!a.dump_dir.empty()) std::filesystem::create_directories(a.dump_dir);
   for (const auto& [name, t] : out) {
     float mn = INFINITY, mx = -INFINITY;
@@ -80,12 +104,13 @@ void run(const RunArgs& a) {
 
 void add_run(CLI::App& app) {
   auto a = std::make_shared<RunArgs>();
-  auto* c = app.add_subcommand("run", "Run one inference of a model on the reference executor");
-  c->add_option("model", a->model, "model file (.vgraph or .onnx)")->required();
+  auto* c = app.add_subcommand("run", "Run one inference: a model on the reference executor, or a plan");
+  c->add_option("model", a->model, "model (.vgraph, .onnx) or plan file")->required();
   c->add_option("--load-inputs", a->load_inputs, "NAME:FILE[,NAME:FILE] raw little-endian float32 inputs");
   c->add_option("--dump-outputs", a->dump_dir, "write each output as DIR/<name>.f32");
   c->add_option("--seed", a->seed, "seed for inputs not loaded from files")->default_val(1);
   c->add_flag("--aux", a->aux, "also compute the training-only outputs (aux heads)");
+  add_shapes_option(c, a->shapes);
   c->callback([a] { run(*a); });
 }
 

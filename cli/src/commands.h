@@ -9,5 +9,7 @@ namespace vilrt::cli {
 void add_inspect(CLI::App& app);
 void add_run(CLI::App& app);
 void add_export_litevilnet(CLI::App& app);
+void add_import(CLI::App& app);
+void add_compile(CLI::App& app);
 
 }  // namespace vilrt::cli

@@ -1,5 +1,9 @@
 #include "model_io.h"
 
+#include <CLI/CLI.hpp>
+#include <cstring>
+#include <fstream>
+
 #include "vilrt/error.h"
 #include "vilrt/ir/serialize.h"
 #ifdef VILRT_HAVE_ONNX
@@ -8,14 +12,32 @@
 
 namespace vilrt::cli {
 
-ir::Graph load_model(const std::filesystem::path& file) {
+bool is_plan_file(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  char magic[sizeof(plan::kMagic)] = {};
+  return in.read(magic, sizeof(magic)) && std::memcmp(magic, plan::kMagic, sizeof(magic)) == 0;
+}
+
+ir::Graph load_model(const std::filesystem::path& file, const std::string& shapes) {
   const auto bytes = ir::read_file_bytes(file);
-  if (ir::looks_like_vgraph(bytes)) return ir::deserialize(bytes, file.string());
+  if (ir::looks_like_vgraph(bytes)) {
+    if (!shapes.empty())
+      fail(ErrorCategory::InvalidArgument, "--shapes applies to ONNX models; '{}' is a .vgraph with static shapes", file.string());
+    return ir::deserialize(bytes, file.string());
+  }
+  if (bytes.size() >= sizeof(plan::kMagic) && std::memcmp(bytes.data(), plan::kMagic, sizeof(plan::kMagic)) == 0)
+    fail(ErrorCategory::InvalidArgument, "'{}' is a compiled plan; this command takes a model (.vgraph or .onnx)", file.string());
 #ifdef VILRT_HAVE_ONNX
-  return onnx::import_onnx(file);
+  onnx::ImportOptions o;
+  if (!shapes.empty()) o.input_shapes = onnx::parse_shapes(shapes);
+  return onnx::import_onnx_bytes(bytes, file.string(), o);
 #else
   fail(ErrorCategory::InvalidModel, "'{}': not a .vgraph file (this build has no ONNX frontend)", file.string());
 #endif
+}
+
+void add_shapes_option(CLI::App* c, std::string& shapes) {
+  c->add_option("--shapes", shapes, "ONNX input shapes, e.g. rgb:1x3x384x1248,geo:1x3x384x1248 (as trtexec --shapes)");
 }
 
 }  // namespace vilrt::cli
