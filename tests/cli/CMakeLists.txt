@@ -8,7 +8,7 @@ function(vilrt_cli_test name regex)
   set_tests_properties(cli.${name} PROPERTIES PASS_REGULAR_EXPRESSION "${regex}" TIMEOUT 300)
 endfunction()
 
-vilrt_cli_test(help "inspect.*run.*export-litevilnet" ${VILRT_BIN} --help)
+vilrt_cli_test(help "export-litevilnet.*import.*compile.*inspect.*run" ${VILRT_BIN} --help)
 vilrt_cli_test(export_help "--height.*--width" ${VILRT_BIN} export-litevilnet --help)
 add_test(NAME cli.export COMMAND ${VILRT_BIN} export-litevilnet --height 64 --width 96 -o ${T}/lv64.vgraph)
 set_tests_properties(cli.export PROPERTIES FIXTURES_SETUP cli_model PASS_REGULAR_EXPRESSION "14.04M parameters")
