@@ -40,9 +40,9 @@ vilrt_add_gtest(test_onnx_litevilnet SOURCES test_onnx_litevilnet.cpp
   LIBS vilrt_onnx vilrt_reference vilrt_ir)
 target_compile_definitions(test_onnx_litevilnet PRIVATE VILRT_PYTHON="${VILRT_PYTHON}")
 add_dependencies(test_onnx_litevilnet onnx_e2e_models)
-add_test(NAME onnx_litevilnet_full
-  COMMAND test_onnx_litevilnet --gtest_also_run_disabled_tests --gtest_filter=OnnxLiteViLNetSlow.*)
-set_tests_properties(onnx_litevilnet_full PROPERTIES LABELS slow TIMEOUT 1800)
+add_test(NAME slow_litevilnet_384x1248
+  COMMAND test_onnx_litevilnet --gtest_also_run_disabled_tests --gtest_filter=slow_litevilnet.*)
+set_tests_properties(slow_litevilnet_384x1248 PROPERTIES LABELS slow TIMEOUT 1800)
 
 vilrt_add_gtest(test_onnx_ops SOURCES test_onnx_ops.cpp
   LIBS vilrt_onnx vilrt_reference vilrt_ir nlohmann_json::nlohmann_json)

@@ -127,7 +127,7 @@ void write(const fs::path& p, const std::string& s) {
 
 }  // namespace
 
-TEST(OnnxErrors, ValidModelImportsAndRuns) {
+TEST(onnx_errors, ValidModelImportsAndRuns) {
   const std::string bytes = conv_model().bytes();
   const ir::Graph g = vo::import_onnx_bytes(span_of(bytes), "conv.onnx");
   ASSERT_EQ(g.nodes.size(), 2u);
@@ -148,7 +148,7 @@ TEST(OnnxErrors, ValidModelImportsAndRuns) {
   EXPECT_NEAR(y.data[1 * 4 + 1], std::max(acc, 0.0), 1e-5);
 }
 
-TEST(OnnxErrors, NotOnnx) {
+TEST(onnx_errors, NotOnnx) {
   const std::string text = "this is a text file, not a model\n";
   const auto msg = error_of([&] { vo::import_onnx_bytes(span_of(text), "notes.txt"); }, ErrorCategory::InvalidModel);
   EXPECT_NE(msg.find("notes.txt"), std::string::npos) << msg;
@@ -158,7 +158,7 @@ TEST(OnnxErrors, NotOnnx) {
   error_of([&] { vo::import_onnx_bytes(span_of(empty), "empty.onnx"); }, ErrorCategory::InvalidModel);
 }
 
-TEST(OnnxErrors, VgraphIsNotOnnx) {
+TEST(onnx_errors, VgraphIsNotOnnx) {
   ir::Graph g;
   g.add_input("x", {1, 2});
   g.add_output(g.add_node(ir::OpType::Relu, "r", {"x"}));
@@ -169,7 +169,7 @@ TEST(OnnxErrors, VgraphIsNotOnnx) {
   EXPECT_FALSE(vo::looks_like_onnx(bytes));
 }
 
-TEST(OnnxErrors, Truncated) {
+TEST(onnx_errors, Truncated) {
   const std::string bytes = conv_model().bytes();
   EXPECT_TRUE(vo::looks_like_onnx(span_of(bytes)));
   int errors = 0;
@@ -182,13 +182,13 @@ TEST(OnnxErrors, Truncated) {
   EXPECT_EQ(errors, 3);
 }
 
-TEST(OnnxErrors, MissingFile) {
+TEST(onnx_errors, MissingFile) {
   const auto msg = error_of([] { vo::import_onnx("/nonexistent/dir/model.onnx"); }, ErrorCategory::Io);
   EXPECT_NE(msg.find("model.onnx"), std::string::npos) << msg;
   EXPECT_FALSE(vo::is_onnx_file("/nonexistent/dir/model.onnx"));
 }
 
-TEST(OnnxErrors, ExternalData) {
+TEST(onnx_errors, ExternalData) {
   Builder b = conv_model();
   // Move the weight into weights.bin.
   auto* w = b.g().mutable_initializer(0);
@@ -220,7 +220,7 @@ TEST(OnnxErrors, ExternalData) {
   EXPECT_NE(msg.find("external_data_dir"), std::string::npos) << msg;
 }
 
-TEST(OnnxErrors, AllUnsupportedNodesListed) {
+TEST(onnx_errors, AllUnsupportedNodesListed) {
   Builder b;
   b.input("x", {1, 3, 8, 8});
   b.node("Relu", {"x"}, {"a"}, "relu0");
@@ -237,7 +237,7 @@ TEST(OnnxErrors, AllUnsupportedNodesListed) {
   EXPECT_NE(msg.find("3 node(s)"), std::string::npos) << msg;
 }
 
-TEST(OnnxErrors, UnsupportedAttributes) {
+TEST(onnx_errors, UnsupportedAttributes) {
   Builder b = conv_model();
   Builder::attr_s(b.g().mutable_node(0), "auto_pad", "SAME_UPPER");
   auto* r = b.node("Resize", {"y", "", "sc"}, {"z"}, "resize2");
@@ -253,7 +253,7 @@ TEST(OnnxErrors, UnsupportedAttributes) {
   EXPECT_NE(msg.find("node 3 'relu3' (Relu): attribute 'bogus' is not supported"), std::string::npos) << msg;
 }
 
-TEST(OnnxErrors, DynamicDimension) {
+TEST(onnx_errors, DynamicDimension) {
   Builder b = conv_model();
   b.g().clear_input();
   b.input("x", {-1, 2, 4, 4});
@@ -270,7 +270,7 @@ TEST(OnnxErrors, DynamicDimension) {
   error_of([&] { vo::import_onnx_bytes(span_of(bytes), "dyn.onnx", o); }, ErrorCategory::InvalidArgument);
 }
 
-TEST(OnnxErrors, WrongDtype) {
+TEST(onnx_errors, WrongDtype) {
   Builder b = conv_model();
   auto* w = b.g().mutable_initializer(0);
   const int n = w->float_data_size();
@@ -287,7 +287,7 @@ TEST(OnnxErrors, WrongDtype) {
   EXPECT_NE(msg2.find("graph input 'x': dtype int64"), std::string::npos) << msg2;
 }
 
-TEST(OnnxErrors, BadOpsetAndDomain) {
+TEST(onnx_errors, BadOpsetAndDomain) {
   Builder old(9);
   old.input("x", {1});
   old.node("Relu", {"x"}, {"y"}, "r");
@@ -303,7 +303,7 @@ TEST(OnnxErrors, BadOpsetAndDomain) {
   EXPECT_NE(msg.find("node 0 'custom0' (FusedGemm): op domain 'com.microsoft'"), std::string::npos) << msg;
 }
 
-TEST(OnnxErrors, ShapeMismatchNamesNode) {
+TEST(onnx_errors, ShapeMismatchNamesNode) {
   Builder b = conv_model();
   b.g().clear_input();
   b.input("x", {1, 5, 4, 4});  // 5 channels, weight expects 2
@@ -312,7 +312,7 @@ TEST(OnnxErrors, ShapeMismatchNamesNode) {
   EXPECT_NE(msg.find("channels"), std::string::npos) << msg;
 }
 
-TEST(OnnxErrors, OutputAliasAndShapeFolding) {
+TEST(onnx_errors, OutputAliasAndShapeFolding) {
   // y = Reshape(Identity(x), Concat(Shape(x)[0:1], [-1])): the shape chain folds to constants.
   Builder b;
   b.input("x", {2, 3, 5});
@@ -346,7 +346,7 @@ TEST(OnnxErrors, OutputAliasAndShapeFolding) {
   EXPECT_EQ(out.at("x_copy").data, x.data);
 }
 
-TEST(OnnxErrors, ParseShapes) {
+TEST(onnx_errors, ParseShapes) {
   const auto s = vo::parse_shapes("rgb:1x3x96x320,geo:1x3x96x320");
   EXPECT_EQ(s.at("rgb"), (Shape{1, 3, 96, 320}));
   EXPECT_EQ(s.at("geo"), (Shape{1, 3, 96, 320}));
@@ -355,7 +355,7 @@ TEST(OnnxErrors, ParseShapes) {
   error_of([] { vo::parse_shapes("rgb:0x3"); }, ErrorCategory::InvalidArgument);
 }
 
-TEST(OnnxErrors, SupportedOpsCoverTheIssueList) {
+TEST(onnx_errors, SupportedOpsCoverTheIssueList) {
   const auto ops = vo::supported_ops();
   for (const char* op : {"Conv", "BatchNormalization", "Relu", "HardSigmoid", "HardSwish", "Sigmoid", "Erf", "Add", "Sub",
                          "Mul", "Div", "Pow", "Sqrt", "ReduceMean", "GlobalAveragePool", "Flatten", "Gemm", "MatMul",

@@ -11,7 +11,7 @@
 
 namespace fs = std::filesystem;
 
-TEST(OnnxFuzzCorpus, EveryFileImportsOrFailsCleanly) {
+TEST(onnx_fuzz_corpus, EveryFileImportsOrFailsCleanly) {
   const fs::path dir = fs::path(VILRT_SOURCE_DIR) / "tests" / "onnx" / "fuzz" / "corpus";
   ASSERT_TRUE(fs::is_directory(dir)) << dir;
   size_t files = 0, imported = 0, errors = 0;

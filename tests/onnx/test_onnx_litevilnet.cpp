@@ -53,14 +53,14 @@ const fs::path kE2E = fs::path(VILRT_BINARY_DIR) / "onnx_e2e";
 
 }  // namespace
 
-TEST(OnnxLiteViLNet, Opset13BnFolded) { check_variant(kE2E / "op13_folded", 96, 320, false); }
-TEST(OnnxLiteViLNet, Opset13BnKept) { check_variant(kE2E / "op13_keepbn", 96, 320, true); }
-TEST(OnnxLiteViLNet, Opset17BnFolded) { check_variant(kE2E / "op17_folded", 96, 320, false); }
-TEST(OnnxLiteViLNet, Opset17BnKept) { check_variant(kE2E / "op17_keepbn", 96, 320, true); }
+TEST(onnx_litevilnet, Opset13BnFolded) { check_variant(kE2E / "op13_folded", 96, 320, false); }
+TEST(onnx_litevilnet, Opset13BnKept) { check_variant(kE2E / "op13_keepbn", 96, 320, true); }
+TEST(onnx_litevilnet, Opset17BnFolded) { check_variant(kE2E / "op17_folded", 96, 320, false); }
+TEST(onnx_litevilnet, Opset17BnKept) { check_variant(kE2E / "op17_keepbn", 96, 320, true); }
 
 // Full resolution (384x1248), exported at test time. DISABLED_ in the default run; ctest -L slow runs
-// it through the `onnx_litevilnet_full` test (tests/onnx/CMakeLists.txt).
-TEST(OnnxLiteViLNetSlow, DISABLED_FullResolutionOpset17) {
+// it through the `slow_litevilnet_384x1248` test (tests/onnx/CMakeLists.txt).
+TEST(slow_litevilnet, DISABLED_FullResolution384x1248Opset17) {
   const fs::path dir = fs::path(VILRT_BINARY_DIR) / "onnx_e2e" / "full_op17_keepbn";
   fs::create_directories(dir);
   const std::string cmd = fmt::format("'{}' '{}/models/python/export_onnx.py' --height 384 --width 1248 --opset 17 "

@@ -37,9 +37,9 @@ std::vector<Case> load_cases() {
 
 Shape shape_of(const nlohmann::json& j) { return j.get<std::vector<int64_t>>(); }
 
-class OnnxOp : public ::testing::TestWithParam<Case> {};
+class onnx_ops : public ::testing::TestWithParam<Case> {};
 
-TEST_P(OnnxOp, MatchesPyTorch) {
+TEST_P(onnx_ops, MatchesPyTorch) {
   const Case& c = GetParam();
   ASSERT_FALSE(c.j.is_null()) << "no manifest in " << kDir << " (the onnx_op_cases build step did not run)";
   const ir::Graph g = onnx::import_onnx(kDir / c.j.at("file").get<std::string>());
@@ -61,7 +61,7 @@ TEST_P(OnnxOp, MatchesPyTorch) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(PyTorch, OnnxOp, ::testing::ValuesIn(load_cases()),
+INSTANTIATE_TEST_SUITE_P(PyTorch, onnx_ops, ::testing::ValuesIn(load_cases()),
                          [](const ::testing::TestParamInfo<Case>& i) { return i.param.id; });
 
 }  // namespace

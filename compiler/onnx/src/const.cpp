@@ -118,10 +118,15 @@ int64_t checked_numel(const Shape& s, int64_t limit) {
   return n;
 }
 
+int64_t to_i64(double v) {
+  if (!std::isfinite(v) || std::fabs(v) >= 9.2e18) err(fmt::format("value {} does not fit an int64", v));
+  return int64_t(v);
+}
+
 std::vector<int64_t> Const::ints() const {
   if (!is_float_dtype(dtype)) return i;
   std::vector<int64_t> r;
-  for (float v : f) r.push_back(int64_t(v));
+  for (float v : f) r.push_back(to_i64(v));
   return r;
 }
 
@@ -163,8 +168,7 @@ Const cast(const Const& c, int32_t to) {
       int64_t v;
       if (is_float_dtype(c.dtype)) {
         const double d = c.f[k];
-        if (!std::isfinite(d) || std::fabs(d) > 9.2e18) err("Cast of a non-finite or huge float to an integer");
-        v = int64_t(d);
+        v = to_i64(d);
       } else {
         v = c.i[k];
       }
@@ -202,7 +206,7 @@ Const binary(const std::string& op, const Const& a, const Const& b) {
       else if (op == "Less") v = x < y;
       else if (op == "Greater") v = x > y;
       else err(fmt::format("op {} on float constants", op));
-      if (is_float_dtype(r.dtype)) r.f[size_t(k)] = float(v); else r.i[size_t(k)] = int64_t(v);
+      if (is_float_dtype(r.dtype)) r.f[size_t(k)] = float(v); else r.i[size_t(k)] = v != 0;
       return;
     }
     const int64_t x = a.i[size_t(off[0])], y = b.i[size_t(off[1])];
@@ -216,7 +220,7 @@ Const binary(const std::string& op, const Const& a, const Const& b) {
       if (x == INT64_MIN && y == -1) err("integer overflow in a constant expression");
       v = op == "Div" ? x / y : x % y;
     } else if (op == "Pow") {
-      v = int64_t(std::pow(double(x), double(y)));
+      v = to_i64(std::pow(double(x), double(y)));
     } else if (op == "Min") v = std::min(x, y);
     else if (op == "Max") v = std::max(x, y);
     else if (op == "Equal") v = x == y;

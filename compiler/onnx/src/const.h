@@ -22,6 +22,9 @@ bool is_int_dtype(int32_t dt);    // every integer type and bool (stored as int6
 // Largest constant the importer will materialise or fold (elements).
 inline constexpr int64_t kMaxConstElements = int64_t(1) << 26;
 
+// float -> int64 that rejects NaN/inf/out-of-range values (throws ConstError).
+int64_t to_i64(double v);
+
 // Float dtypes keep values in `f`, integer/bool dtypes in `i`; exactly one is filled.
 struct Const {
   int32_t dtype = kFloat;
@@ -31,7 +34,7 @@ struct Const {
 
   int64_t size() const { return is_float_dtype(dtype) ? int64_t(f.size()) : int64_t(i.size()); }
   double at(size_t k) const { return is_float_dtype(dtype) ? double(f[k]) : double(i[k]); }
-  int64_t at_int(size_t k) const { return is_float_dtype(dtype) ? int64_t(f[k]) : i[k]; }
+  int64_t at_int(size_t k) const { return is_float_dtype(dtype) ? to_i64(f[k]) : i[k]; }
   std::vector<int64_t> ints() const;
   std::vector<float> floats() const;
 };

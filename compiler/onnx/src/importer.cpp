@@ -106,6 +106,18 @@ bool input_shape(const ::onnx::ValueInfoProto& vi, const ImportOptions& opts, Sh
                                  "ImportOptions::input_shapes (like trtexec --shapes={}:...)", vi.name(), k, what, vi.name())});
     ok = false;
   }
+  if (ok && out.size() > 8) {
+    probs.push_back({order, ErrorCategory::Unsupported, fmt::format("graph input '{}' has rank {} (at most 8)", vi.name(), out.size())});
+    ok = false;
+  }
+  if (ok) {
+    try {
+      checked_numel(out, int64_t(1) << 40);
+    } catch (const ConstError& e) {
+      probs.push_back({order, ErrorCategory::Unsupported, fmt::format("graph input '{}': {}", vi.name(), e.msg)});
+      ok = false;
+    }
+  }
   return ok;
 }
 

@@ -25,10 +25,12 @@ void check_conv(const NodeCtx& n) {
   const std::string ap = n.attr_string("auto_pad", "NOTSET");
   if (ap != "NOTSET" && ap != "VALID")
     unsupported("attribute 'auto_pad' = '{}' is not supported (export with explicit pads: NOTSET or VALID)", ap);
-  n.attr_int("group", 1);
-  n.attr_ints("strides");
-  n.attr_ints("pads");
-  n.attr_ints("dilations");
+  constexpr int64_t kMax = int64_t(1) << 24;
+  const int64_t group = n.attr_int("group", 1);
+  if (group < 1 || group > kMax) invalid("attribute 'group' = {} is out of range", group);
+  for (const char* a : {"strides", "pads", "dilations", "kernel_shape"})
+    for (int64_t v : n.attr_ints(a))
+      if (v < 0 || v > kMax) invalid("attribute '{}' has value {} out of range", a, v);
 }
 
 void import_conv(NodeCtx& n) {

@@ -140,7 +140,7 @@ void import_range(NodeCtx& n) {
   r.shape = {cnt};
   for (int64_t k = 0; k < cnt; ++k) {
     if (is_float_dtype(r.dtype)) r.f.push_back(float(st + double(k) * de));
-    else r.i.push_back(s.i[0] + k * d.at_int(0));
+    else r.i.push_back(int64_t(uint64_t(s.at_int(0)) + uint64_t(k) * uint64_t(d.at_int(0))));
   }
   n.set_const(0, std::move(r));
 }
@@ -207,6 +207,10 @@ void import_slice(NodeCtx& n) {
     if (n.has_input(3)) axes = n.const_ints(3);
     if (n.has_input(4)) steps = n.const_ints(4);
   }
+  // Exporters write +-INT64_MAX for "to the end"; bounding keeps the index arithmetic exact.
+  constexpr int64_t kBig = int64_t(1) << 50;
+  for (auto* v : {&starts, &ends, &steps})
+    for (auto& x : *v) x = std::clamp(x, -kBig, kBig);
   if (n.is_const(0)) { n.set_const(0, slice(n.constant(0), starts, ends, axes, steps)); return; }
   const int64_t rank = int64_t(n.shape(0).size());
   for (auto& a : axes) a = normalize_axis(a, rank, "axis");
@@ -230,8 +234,9 @@ void import_split(NodeCtx& n) {
   if (int64_t(split.size()) != parts) invalid("split has {} sizes for {} outputs", split.size(), parts);
   int64_t sum = 0;
   for (int64_t v : split) {
-    if (v < 0) invalid("split size {} is negative", v);
-    sum += v;
+    if (v < 0 || v > len) invalid("split size {} is out of range for an axis of {}", v, len);
+    sum += v;  // both <= len: no overflow
+    if (sum > len) invalid("split sizes add up to more than the axis ({})", len);
   }
   if (sum != len) invalid("split sizes sum to {}, the axis has {}", sum, len);
   int64_t start = 0;

@@ -30,6 +30,9 @@ void fold_weight_nodes(ir::Graph& g) {
       for (const Tensor* t : ins) shapes.emplace_back(t ? std::optional<Shape>(t->shape) : std::nullopt);
       const auto os = ir::op_schema(n.op).infer(n, shapes);
       checked_numel(os.at(0));
+      // Bound the work too (the reference kernels are naive loops).
+      const auto& macs = ir::op_schema(n.op).macs;
+      if (macs && macs(n, shapes, os) > 1e9) throw ConstError{"too much work to fold"};
       out = ref::run_node(n, ins);
     } catch (const ConstError&) {
       kept.push_back(std::move(n));
