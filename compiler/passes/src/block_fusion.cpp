@@ -50,9 +50,9 @@ void absorb_all(PassContext& ctx, const std::string& keeper, const std::vector<s
 
 // Replaces node `root` with `op` (inputs, attrs), named after the pattern's nodes.
 void rewrite(ir::Graph& g, PassContext& ctx, size_t root, OpType op, std::vector<std::string> inputs, ir::Attrs attrs,
-             const std::vector<std::string>& pattern_nodes) {
+             const std::vector<std::string>& pattern_nodes, bool keep_root_name = false) {
   Node& nd = g.nodes[root];
-  std::string name = common_prefix(pattern_nodes);
+  std::string name = keep_root_name ? nd.name : common_prefix(pattern_nodes);
   if (name != nd.name) name = fresh_node_name(g, name);
   const std::string old = nd.name;
   nd.op = op;
@@ -324,7 +324,7 @@ int fuse_gate_blend(ir::Graph& g, PassContext& ctx) {
           else if (ma->inputs[1] == s) a = ma->inputs[0];
           else continue;
           const auto pattern = names_of(ix, {add.inputs[0], add.inputs[1], inv, add.outputs[0]});
-          rewrite(gr, ctx, i, OpType::GateBlend, {s, a, b}, {}, pattern);
+          rewrite(gr, ctx, i, OpType::GateBlend, {s, a, b}, {}, pattern, true);
           ctx.note(fmt::format("s*a + (1-s)*b -> GateBlend '{}'", gr.nodes[i].name));
           ++n;
           done = true;

@@ -162,8 +162,9 @@ std::string format_summary(const CompileResult& r, bool verbose) {
   o += "passes:\n";
   for (const auto& p : s.passes) {
     o += fmt::format("  {:<24} {:>4} rewrites  nodes {:>4} -> {:>4}  {:7.1f} ms\n", p.pass, p.rewrites, p.nodes_before, p.nodes_after, p.ms);
-    if (verbose)
-      for (const auto& l : p.log) o += "      " + l + "\n";
+    const size_t show = verbose ? p.log.size() : std::min<size_t>(p.log.size(), 2);
+    for (size_t i = 0; i < show; ++i) o += "      " + p.log[i].substr(p.log[i].find(": ") + 2) + "\n";
+    if (show < p.log.size()) o += fmt::format("      ... {} more (--verbose lists all)\n", p.log.size() - show);
   }
   o += fmt::format("lowering: {} concats eliminated, {} views, {} reorders, {} fp32 kernels\n", s.concats_eliminated, s.views,
                    s.reorders, s.fp32_kernels);
