@@ -37,6 +37,11 @@ void check_variant(const fs::path& dir, int64_t h, int64_t w, bool keep_bn) {
   // State-dict names survive: parameters grouped by their first component.
   const auto params = ir::count_params(g);
   EXPECT_GT(params.by_part.count("msfm"), 0u);
+  for (const char* part : {"rgb", "geo", "msfm", "bridge", "decoder", "head"}) EXPECT_GT(params.by_part.count(part), 0u) << part;
+  for (const auto& kv : params.by_part) EXPECT_EQ(kv.first.find("onnx::"), std::string::npos) << kv.first;
+  // The imported weights are the exported initializers: 14,021,096 values folded, 14,075,080 with BN
+  // (of which 2 x 17,974 running statistics are buffers, not parameters).
+  EXPECT_EQ(params.total, keep_bn ? 14075080 - 2 * 17974 : 14021096);
 
   const auto out = ref::Executor(g).run({{"rgb", rgb}, {"geo", geo}});
   const Tensor& got = out.at("logits");

@@ -312,6 +312,7 @@ ir::Graph import_model(const ::onnx::ModelProto& m, const std::string& origin, c
       g.metadata["onnx.fused.hardswish"] = std::to_string(st.hardswish);
     }
     remove_dead(g);
+    if (opts.name_anonymous_weights) name_anonymous_weights(g);
     ir::verify(g);
   } catch (const Error& e) {
     throw Error(e.category() == ErrorCategory::Internal ? ErrorCategory::Internal : ErrorCategory::InvalidModel,

@@ -63,6 +63,60 @@ void remove_dead(ir::Graph& g) {
 }
 
 namespace {
+// "/rgb/stage2/stage2.4/block/block.0/block.0.0/Conv" -> "rgb.stage2.4.block.0.0": PyTorch scopes
+// repeat the parent's name as a prefix ("stage2" then "stage2.4").
+std::string module_path(const std::string& node_name) {
+  std::vector<std::string> parts;
+  size_t p = 0;
+  std::vector<std::string> comps;
+  while (p < node_name.size()) {
+    const size_t q = std::min(node_name.find('/', p), node_name.size());
+    if (q > p) comps.push_back(node_name.substr(p, q - p));
+    p = q + 1;
+  }
+  if (comps.size() < 2) return {};
+  comps.pop_back();  // the op ("Conv")
+  for (const auto& c : comps) {
+    if (!parts.empty() && c.size() > parts.back().size() && c.compare(0, parts.back().size() + 1, parts.back() + ".") == 0)
+      parts.back() = c;
+    else
+      parts.push_back(c);
+  }
+  std::string r;
+  for (const auto& s : parts) r += (r.empty() ? "" : ".") + s;
+  return r;
+}
+}  // namespace
+
+void name_anonymous_weights(ir::Graph& g) {
+  std::unordered_map<std::string, std::vector<std::pair<size_t, size_t>>> uses;
+  for (size_t i = 0; i < g.nodes.size(); ++i)
+    for (size_t k = 0; k < g.nodes[i].inputs.size(); ++k) uses[g.nodes[i].inputs[k]].push_back({i, k});
+  std::vector<std::string> anon;
+  for (const auto& kv : g.weights)
+    if (kv.first.rfind("onnx::", 0) == 0) anon.push_back(kv.first);
+  std::set<std::string> taken;
+  for (const auto& kv : g.weights) taken.insert(kv.first);
+  for (const auto& n : g.nodes) taken.insert(n.outputs.begin(), n.outputs.end());
+  for (const auto& in : g.inputs) taken.insert(in.name);
+  for (const auto& w : anon) {
+    const auto& u = uses[w];
+    if (u.size() != 1) continue;
+    ir::Node& n = g.nodes[u[0].first];
+    const std::string path = module_path(n.name);
+    if (path.empty() || (n.op != OpType::Conv && n.op != OpType::Gemm && n.op != OpType::MatMul)) continue;
+    const size_t k = u[0].second;
+    std::string nm = path + (k == 2 ? ".bias" : ".weight");
+    if (taken.count(nm)) continue;
+    taken.insert(nm);
+    auto node = g.weights.extract(w);
+    node.key() = nm;
+    g.weights.insert(std::move(node));
+    n.inputs[k] = nm;
+  }
+}
+
+namespace {
 
 std::string scope_of(const std::string& name) {
   const size_t p = name.rfind('/');

@@ -16,6 +16,11 @@ struct FuseStats {
 };
 FuseStats fuse_patterns(ir::Graph& g);
 
+// Gives exporter-generated weight names ("onnx::Conv_1870", e.g. a Conv that absorbed a BatchNorm)
+// the module path of their one consumer: node "/rgb/stage0/stage0.0/stage0.0.0/Conv" input 1 ->
+// "rgb.stage0.0.0.weight" (input 2 -> ".bias"), so that parameters group by model part.
+void name_anonymous_weights(ir::Graph& g);
+
 // Drops nodes whose outputs reach no graph output, and weights nothing reads.
 void remove_dead(ir::Graph& g);
 

@@ -35,6 +35,9 @@ struct ImportOptions {
   std::map<std::string, Shape> input_shapes;
   // Recognise decomposed LayerNorm / GELU / HardSwish subgraphs and replace them by one IR op.
   bool fuse_patterns = true;
+  // Rename exporter-generated weights ("onnx::Conv_1870") after their consumer's module path
+  // ("rgb.stage0.0.0.weight") so that parameters group by model part in `vilrt inspect`.
+  bool name_anonymous_weights = true;
   // Evaluate IR nodes whose inputs are all weights (e.g. Transpose of an initializer) at import.
   bool fold_constants = true;
   // Directory holding external-data files; defaults to the model file's directory (import_onnx)
