@@ -60,7 +60,7 @@ ExecutionContext::ExecutionContext(std::shared_ptr<const Engine> e) : engine_(st
   }
   binding_ptrs_.assign(p.bindings.size(), nullptr);
   for (const auto& pr : engine_->prepared_) seg_ctx_.push_back(pr->create_context());
-  if (engine_->opts_.profile) profile_.kernels.assign(p.kernels.size(), {});
+  set_profiling(engine_->opts_.profile);
   rebind();
 }
 
@@ -83,6 +83,11 @@ void ExecutionContext::rebind() {
   for (size_t i = 0; i < out_ptrs_.size(); ++i)
     if (out_ptrs_[i] && out_zero_copy_[i]) redirect(engine_->outputs_[i].binding, reinterpret_cast<uint8_t*>(out_ptrs_[i]));
   ptrs_dirty_ = false;
+}
+
+void ExecutionContext::set_profiling(bool on) {
+  profiling_ = on;
+  if (on) profile_.kernels.assign(engine_->plan_.kernels.size(), {});
 }
 
 void ExecutionContext::set_input(std::string_view name, const ConstTensorView& v) {
@@ -125,7 +130,7 @@ Tensor ExecutionContext::output_tensor(std::string_view name) const {
 
 void ExecutionContext::run() {
   const plan::Plan& p = engine_->plan_;
-  const bool prof = engine_->opts_.profile;
+  const bool prof = profiling_;
   const int64_t t0 = prof ? now_ns() : 0;
   if (ptrs_dirty_) rebind();
   if (prof) profile_.run_start_ns = t0;

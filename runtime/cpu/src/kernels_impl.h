@@ -112,6 +112,46 @@ inline void ukernel(const float* __restrict a, const TB* __restrict b, int64_t l
   }
 }
 
+// Stride-1 conv on one output-row tile straight from the input rows (no im2col): for every
+// (c, kh, kw) the B vectors are the input row shifted by kw; border columns masked, rows outside
+// the image skipped.
+template <bool MASK, typename TX>
+inline void ukernel_row(const float* __restrict a, const TX* __restrict x, int64_t sc, const ConvDesc& d, int64_t oh, int64_t ow0, int np,
+                        int64_t cin_g, R (&acc)[MR][NV]) {
+  for (int r = 0; r < MR; ++r)
+    for (int j = 0; j < NV; ++j) acc[r][j] = V::zero();
+  M mk[8][NV];
+  if constexpr (MASK)
+    for (int kw = 0; kw < d.kw; ++kw)
+      for (int j = 0; j < NV; ++j) {
+        const int64_t c0 = ow0 + j * VW - d.pl + int64_t(kw) * d.dw;  // input column of lane 0
+        const int lo = int(std::clamp<int64_t>(-c0, 0, VW));
+        const int hi = int(std::clamp<int64_t>(d.w - c0, 0, std::clamp<int64_t>(np - j * VW, 0, VW)));
+        mk[kw][j] = V::range(lo, std::max(lo, hi));
+      }
+  for (int64_t c = 0; c < cin_g; ++c) {
+    const TX* xc = x + c * sc;
+    for (int kh = 0; kh < d.kh; ++kh) {
+      const int64_t ih = oh - d.pt + int64_t(kh) * d.dh;
+      if (ih < 0 || ih >= d.h) {
+        a += d.kw * MR;
+        continue;
+      }
+      const TX* row = xc + ih * d.w + ow0 - d.pl;
+      for (int kw = 0; kw < d.kw; ++kw) {
+        const TX* b = row + kw * d.dw;
+        R bv[NV];
+        for (int j = 0; j < NV; ++j) bv[j] = MASK ? V::load(mk[kw][j], b + j * VW) : V::load(b + j * VW);
+        for (int r = 0; r < MR; ++r) {
+          const R ar = V::set1(a[r]);
+          for (int j = 0; j < NV; ++j) acc[r][j] = V::fma(ar, bv[j], acc[r][j]);
+        }
+        a += MR;
+      }
+    }
+  }
+}
+
 // im2col of one tile of output pixels [p0, p0 + np) into panel[K][NT] (zero padded).
 template <typename TX>
 void pack_tile(float* __restrict panel, const ConvDesc& d, const TX* __restrict x, int64_t sc, int64_t p0, int np) {
@@ -164,7 +204,11 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
   const bool direct = std::is_same_v<TX, float> && d.kh == 1 && d.kw == 1 && d.sh == 1 && d.sw == 1 && d.pt == 0 && d.pl == 0 &&
                       d.oh == d.h && d.ow == d.w;
   const int T = ex.pool->threads();
-  const int64_t base_items = d.n * G * tiles;
+  // Row mode: stride-1 convs over wide rows read the input rows directly (tiles never span rows).
+  const bool rowmode = !direct && d.sh == 1 && d.sw == 1 && d.kw <= 8 && d.ow >= 2 * NT;
+  const int64_t row_tiles = (d.ow + NT - 1) / NT;
+  const int64_t ntiles = rowmode ? d.oh * row_tiles : tiles;
+  const int64_t base_items = d.n * G * ntiles;
   int64_t chunks = 1;
   if (base_items < 8 * T) chunks = std::min<int64_t>(cb, (8 * T + base_items - 1) / base_items);
   const int64_t per_chunk = (cb + chunks - 1) / chunks;
@@ -177,13 +221,16 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
     int64_t packed_key = -1;
     for (int64_t it = b; it < e; ++it) {
       const int64_t ch = it % chunks, key = it / chunks;
-      const int64_t t = key % tiles, g = (key / tiles) % G, n = key / (tiles * G);
-      const int64_t p0 = t * NT;
-      const int np = int(std::min<int64_t>(NT, P - p0));
+      const int64_t t = key % ntiles, g = (key / ntiles) % G, n = key / (ntiles * G);
+      const int64_t orow = rowmode ? t / row_tiles : 0, ow0 = rowmode ? (t % row_tiles) * NT : 0;
+      const int64_t p0 = rowmode ? orow * d.ow + ow0 : t * NT;
+      const int np = int(rowmode ? std::min<int64_t>(NT, d.ow - ow0) : std::min<int64_t>(NT, P - p0));
       const TX* xg = x + n * args.x.sn + g * cin_g * args.x.sc;
-      const float* bptr;
-      int64_t ldb;
-      if (direct) {
+      const bool interior = rowmode && np == NT && ow0 - d.pl >= 0 && ow0 + NT - 1 - d.pl + int64_t(d.kw - 1) * d.dw <= d.w - 1;
+      const float* bptr = nullptr;
+      int64_t ldb = 0;
+      if (rowmode) {
+      } else if (direct) {
         bptr = reinterpret_cast<const float*>(xg) + p0;
         ldb = args.x.sc;
       } else {
@@ -198,8 +245,14 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
       for (int64_t c = cb0; c < cb1; ++c) {
         R acc[MR][NV];
         const float* a = pk.a + (g * cb + c) * K * MR;
-        if (direct && np < NT) ukernel<true>(a, bptr, ldb, K, np, acc);
-        else ukernel<false>(a, bptr, ldb, K, np, acc);
+        if (rowmode) {
+          if (interior) ukernel_row<false, TX>(a, xg, args.x.sc, d, orow, ow0, np, cin_g, acc);
+          else ukernel_row<true, TX>(a, xg, args.x.sc, d, orow, ow0, np, cin_g, acc);
+        } else if (direct && np < NT) {
+          ukernel<true>(a, bptr, ldb, K, np, acc);
+        } else {
+          ukernel<false>(a, bptr, ldb, K, np, acc);
+        }
         const float* bias = pk.bias + (g * cb + c) * MR;
         for (int r = 0; r < MR; ++r) {
           const int64_t co = c * MR + r;
@@ -259,6 +312,100 @@ inline R dw_load(const TX* row, int64_t iw0, int sw, int64_t w, int lanes_out, b
   return V::load(t);
 }
 
+// One output vector of a depthwise conv, any geometry (borders, tails, unusual strides).
+template <typename TX>
+inline R dw_vec_generic(const ConvDesc& d, const TX* xc, const float* wc, R bias, int64_t oh, int64_t ow) {
+  R acc = bias;
+  const int lanes = int(std::min<int64_t>(VW, d.ow - ow));
+  for (int kh = 0; kh < d.kh; ++kh) {
+    const int64_t ih = oh * d.sh - d.pt + int64_t(kh) * d.dh;
+    if (ih < 0 || ih >= d.h) continue;
+    const TX* row = xc + ih * d.w;
+    for (int kw = 0; kw < d.kw; ++kw)
+      acc = V::fma(V::set1(wc[kh * d.kw + kw]), dw_load<TX>(row, ow * d.sw - d.pl + int64_t(kw) * d.dw, d.sw, d.w, lanes, false), acc);
+  }
+  return acc;
+}
+
+template <int S, typename TX>
+inline R load_s(const TX* p) {
+  if constexpr (S == 1) return V::load(p);
+  else return V::load_s2(V::first(VW), p);
+}
+
+// Interior of a row: 4 vectors, compile-time kernel size and stride, all taps in bounds.
+template <int K, int S, typename TX>
+inline void dw_interior4(const TX* const* rows, int nrows, const float* wc, int kh0, R bias, int64_t iw0, R (&acc)[DWV]) {
+  for (int j = 0; j < DWV; ++j) acc[j] = bias;
+  for (int r = 0; r < nrows; ++r) {
+    const TX* row = rows[r] + iw0;
+    const float* w = wc + (kh0 + r) * K;
+    for (int kw = 0; kw < K; ++kw) {
+      const R wv = V::set1(w[kw]);
+      for (int j = 0; j < DWV; ++j) acc[j] = V::fma(wv, load_s<S>(row + j * VW * S + kw), acc[j]);
+    }
+  }
+}
+template <int K, int S, typename TX>
+inline R dw_interior1(const TX* const* rows, int nrows, const float* wc, int kh0, R bias, int64_t iw0) {
+  R acc = bias;
+  for (int r = 0; r < nrows; ++r) {
+    const TX* row = rows[r] + iw0;
+    const float* w = wc + (kh0 + r) * K;
+    for (int kw = 0; kw < K; ++kw) acc = V::fma(V::set1(w[kw]), load_s<S>(row + kw), acc);
+  }
+  return acc;
+}
+
+template <int K, int S, typename TX, typename TY>
+void dw_plane(const ConvDesc& d, const ConvArgs& args, const Epi& epi, const float* wt, const float* bias, int64_t n, int64_t c, int64_t oh0,
+              int64_t oh1) {
+  const TX* xc = static_cast<const TX*>(args.x.p) + n * args.x.sn + c * args.x.sc;
+  TY* yc = static_cast<TY*>(args.y.p) + n * args.y.sn + c * args.y.sc;
+  const float* wc = wt + c * d.kh * d.kw;
+  const R bv = V::set1(bias[c]);
+  const int64_t ro = n * args.res.sn + c * args.res.sc, ao = n * args.blend_a.sn + c * args.blend_a.sc,
+                bo = n * args.blend_b.sn + c * args.blend_b.sc;
+  auto emit = [&](R v, int64_t pix, int lanes) {
+    const bool full = lanes >= VW;
+    const M m = V::first(lanes);
+    v = epi.apply(act_apply(v, d.act), 0, ro + pix, ao + pix, bo + pix, m, full);
+    if (full) V::store(yc + pix, v);
+    else V::store(m, yc + pix, v);
+  };
+  const bool fast = K > 0 && d.dw == 1 && d.dh == 1;
+  // interior vector starts: ow*S - pl >= 0 and (ow + VW - 1)*S - pl + K - 1 <= w - 1
+  int64_t lo = fast ? (d.pl + S - 1) / S : d.ow, hi = lo;
+  if (fast) {
+    const int64_t last = (d.w - K + d.pl) / S - (VW - 1);  // largest interior vector start
+    hi = std::min<int64_t>(d.ow - VW + 1, last + 1);
+    if (hi < lo) hi = lo;
+  }
+  for (int64_t oh = oh0; oh < oh1; ++oh) {
+    int64_t ow = 0;
+    for (; ow < std::min(lo, d.ow); ow += VW) emit(dw_vec_generic<TX>(d, xc, wc, bv, oh, ow), oh * d.ow + ow, int(std::min<int64_t>(VW, d.ow - ow)));
+    if (fast && ow < hi) {
+      const TX* rows[16];
+      int kh0 = -1, nrows = 0;
+      for (int kh = 0; kh < K; ++kh) {
+        const int64_t ih = oh * d.sh - d.pt + kh;
+        if (ih < 0 || ih >= d.h) continue;
+        if (kh0 < 0) kh0 = kh;
+        rows[nrows++] = xc + ih * d.w;
+      }
+      for (; ow + DWV * VW <= hi + VW - 1 && nrows > 0; ow += DWV * VW) {
+        R acc[DWV];
+        dw_interior4<K, S, TX>(rows, nrows, wc, kh0, bv, ow * S - d.pl, acc);
+        for (int j = 0; j < DWV; ++j) emit(acc[j], oh * d.ow + ow + j * VW, VW);
+      }
+      for (; ow < hi && nrows > 0; ow += VW) emit(dw_interior1<K, S, TX>(rows, nrows, wc, kh0, bv, ow * S - d.pl), oh * d.ow + ow, VW);
+      if (nrows == 0)
+        for (; ow < hi; ow += VW) emit(bv, oh * d.ow + ow, VW);
+    }
+    for (; ow < d.ow; ow += VW) emit(dw_vec_generic<TX>(d, xc, wc, bv, oh, ow), oh * d.ow + ow, int(std::min<int64_t>(VW, d.ow - ow)));
+  }
+}
+
 template <typename TX, typename TY>
 void conv_dw_t(const ConvDesc& d, const float* wt, const float* bias, const ConvArgs& args, const Exec& ex) {
   const int T = ex.pool->threads();
@@ -267,53 +414,20 @@ void conv_dw_t(const ConvDesc& d, const float* wt, const float* bias, const Conv
   if (planes < 8 * T) rb = std::max<int64_t>(1, d.oh * planes / (8 * T));
   const int64_t row_blocks = (d.oh + rb - 1) / rb;
   const Epi epi{&args, d.has_res, d.has_blend};
-  const int KK = d.kh * d.kw;
+  using PlaneFn = void (*)(const ConvDesc&, const ConvArgs&, const Epi&, const float*, const float*, int64_t, int64_t, int64_t, int64_t);
+  PlaneFn fn = dw_plane<0, 1, TX, TY>;
+  if (d.kh == d.kw && (d.sw == 1 || d.sw == 2) && d.sh == d.sw) {
+    const bool s1 = d.sw == 1;
+    if (d.kw == 3) fn = s1 ? dw_plane<3, 1, TX, TY> : dw_plane<3, 2, TX, TY>;
+    else if (d.kw == 5) fn = s1 ? dw_plane<5, 1, TX, TY> : dw_plane<5, 2, TX, TY>;
+    else if (d.kw == 7) fn = s1 ? dw_plane<7, 1, TX, TY> : dw_plane<7, 2, TX, TY>;
+  }
   ex.pool->parallel_for(planes * row_blocks, [&](int64_t b, int64_t e, int) {
     for (int64_t it = b; it < e; ++it) {
-      const int64_t pl = it / row_blocks, rbi = it % row_blocks, n = pl / d.cout, c = pl % d.cout;
-      const TX* xc = static_cast<const TX*>(args.x.p) + n * args.x.sn + c * args.x.sc;
-      TY* yc = static_cast<TY*>(args.y.p) + n * args.y.sn + c * args.y.sc;
-      const float* wc = wt + c * KK;
-      const R bv = V::set1(bias[c]);
-      for (int64_t oh = rbi * rb; oh < std::min(d.oh, (rbi + 1) * rb); ++oh) {
-        for (int64_t ow0 = 0; ow0 < d.ow; ow0 += DWV * VW) {
-          R acc[DWV];
-          for (int j = 0; j < DWV; ++j) acc[j] = bv;
-          const int64_t span = std::min<int64_t>(DWV * VW, d.ow - ow0);
-          const bool cols_full = span == DWV * VW;
-          const int64_t iw_lo = ow0 * d.sw - d.pl, iw_hi = (ow0 + DWV * VW - 1) * d.sw - d.pl + int64_t(d.kw - 1) * d.dw;
-          const bool interior = cols_full && iw_lo >= 0 && iw_hi < d.w && (d.sw == 1 || d.sw == 2);
-          for (int kh = 0; kh < d.kh; ++kh) {
-            const int64_t ih = oh * d.sh - d.pt + int64_t(kh) * d.dh;
-            if (ih < 0 || ih >= d.h) continue;
-            const TX* row = xc + ih * d.w;
-            for (int kw = 0; kw < d.kw; ++kw) {
-              const R wv = V::set1(wc[kh * d.kw + kw]);
-              for (int j = 0; j < DWV; ++j) {
-                const int64_t ow = ow0 + j * VW;
-                if (ow >= d.ow) break;
-                const int64_t iw0 = ow * d.sw - d.pl + int64_t(kw) * d.dw;
-                acc[j] = V::fma(wv, dw_load<TX>(row, iw0, d.sw, d.w, int(d.ow - ow), interior), acc[j]);
-              }
-            }
-          }
-          for (int j = 0; j < DWV; ++j) {
-            const int64_t ow = ow0 + j * VW;
-            if (ow >= d.ow) break;
-            const int lanes = int(std::min<int64_t>(VW, d.ow - ow));
-            const bool full = lanes == VW;
-            const M m = V::first(lanes);
-            const int64_t pix = oh * d.ow + ow;
-            R v = act_apply(acc[j], d.act);
-            v = epi.apply(v, 0, n * args.res.sn + c * args.res.sc + pix, n * args.blend_a.sn + c * args.blend_a.sc + pix,
-                          n * args.blend_b.sn + c * args.blend_b.sc + pix, m, full);
-            if (full) V::store(yc + pix, v);
-            else V::store(m, yc + pix, v);
-          }
-        }
-      }
+      const int64_t pl = it / row_blocks, rbi = it % row_blocks;
+      fn(d, args, epi, wt, bias, pl / d.cout, pl % d.cout, rbi * rb, std::min(d.oh, (rbi + 1) * rb));
     }
-  });
+  }, planes * d.oh * d.ow * d.kh * d.kw);
 }
 
 void conv_dw(const ConvDesc& d, const float* w, const float* b, const ConvArgs& a, const Exec& ex) {
@@ -377,7 +491,7 @@ void for_rows(const int64_t* dims, const Exec& ex, F f) {
       const int64_t i0 = c * s.chunk, i1 = std::min(s.len, i0 + s.chunk);
       f(row, i0, i1);
     }
-  });
+  }, s.rows * s.len);
 }
 
 inline R unary_apply(UnaryOp op, const Act& a, R v) {
@@ -469,7 +583,7 @@ void channel_affine(const Planes& x, const Planes& y, int64_t n, int64_t c, int6
         st(y.dt, m, y.p, oy + i, V::fma(ld(x.dt, m, x.p, ox + i), vs, vt));
       }
     }
-  });
+  }, n * c * hw);
 }
 
 // ------------------------------------------------------------------ reductions
@@ -493,7 +607,7 @@ void global_avg_pool(const Planes& x, const Planes& y, int64_t n, int64_t c, int
       const int64_t ni = it / c, ci = it % c;
       st1(y.dt, y.p, ni * y.sn + ci * y.sc, float(double(plane_sum(x.dt, x.p, ni * x.sn + ci * x.sc, hw)) / double(hw)));
     }
-  });
+  }, n * c * hw);
 }
 
 void reduce_mean3(const Strided& x, const Strided& y, int64_t outer, int64_t mid, int64_t inner, const Exec& ex) {
@@ -501,7 +615,7 @@ void reduce_mean3(const Strided& x, const Strided& y, int64_t outer, int64_t mid
   if (inner == 1) {
     ex.pool->parallel_for(outer, [&](int64_t b, int64_t e, int) {
       for (int64_t o = b; o < e; ++o) st1(y.dt, y.p, o * y.st[0], plane_sum(x.dt, x.p, o * x.st[0], mid) * inv);
-    });
+    }, outer * mid);
     return;
   }
   const int64_t chunks = (inner + VW - 1) / VW;
@@ -514,7 +628,7 @@ void reduce_mean3(const Strided& x, const Strided& y, int64_t outer, int64_t mid
       for (int64_t k = 0; k < mid; ++k) acc = V::add(acc, ld(x.dt, m, x.p, o * x.st[0] + k * x.st[1] + i));
       st(y.dt, m, y.p, o * y.st[0] + i, V::mul(acc, V::set1(inv)));
     }
-  });
+  }, outer * mid * inner);
 }
 
 inline float row_max(DType dt, const void* p, int64_t off, int64_t len) {
@@ -561,7 +675,7 @@ void softmax_row(const Strided& x, const Strided& y, int64_t ox, int64_t oy, int
 void softmax_rows(const Strided& x, const Strided& y, int64_t rows, int64_t len, const Exec& ex) {
   ex.pool->parallel_for(rows, [&](int64_t b, int64_t e, int) {
     for (int64_t r = b; r < e; ++r) softmax_row(x, y, r * x.st[0], r * y.st[0], len);
-  });
+  }, rows * len * 8);
 }
 
 void layer_norm_rows(const Strided& x, const Strided& y, int64_t rows, int64_t len, float eps, const float* scale, const float* bias,
@@ -585,7 +699,7 @@ void layer_norm_rows(const Strided& x, const Strided& y, int64_t rows, int64_t l
         st1(y.dt, y.p, oy + i, v);
       }
     }
-  });
+  }, rows * len * 4);
 }
 
 // ------------------------------------------------------------------ small dense algebra
@@ -609,7 +723,7 @@ void matmul(const Strided& a, const Strided& bm, const Strided& y, int64_t batch
         }
         st1(y.dt, y.p, bi * y.st[0] + i * y.st[1], float(acc));
       }
-    });
+    }, batch * m * k);
     return;
   }
   const int64_t jc = 256, chunks = (n + jc - 1) / jc;
@@ -636,7 +750,7 @@ void matmul(const Strided& a, const Strided& bm, const Strided& y, int64_t batch
         }
       }
     }
-  });
+  }, batch * m * k * n);
 }
 
 void gemm_bt(const Strided& a, const float* bt, const float* c, float alpha, float beta, const Strided& y, int64_t m, int64_t k, int64_t n,
@@ -654,7 +768,7 @@ void gemm_bt(const Strided& a, const float* bt, const float* c, float alpha, flo
       if (c) v += beta * c[j];
       st1(y.dt, y.p, i * y.st[0] + j, v);
     }
-  });
+  }, m * n * k);
 }
 
 // ------------------------------------------------------------------ resize
@@ -692,7 +806,7 @@ void resize(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t h, i
         }
       }
     }
-  });
+  }, n * c * oh * ow);
 }
 
 // ------------------------------------------------------------------ fused attention blocks
@@ -709,14 +823,14 @@ inline void scale_planes(const Planes& x, const Planes& y, int64_t n, int64_t c,
         st(y.dt, m, y.p, oy + i, V::mul(ld(x.dt, m, x.p, ox + i), vs));
       }
     }
-  });
+  }, n * c * hw);
 }
 
 inline void pool_into(const Planes& x, int64_t n, int64_t c, int64_t hw, float* out, const Exec& ex) {
   ex.pool->parallel_for(n * c, [&](int64_t b, int64_t e, int) {
     for (int64_t it = b; it < e; ++it)
       out[it] = float(double(plane_sum(x.dt, x.p, (it / c) * x.sn + (it % c) * x.sc, hw)) / double(hw));
-  });
+  }, n * c * hw);
 }
 
 void squeeze_excite(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t hw, int64_t s, const float* w1, const float* b1,
@@ -782,7 +896,7 @@ void coord_attention(const Planes& x, const Planes& y, int64_t n, int64_t c, int
         }
         for (int64_t i = 0; i < w; ++i) pw[i] /= float(h);
       }
-    });
+    }, c * h * w);
     for (int64_t mi = 0; mi < m; ++mi)
       for (int64_t p = 0; p < P; ++p) {
         double acc = b1[mi];
@@ -808,7 +922,7 @@ void coord_attention(const Planes& x, const Planes& y, int64_t n, int64_t c, int
           st(y.dt, mm, y.p, oy + i, V::mul(V::mul(ld(x.dt, mm, x.p, ox + i), V::load(mm, aw + i)), ah));
         }
       }
-    });
+    }, c * h * w);
   }
 }
 
@@ -837,7 +951,7 @@ void global_query_attention(const Strided& q, const Planes& k, const Planes& v, 
         }
       }
       part[tid] = std::max(part[tid], mx);
-    });
+    }, n * d);
     float mx = -INFINITY;
     for (int t = 0; t < T; ++t) mx = std::max(mx, part[t]);
     ex.pool->parallel_for(chunks, [&](int64_t cb, int64_t ce, int tid) {
@@ -860,7 +974,7 @@ void global_query_attention(const Strided& q, const Planes& k, const Planes& v, 
         }
       }
       part[T + tid] += V::sum(s);
-    });
+    }, n * 8);
     double sum = 0;
     for (int t = 0; t < T; ++t) sum += part[T + t];
     const float inv = float(1.0 / sum);
@@ -873,7 +987,7 @@ void global_query_attention(const Strided& q, const Planes& k, const Planes& v, 
         }
         st1(y.dt, y.p, bi * y.st[0] + c * y.st[1], V::sum(acc) * inv);
       }
-    });
+    }, n * d);
   }
 }
 

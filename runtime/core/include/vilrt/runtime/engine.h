@@ -147,8 +147,11 @@ class ExecutionContext {
 
   void run();
 
-  // Per-kernel timings of the last run() (empty kernels vector unless EngineOptions::profile).
+  // Per-kernel timings of the last run() while profiling is on (EngineOptions::profile sets the
+  // initial state; set_profiling switches it, allocating the records once, outside run()).
   const RunProfile& profile() const { return profile_; }
+  void set_profiling(bool on);
+  bool profiling() const { return profiling_; }
 
  private:
   friend class Engine;
@@ -164,6 +167,7 @@ class ExecutionContext {
   std::vector<uint8_t*> binding_ptrs_;              // host address of every binding
   std::vector<std::unique_ptr<SegmentContext>> seg_ctx_;
   bool ptrs_dirty_ = true;
+  bool profiling_ = false;
   RunProfile profile_;
 };
 

@@ -1,0 +1,100 @@
+// vilrt/bench/bench.h — the `vilrt bench` logic: trtexec-style timing of a plan on a backend.
+//
+// Protocol (the paper's, the default): model-only timing (preprocessing, host<->device transfer
+// and postprocessing excluded; the transfers are measured and reported apart), batch 1, inputs
+// from real files or seeded random (never zeros), `warmup` untimed runs (or warmup_ms of them),
+// then `repeats` x `iterations` timed runs, each run timed on its own. FPS of a repeat =
+// iterations / its summed latency; reported as mean ± sample SD over the repeats (the paper's
+// FPS-1 figure); latency statistics pool every timed run.
+//
+// Ownership: plain value types. Thread-safety: run_bench is re-entrant (its own engine/context).
+// Failure: vilrt::Error from loading/compiling/running (Io, InvalidModel, InvalidArgument, Device).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "vilrt/runtime/engine.h"
+
+namespace vilrt::bench {
+
+struct BenchOptions {
+  // A .plan file; or "litevilnet" (the built-in model, compiled in-process at `shape`); or an
+  // .onnx file (imported and compiled in-process).
+  std::string model = "litevilnet";
+  std::string backend = "cpu";       // cpu | vulkan | auto
+  std::vector<int64_t> shape;        // {H, W}; empty = the plan's (or 384x1248 for builtin/onnx)
+  bool fp16 = false;                 // builtin/onnx: compile an FP16-storage plan
+  int warmup = 10;                   // untimed runs before each repeat
+  double warmup_ms = 0;              // > 0: warm up for this long instead of `warmup` runs
+  int iterations = 50;               // timed runs per repeat
+  int repeats = 3;
+  int threads = 0;                   // 0 = all cores
+  rt::CpuIsa isa = rt::CpuIsa::Auto;
+  rt::FallbackPolicy fallback = rt::FallbackPolicy::AllowCpu;
+  std::filesystem::path inputs_dir;  // NAME.f32 raw files; empty = seeded random
+  uint64_t seed = 1234;
+  bool end_to_end = false;           // time includes copying inputs in and outputs out
+  bool profile = false;              // per-kernel table (separate, profiled runs)
+  std::filesystem::path trace_file;  // Chrome-trace / Perfetto JSON of one profiled run
+  std::filesystem::path export_json; // every figure
+  std::filesystem::path save_outputs_dir;  // write NAME.f32 of the last run's outputs
+  bool measure_peak = true;          // measure the FMA peak to report the fraction of it
+};
+
+struct LatencyStats {
+  double min = 0, median = 0, mean = 0, p90 = 0, p99 = 0, max = 0, sd = 0;
+};
+
+struct KernelProfile {
+  uint32_t index = 0;
+  std::string name, kind, shape, backend;
+  double ms = 0, percent = 0, gmacs_per_s = 0, macs = 0;
+};
+
+struct BenchResult {
+  // what ran
+  std::string model, plan_file, backend, device, precision, isa, cpu_model, engine_line, fallback_note;
+  int threads = 0;
+  std::vector<int64_t> shape;  // H, W of the first input
+  uint64_t plan_hash = 0;
+  size_t kernels = 0;
+  double gmac = 0;             // per inference (plan kernels' MACs)
+  bool end_to_end = false;
+  std::string input_source;
+  // timings
+  std::vector<double> fps;                  // per repeat
+  double fps_mean = 0, fps_sd = 0;
+  LatencyStats latency_ms;
+  std::vector<double> samples_ms;
+  double cpu_user_ms_per_run = 0, cpu_sys_ms_per_run = 0;  // process CPU time per timed run
+  double input_copy_ms = 0, upload_ms = 0, download_ms = 0, output_copy_ms = 0;  // means (profiled runs)
+  double gmacs_per_s = 0;       // at the median latency
+  double peak_gflops = 0;       // measured FMA peak (0 = not measured)
+  double peak_fraction = 0;     // 2*GMAC/s / peak GFLOP/s
+  // memory
+  uint64_t arena_bytes = 0, weight_bytes = 0, plan_weight_bytes = 0, context_bytes = 0, peak_rss_bytes = 0;
+  // profile
+  std::vector<KernelProfile> profile;
+  double profile_total_ms = 0, profile_kernel_sum_ms = 0;
+  // outputs of the last run (name, max |x|, mean)
+  struct OutputSummary { std::string name; std::string shape; double min = 0, max = 0, mean = 0; };
+  std::vector<OutputSummary> outputs;
+};
+
+BenchResult run_bench(const BenchOptions& o);
+// Like run_bench, printing the report (and writing --export-json / --trace); returns 0.
+int run_bench_cli(const BenchOptions& o);
+std::string format_results(const BenchResult& r);
+std::string results_json(const BenchResult& r);  // the --export-json document
+
+// FMA-bound kernel on `threads` threads: GFLOP/s (2 flops per FMA lane). ~0.3 s.
+double measure_fma_peak(int threads);
+
+// Latency statistics of samples (sample SD; nearest-rank percentiles).
+LatencyStats latency_stats(std::vector<double> samples);
+
+}  // namespace vilrt::bench

@@ -1,0 +1,80 @@
+// Google Benchmark microbenchmarks of the CPU kernels on LiteViLNet's shapes, one thread by default
+// (VILRT_BENCH_THREADS via --benchmark args is not used: threads are the benchmark's Arg 1).
+// Reports CPU time (less noisy than wall on a shared machine) and GMAC/s as a counter.
+#include <benchmark/benchmark.h>
+
+#include "single_op.h"
+#include "vilrt/runtime/engine.h"
+
+namespace vilrt::bench {
+namespace {
+
+Tensor rnd(Shape s, uint64_t seed) {
+  Tensor t(std::move(s));
+  fill_uniform(t, seed, -1.f, 1.f);
+  return t;
+}
+
+struct ConvCase { int64_t cin, cout, h, w, k, stride, groups; const char* act; };
+
+ir::Graph conv_graph(const ConvCase& c) {
+  ir::Graph g;
+  g.add_input("x", {1, c.cin, c.h, c.w});
+  g.add_weight("w", rnd({c.cout, c.cin / c.groups, c.k, c.k}, 1));
+  g.add_weight("b", rnd({c.cout}, 2));
+  ir::Attrs a{{"strides", std::vector<int64_t>{c.stride, c.stride}},
+              {"pads", std::vector<int64_t>{c.k / 2, c.k / 2, c.k / 2, c.k / 2}},
+              {"group", c.groups},
+              {"activation", std::string(c.act)}};
+  g.add_output(g.add_node(ir::OpType::FusedConv, "conv", {"x", "w", "b"}, a));
+  ir::verify(g);
+  return g;
+}
+
+void run_plan(benchmark::State& st, plan::Plan p, int threads, double macs) {
+  rt::EngineOptions eo;
+  eo.backend = "cpu";
+  eo.threads = threads;
+  eo.log_config = false;
+  auto e = rt::Engine::create(std::move(p), eo);
+  auto ctx = e->create_context();
+  std::vector<Tensor> ins;
+  for (const auto& i : e->inputs()) {
+    ins.push_back(rnd(i.shape, 9));
+    ctx->set_input(i.name, rt::ConstTensorView(ins.back()));
+  }
+  for (auto _ : st) ctx->run();
+  st.counters["GMAC/s"] = benchmark::Counter(macs / 1e9, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+void BM_Conv(benchmark::State& st, ConvCase c, bool fp16) {
+  auto g = conv_graph(c);
+  const int64_t oh = (c.h + c.stride - 1) / c.stride, ow = (c.w + c.stride - 1) / c.stride;
+  const double macs = double(c.cout) * double(c.cin / c.groups) * double(c.k * c.k) * double(oh * ow);
+  run_plan(st, compile_one(g, fp16), int(st.range(0)), macs);
+}
+
+#define CONV(name, ...) \
+  BENCHMARK_CAPTURE(BM_Conv, name, ConvCase{__VA_ARGS__}, false)->Arg(1)->Arg(2)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
+// pointwise
+CONV(pw_16to64_192x624, 16, 64, 192, 624, 1, 1, 1, "relu")
+CONV(pw_72to24_96x312, 72, 24, 96, 312, 1, 1, 1, "none")
+CONV(pw_960to128_12x39, 960, 128, 12, 39, 1, 1, 1, "gelu")
+CONV(pw_960to480_12x39, 960, 480, 12, 39, 1, 1, 1, "none")
+// dense 3x3
+CONV(c3_3to16_s2_384x1248, 3, 16, 384, 1248, 3, 2, 1, "hardswish")
+CONV(c3_16to16_192x624, 16, 16, 192, 624, 3, 1, 1, "relu")
+CONV(c3_32to16_192x624, 32, 16, 192, 624, 3, 1, 1, "relu")
+CONV(c3_480to480_12x39, 480, 480, 12, 39, 3, 1, 1, "relu")
+CONV(c3_480to960_12x39, 480, 960, 12, 39, 3, 1, 1, "relu")
+// depthwise
+CONV(dw3_16_192x624, 16, 16, 192, 624, 3, 1, 16, "relu")
+CONV(dw3_64_s2_192x624, 64, 64, 192, 624, 3, 2, 64, "relu")
+CONV(dw5_72_s2_96x312, 72, 72, 96, 312, 5, 2, 72, "relu")
+CONV(dw5_120_48x156, 120, 120, 48, 156, 5, 1, 120, "relu")
+CONV(dw7_128_12x39, 128, 128, 12, 39, 7, 1, 128, "gelu")
+
+}  // namespace
+}  // namespace vilrt::bench
+
+BENCHMARK_MAIN();
