@@ -1,3 +1,349 @@
-// placeholder
+// The generic kernel harness: every plan kernel kind the CPU backend runs, on odd shapes (channel
+// counts 3, 13, 24, 960 where cheap; odd spatial sizes; rows wide enough for the direct paths),
+// compiled from a one-node graph to a single-kernel plan (the real compiler, every graph pass off),
+// run by the CPU backend at every ISA level this CPU supports, in FP32 and FP16 storage, and
+// compared with ref::run_node on the same node.
+// Bounds: FP32  max|cpu - ref| <= 1e-4 * max|ref|.
+//         FP16 storage (inputs, weights, intermediate and output storage rounded to binary16, FP32
+//         arithmetic): max|cpu - ref| <= 1e-2 * max|ref| (binary16 keeps 11 bits: 4.9e-4 relative per
+//         rounding; a few roundings plus the K-term sums of convs stay well inside 1e-2).
 #include <gtest/gtest.h>
-TEST(Placeholder, Builds) { SUCCEED(); }
+
+#include <cmath>
+#include <functional>
+#include <set>
+
+#include <fmt/format.h>
+
+#include "vilrt/compiler/compile.h"
+#include "vilrt/cpu/isa.h"
+#include "vilrt/ir/graph.h"
+#include "vilrt/reference/kernels.h"
+#include "vilrt/runtime/engine.h"
+
+namespace vilrt {
+namespace {
+
+using ir::OpType;
+
+Tensor rnd(Shape s, uint64_t seed, float lo = -1.f, float hi = 1.f) {
+  Tensor t(std::move(s));
+  fill_uniform(t, seed, lo, hi);
+  return t;
+}
+
+// One node: activation inputs become graph inputs, the rest weights.
+struct OneNode {
+  ir::Graph g;
+  std::map<std::string, Tensor> feeds;
+};
+
+struct Spec {
+  std::string name;
+  std::function<OneNode()> build;
+};
+
+class Builder {
+ public:
+  OneNode n;
+  uint64_t seed = 1;
+  std::string in(Shape s, float lo = -1.f, float hi = 1.f) {
+    const std::string name = "x" + std::to_string(n.feeds.size());
+    n.g.add_input(name, s);
+    n.feeds[name] = rnd(s, seed++, lo, hi);
+    return name;
+  }
+  std::string w(Shape s, float lo = -1.f, float hi = 1.f) {
+    const std::string name = "w" + std::to_string(n.g.weights.size());
+    n.g.add_weight(name, rnd(std::move(s), seed++ + 100, lo, hi));
+    return name;
+  }
+  OneNode done(OpType op, std::vector<std::string> ins, ir::Attrs a = {}) {
+    n.g.add_output(n.g.add_node(op, "k", std::move(ins), std::move(a)));
+    ir::verify(n.g);
+    return std::move(n);
+  }
+};
+
+ir::Attrs conv_attrs(int64_t k, int64_t s, int64_t groups, const std::string& act, int64_t dil = 1) {
+  const int64_t p = dil * (k - 1) / 2;
+  return {{"strides", std::vector<int64_t>{s, s}}, {"pads", std::vector<int64_t>{p, p, p, p}},
+          {"dilations", std::vector<int64_t>{dil, dil}}, {"group", groups}, {"activation", act}, {"alpha", 0.2f}, {"beta", 0.5f}};
+}
+
+Spec conv(std::string name, int64_t cin, int64_t cout, int64_t h, int64_t w, int64_t k, int64_t s, int64_t groups, std::string act,
+          bool res = false, bool blend = false, int64_t dil = 1, bool bias = true) {
+  return {name, [=] {
+            Builder b;
+            std::vector<std::string> ins{b.in({1, cin, h, w}), b.w({cout, cin / groups, k, k}), bias ? b.w({cout}) : ""};
+            const int64_t p = dil * (k - 1) / 2;
+            const int64_t oh = (h + 2 * p - dil * (k - 1) - 1) / s + 1, ow = (w + 2 * p - dil * (k - 1) - 1) / s + 1;
+            if (res || blend) ins.push_back(res ? b.in({1, cout, oh, ow}) : "");
+            if (blend) {
+              ins.push_back(b.in({1, cout, oh, ow}));
+              ins.push_back(b.in({1, cout, oh, ow}));
+            }
+            return b.done(OpType::FusedConv, ins, conv_attrs(k, s, groups, act, dil));
+          }};
+}
+
+Spec unary(OpType op, ir::Attrs a = {}, float lo = -3.f, float hi = 3.f, std::string tag = "") {
+  return {std::string(ir::op_name(op)) + tag, [=] {
+            Builder b;
+            return b.done(op, {b.in({1, 13, 7, 11}, lo, hi)}, a);
+          }};
+}
+
+Spec binary(OpType op, Shape sb, std::string tag, float lo = -1.f) {
+  return {std::string(ir::op_name(op)) + "_" + tag, [=] {
+            Builder b;
+            const auto a = b.in({1, 13, 7, 11}, op == OpType::Pow ? 0.1f : -1.f, 1.f);
+            const auto c = b.in(sb, op == OpType::Div ? 0.5f : lo, 1.5f);
+            return b.done(op, {a, c});
+          }};
+}
+
+std::vector<Spec> specs() {
+  std::vector<Spec> v;
+  // dense convs (GEMM: implicit im2col; flat 1x1 direct; row-direct on wide rows)
+  v.push_back(conv("conv3x3_13to24_17x23", 13, 24, 17, 23, 3, 1, 1, "relu"));
+  v.push_back(conv("conv3x3_s2_3to16_19x29", 3, 16, 19, 29, 3, 2, 1, "hardswish"));
+  v.push_back(conv("conv3x3_wide_5to13_7x101", 5, 13, 7, 101, 3, 1, 1, "sigmoid"));
+  v.push_back(conv("conv5x5_wide_3to9_6x130", 3, 9, 6, 130, 5, 1, 1, "gelu"));
+  v.push_back(conv("conv3x3_dil2_6to7_11x13", 6, 7, 11, 13, 3, 1, 1, "none", false, false, 2));
+  v.push_back(conv("conv3x3_grouped_12to8_9x10", 12, 8, 9, 10, 3, 1, 2, "relu"));
+  v.push_back(conv("conv3x3_res_8to8_9x97", 8, 8, 9, 97, 3, 1, 1, "relu", true));
+  v.push_back(conv("conv3x3_blend_6to5_5x7", 6, 5, 5, 7, 3, 1, 1, "hardsigmoid", false, true));
+  v.push_back(conv("conv3x3_blendres_6to5_5x7", 6, 5, 5, 7, 3, 1, 1, "sigmoid", true, true));
+  v.push_back(conv("conv3x3_960to13_3x5", 960, 13, 3, 5, 3, 1, 1, "gelu_tanh"));
+  v.push_back(conv("conv7x7_s2_4to6_15x17", 4, 6, 15, 17, 7, 2, 1, "relu", false, false, 1, false));
+  v.push_back(conv("pointwise_13to24_17x23", 13, 24, 17, 23, 1, 1, 1, "relu"));
+  v.push_back(conv("pointwise_24to3_9x31_res", 24, 3, 9, 31, 1, 1, 1, "none", true));
+  v.push_back(conv("pointwise_960to13_3x5", 960, 13, 3, 5, 1, 1, 1, "hardswish"));
+  v.push_back(conv("pointwise_s2_8to5_9x11", 8, 5, 9, 11, 1, 2, 1, "relu"));
+  // depthwise (interior fast paths need rows wider than 4 vectors)
+  for (int64_t k : {3, 5, 7})
+    for (int64_t s : {1, 2}) {
+      v.push_back(conv(fmt::format("dw{}x{}_s{}_13_9x11", k, k, s), 13, 13, 9, 11, k, s, 13, "relu"));
+      v.push_back(conv(fmt::format("dw{}x{}_s{}_24_8x151", k, k, s), 24, 24, 8, 151, k, s, 24, k == 7 ? "gelu" : "hardswish", s == 1));
+    }
+  v.push_back(conv("dw3x3_dil2_5_9x70", 5, 5, 9, 70, 3, 1, 5, "none", false, false, 2));
+  // Conv1d (ECA's channel conv)
+  v.push_back({"conv1d_k3_13", [] {
+                 Builder b;
+                 return b.done(OpType::FusedConv, {b.in({1, 1, 13}), b.w({1, 1, 3})},
+                               {{"pads", std::vector<int64_t>{1, 1}}, {"strides", std::vector<int64_t>{1}}, {"activation", std::string("none")}});
+               }});
+  // element-wise
+  v.push_back(unary(OpType::Relu));
+  v.push_back(unary(OpType::HardSwish));
+  v.push_back(unary(OpType::HardSigmoid, {{"alpha", 0.25f}, {"beta", 0.4f}}));
+  v.push_back(unary(OpType::Sigmoid, {}, -12.f, 12.f));
+  v.push_back(unary(OpType::Gelu, {}, -5.f, 5.f));
+  v.push_back(unary(OpType::Gelu, {{"approximate", std::string("tanh")}}, -5.f, 5.f, "_tanh"));
+  v.push_back(unary(OpType::Erf, {}, -3.f, 3.f));
+  v.push_back(unary(OpType::Sqrt, {}, 0.f, 4.f));
+  for (OpType op : {OpType::Add, OpType::Sub, OpType::Mul, OpType::Div, OpType::Pow}) {
+    v.push_back(binary(op, {1, 13, 7, 11}, "same"));
+    v.push_back(binary(op, {1, 13, 1, 1}, "chan"));
+  }
+  v.push_back(binary(OpType::Mul, {1, 13, 1, 11}, "row"));
+  v.push_back(binary(OpType::Mul, {1, 13, 7, 1}, "col"));
+  v.push_back(binary(OpType::Add, {1}, "scalar"));
+  v.push_back(binary(OpType::Sub, {11}, "last"));
+  v.push_back({"GateBlend", [] {
+                 Builder b;
+                 return b.done(OpType::GateBlend, {b.in({1, 13, 7, 11}, 0.f, 1.f), b.in({1, 13, 7, 11}), b.in({1, 13, 1, 1})});
+               }});
+  // reductions / normalisation
+  v.push_back({"GlobalAveragePool", [] { Builder b; return b.done(OpType::GlobalAveragePool, {b.in({1, 24, 7, 11})}); }});
+  v.push_back({"ReduceMean_axis3", [] {
+                 Builder b;
+                 return b.done(OpType::ReduceMean, {b.in({1, 13, 7, 11})}, {{"axes", std::vector<int64_t>{3}}, {"keepdims", int64_t(1)}});
+               }});
+  v.push_back({"ReduceMean_axis2", [] {
+                 Builder b;
+                 return b.done(OpType::ReduceMean, {b.in({1, 13, 7, 37})}, {{"axes", std::vector<int64_t>{2}}, {"keepdims", int64_t(1)}});
+               }});
+  v.push_back({"ReduceMean_last_rank2", [] {
+                 Builder b;
+                 return b.done(OpType::ReduceMean, {b.in({3, 13})}, {{"axes", std::vector<int64_t>{-1}}, {"keepdims", int64_t(1)}});
+               }});
+  v.push_back({"Softmax_1001", [] { Builder b; return b.done(OpType::Softmax, {b.in({1, 1, 1001}, -4.f, 4.f)}, {{"axis", int64_t(-1)}}); }});
+  v.push_back({"LayerNorm_13", [] {
+                 Builder b;
+                 return b.done(OpType::LayerNorm, {b.in({1, 13}), b.w({13}), b.w({13})}, {{"axis", int64_t(-1)}, {"epsilon", 1e-5f}});
+               }});
+  v.push_back({"BatchNorm_13", [] {
+                 Builder b;
+                 return b.done(OpType::BatchNorm, {b.in({1, 13, 7, 11}), b.w({13}), b.w({13}), b.w({13}), b.w({13}, 0.5f, 2.f)},
+                               {{"epsilon", 1e-3f}});
+               }});
+  // dense algebra
+  v.push_back({"Gemm_transB", [] {
+                 Builder b;
+                 return b.done(OpType::Gemm, {b.in({1, 13}), b.w({24, 13}), b.w({24})}, {{"transB", int64_t(1)}});
+               }});
+  v.push_back({"Gemm_plain_alpha", [] {
+                 Builder b;
+                 return b.done(OpType::Gemm, {b.in({2, 13}), b.w({13, 9}), b.w({9})}, {{"alpha", 0.5f}, {"beta", 2.f}});
+               }});
+  v.push_back({"MatMul_row_by_mat", [] { Builder b; return b.done(OpType::MatMul, {b.in({1, 1, 13}), b.in({1, 13, 37})}); }});
+  v.push_back({"MatMul_mat_by_col", [] { Builder b; return b.done(OpType::MatMul, {b.in({1, 13, 37}), b.in({1, 37, 1})}); }});
+  // data movement
+  v.push_back({"Concat_axis1", [] {
+                 Builder b;
+                 return b.done(OpType::Concat, {b.in({1, 5, 7, 11}), b.in({1, 8, 7, 11})}, {{"axis", int64_t(1)}});
+               }});
+  v.push_back({"Concat_axis2", [] {
+                 Builder b;
+                 return b.done(OpType::Concat, {b.in({1, 3, 7, 1}), b.in({1, 3, 5, 1})}, {{"axis", int64_t(2)}});
+               }});
+  v.push_back({"Slice_axis2_step2", [] {
+                 Builder b;
+                 return b.done(OpType::Slice, {b.in({1, 13, 9, 11})},
+                               {{"starts", std::vector<int64_t>{1}}, {"ends", std::vector<int64_t>{8}}, {"axes", std::vector<int64_t>{2}},
+                                {"steps", std::vector<int64_t>{2}}});
+               }});
+  v.push_back({"Transpose_0132", [] {
+                 Builder b;
+                 return b.done(OpType::Transpose, {b.in({1, 13, 7, 11})}, {{"perm", std::vector<int64_t>{0, 1, 3, 2}}});
+               }});
+  for (const char* ct : {"half_pixel", "pytorch_half_pixel", "align_corners", "asymmetric"})
+    v.push_back({std::string("Resize_linear_x2_") + ct, [ct] {
+                   Builder b;
+                   return b.done(OpType::Resize, {b.in({1, 3, 7, 11})},
+                                 {{"mode", std::string("linear")}, {"coordinate_transformation_mode", std::string(ct)},
+                                  {"scales", std::vector<float>{1.f, 1.f, 2.f, 2.f}}});
+                 }});
+  v.push_back({"Resize_nearest_x2", [] {
+                 Builder b;
+                 return b.done(OpType::Resize, {b.in({1, 3, 7, 11})},
+                               {{"mode", std::string("nearest")}, {"coordinate_transformation_mode", std::string("asymmetric")},
+                                {"scales", std::vector<float>{1.f, 1.f, 2.f, 2.f}}});
+               }});
+  // fused attention blocks
+  v.push_back({"SqueezeExcite_24_s8", [] {
+                 Builder b;
+                 return b.done(OpType::SqueezeExcite, {b.in({1, 24, 7, 11}), b.w({8, 24, 1, 1}), b.w({8}), b.w({24, 8, 1, 1}), b.w({24})},
+                               {{"activation", std::string("relu")}, {"gate", std::string("hardsigmoid")}, {"alpha", 1.f / 6.f}, {"beta", 0.5f}});
+               }});
+  v.push_back({"Eca_13_k3", [] { Builder b; return b.done(OpType::Eca, {b.in({1, 13, 7, 11}), b.w({1, 1, 3})}, {{"pad", int64_t(1)}}); }});
+  v.push_back({"Eca_24_k5", [] { Builder b; return b.done(OpType::Eca, {b.in({1, 24, 5, 9}), b.w({1, 1, 5})}); }});
+  v.push_back({"CoordAttention_13_m8", [] {
+                 Builder b;
+                 return b.done(OpType::CoordAttention,
+                               {b.in({1, 13, 7, 37}), b.w({8, 13, 1, 1}), b.w({8}), b.w({13, 8, 1, 1}), b.w({13}), b.w({13, 8, 1, 1}), b.w({13})},
+                               {{"activation", std::string("hardswish")}});
+               }});
+  v.push_back({"GlobalQueryAttention_13_N1001", [] {
+                 Builder b;
+                 return b.done(OpType::GlobalQueryAttention, {b.in({1, 13}), b.in({1, 13, 7, 143}, -3.f, 3.f), b.in({1, 13, 7, 143})},
+                               {{"scale", 0.3f}});
+               }});
+  return v;
+}
+
+struct Param {
+  size_t spec;
+  bool fp16;
+  rt::CpuIsa isa;
+  compiler::LayoutPolicy layout;
+};
+
+std::string param_name(const ::testing::TestParamInfo<Param>& i) {
+  static const auto all = specs();
+  std::string s = all[i.param.spec].name + (i.param.fp16 ? "_fp16_" : "_fp32_") + rt::to_string(i.param.isa) +
+                  (i.param.layout == compiler::LayoutPolicy::Packed ? "_nc4hw4" : "");
+  for (char& c : s)
+    if (!isalnum(static_cast<unsigned char>(c))) c = '_';
+  return s;
+}
+
+std::vector<Param> params() {
+  std::vector<Param> v;
+  const size_t n = specs().size();
+  for (size_t s = 0; s < n; ++s)
+    for (rt::CpuIsa isa : {rt::CpuIsa::Avx512, rt::CpuIsa::Avx2, rt::CpuIsa::Scalar})
+      for (bool fp16 : {false, true}) v.push_back({s, fp16, isa, compiler::LayoutPolicy::Plain});
+  for (size_t s = 0; s < n; s += 7) v.push_back({s, false, rt::CpuIsa::Auto, compiler::LayoutPolicy::Packed});
+  return v;
+}
+
+class CpuKernel : public ::testing::TestWithParam<Param> {};
+
+TEST_P(CpuKernel, MatchesReference) {
+  const Param prm = GetParam();
+  if (!cpu::isa_supported(prm.isa)) GTEST_SKIP() << "this CPU lacks " << rt::to_string(prm.isa);
+  static const auto all = specs();
+  OneNode one = all[prm.spec].build();
+  // reference
+  const ir::Node& node = one.g.nodes.at(0);
+  std::vector<const Tensor*> ins;
+  for (const auto& name : node.inputs) {
+    if (name.empty()) ins.push_back(nullptr);
+    else if (one.g.is_weight(name)) ins.push_back(&one.g.weights.at(name));
+    else ins.push_back(&one.feeds.at(name));
+  }
+  const Tensor want = ref::run_node(node, ins).at(0);
+  // compiled single-kernel plan on the CPU backend
+  compiler::CompileOptions co;
+  co.fp16 = prm.fp16;
+  co.layout = prm.layout;
+  co.concat_elimination = false;
+  for (const auto& p : compiler::default_pipeline())
+    if (std::string(p.name) != "eliminate_dead_code") co.disable_passes.push_back(p.name);
+  auto plan = compiler::compile(one.g, co).plan;
+  rt::EngineOptions eo;
+  eo.backend = "cpu";
+  eo.threads = 2;
+  eo.cpu_isa = prm.isa;
+  eo.log_config = false;
+  auto engine = rt::Engine::create(std::move(plan), eo);
+  auto ctx = engine->create_context();
+  for (const auto& [name, t] : one.feeds) ctx->set_input(name, rt::ConstTensorView(t));
+  ctx->run();
+  const auto got = ctx->output(one.g.outputs[0]);
+  ASSERT_EQ(got.size(), want.data.size());
+  double d = 0, m = 1e-30;
+  size_t worst = 0;
+  for (size_t i = 0; i < got.size(); ++i) {
+    ASSERT_TRUE(std::isfinite(got[i])) << "element " << i;
+    const double e = std::fabs(double(got[i]) - want.data[i]);
+    if (e > d) { d = e; worst = i; }
+    m = std::max(m, double(std::fabs(want.data[i])));
+  }
+  const double bound = prm.fp16 ? 1e-2 : 1e-4;
+  EXPECT_LE(d / m, bound) << "worst element " << worst << ": got " << got[worst] << ", reference " << want.data[worst] << "; "
+                          << engine->describe();
+}
+
+INSTANTIATE_TEST_SUITE_P(All, CpuKernel, ::testing::ValuesIn(params()), param_name);
+
+TEST(CpuKernelTable, EveryKindHasARow) {
+  // ops.cpp static_asserts one row per kind; this checks the harness covers every kind that a
+  // one-node graph can produce (Copy/Reorder come from layout and precision changes).
+  std::set<plan::KernelKind> seen;
+  for (const auto& s : specs()) {
+    OneNode one = s.build();
+    compiler::CompileOptions co;
+    co.concat_elimination = false;
+    co.layout = compiler::LayoutPolicy::Plain;
+    for (const auto& p : compiler::default_pipeline())
+      if (std::string(p.name) != "eliminate_dead_code") co.disable_passes.push_back(p.name);
+    for (auto layout : {compiler::LayoutPolicy::Plain, compiler::LayoutPolicy::Packed})
+      for (bool fp16 : {false, true}) {
+        co.fp16 = fp16;
+        co.layout = layout;
+        for (const auto& k : compiler::compile(one.g, co).plan.kernels) seen.insert(k.kind);
+      }
+  }
+  std::string missing;
+  for (int k = 0; k < int(plan::KernelKind::kCount); ++k)
+    if (!seen.count(plan::KernelKind(k)) && plan::KernelKind(k) != plan::KernelKind::Copy)
+      missing += std::string(" ") + plan::kernel_kind_name(plan::KernelKind(k));
+  EXPECT_TRUE(missing.empty()) << "kernel kinds the harness never runs:" << missing;
+}
+
+}  // namespace
+}  // namespace vilrt
