@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <fstream>
 
 #include <fmt/format.h>
 
@@ -17,7 +18,7 @@ using namespace vilrt;
 
 namespace {
 
-void check_variant(const fs::path& dir, int64_t h, int64_t w, bool keep_bn) {
+void check_variant(const fs::path& dir, int64_t h, int64_t w, bool keep_bn, double mean_bound = 1e-6) {
   SCOPED_TRACE(dir.string());
   const ir::Graph g = onnx::import_onnx(dir / "model.onnx");
   const Shape in_shape{1, 3, h, w};
@@ -46,12 +47,13 @@ void check_variant(const fs::path& dir, int64_t h, int64_t w, bool keep_bn) {
   const auto out = ref::Executor(g).run({{"rgb", rgb}, {"geo", geo}});
   const Tensor& got = out.at("logits");
   ASSERT_EQ(got.shape, want.shape);
+  save_raw_f32(dir / "vilrt_logits.f32", got);  // for offline comparison (e.g. with a float64 PyTorch run)
   const auto d = onnx_test::diff(got, want);
   std::printf("%s: max|logit| %.4g, max abs diff %.3g (%.3g x max), mean abs diff %.3g (%.3g x max)\n",
               dir.filename().c_str(), d.max_ref, d.max_abs, d.max_abs / d.max_ref, d.mean_abs, d.mean_abs / d.max_ref);
   EXPECT_GT(d.max_ref, 0.0);
   EXPECT_LE(d.max_abs, 1e-4 * d.max_ref);
-  EXPECT_LE(d.mean_abs, 1e-6 * d.max_ref);
+  EXPECT_LE(d.mean_abs, mean_bound * d.max_ref);
 }
 
 const fs::path kE2E = fs::path(VILRT_BINARY_DIR) / "onnx_e2e";
@@ -65,12 +67,37 @@ TEST(onnx_litevilnet, Opset17BnKept) { check_variant(kE2E / "op17_keepbn", 96, 3
 
 // Full resolution (384x1248), exported at test time. DISABLED_ in the default run; ctest -L slow runs
 // it through the `slow_litevilnet_384x1248` test (tests/onnx/CMakeLists.txt).
+// At this size PyTorch's own float32 logits are ~1.4e-6 x max|logit| (mean) from PyTorch in float64,
+// above the 1e-6 bound, so the bounds are checked against float64 PyTorch and the float32
+// comparison has a mean bound of 1e-5 (the max bound stays 1e-4).
 TEST(slow_litevilnet, DISABLED_FullResolution384x1248Opset17) {
+  const int64_t h = 384, w = 1248;
   const fs::path dir = fs::path(VILRT_BINARY_DIR) / "onnx_e2e" / "full_op17_keepbn";
   fs::create_directories(dir);
-  const std::string cmd = fmt::format("'{}' '{}/models/python/export_onnx.py' --height 384 --width 1248 --opset 17 "
-                                      "--keep-bn -o '{}/model.onnx' --write-io '{}' > '{}/export.log' 2>&1",
-                                      VILRT_PYTHON, VILRT_SOURCE_DIR, dir.string(), dir.string(), dir.string());
+  const std::string cmd = fmt::format(
+      "'{0}' '{1}/models/python/export_onnx.py' --height {3} --width {4} --opset 17 --keep-bn -o '{2}/model.onnx' "
+      "--write-io '{2}' > '{2}/export.log' 2>&1 && '{0}' '{1}/tests/onnx/pytorch_logits_f64.py' '{2}' {3} {4} >> "
+      "'{2}/export.log' 2>&1",
+      VILRT_PYTHON, VILRT_SOURCE_DIR, dir.string(), h, w);
   ASSERT_EQ(std::system(cmd.c_str()), 0) << "export failed: " << cmd;
-  check_variant(dir, 384, 1248, true);
+  check_variant(dir, h, w, true, /*mean_bound_fp32=*/1e-5);
+
+  // Against float64 PyTorch: the bounds.
+  const Tensor got = load_raw_f32(dir / "vilrt_logits.f32", Shape{1, 1, h, w});
+  std::ifstream f(dir / "logits_f64.bin", std::ios::binary);
+  std::vector<double> ref(size_t(h * w));
+  f.read(reinterpret_cast<char*>(ref.data()), std::streamsize(ref.size() * sizeof(double)));
+  ASSERT_TRUE(f) << "logits_f64.bin is short";
+  double mx = 0, max_abs = 0, sum = 0;
+  for (size_t i = 0; i < ref.size(); ++i) {
+    mx = std::max(mx, std::fabs(ref[i]));
+    const double e = std::fabs(double(got.data[i]) - ref[i]);
+    max_abs = std::max(max_abs, e);
+    sum += e;
+  }
+  const double mean_abs = sum / double(ref.size());
+  std::printf("vs float64 PyTorch: max abs diff %.3g (%.3g x max), mean abs diff %.3g (%.3g x max)\n", max_abs,
+              max_abs / mx, mean_abs, mean_abs / mx);
+  EXPECT_LE(max_abs, 1e-4 * mx);
+  EXPECT_LE(mean_abs, 1e-6 * mx);
 }
