@@ -201,7 +201,7 @@ template <typename TX, typename TY>
 void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, const Exec& ex) {
   const int64_t P = d.oh * d.ow, tiles = (P + NT - 1) / NT, G = d.groups, cb = pk.cblocks, K = pk.k;
   const int64_t cin_g = d.cin / G, cout_g = d.cout / G;
-  const bool direct = std::is_same_v<TX, float> && d.kh == 1 && d.kw == 1 && d.sh == 1 && d.sw == 1 && d.pt == 0 && d.pl == 0 &&
+  const bool direct = d.kh == 1 && d.kw == 1 && d.sh == 1 && d.sw == 1 && d.pt == 0 && d.pl == 0 &&
                       d.oh == d.h && d.ow == d.w;
   const int T = ex.pool->threads();
   // Row mode: stride-1 convs over wide rows read the input rows directly (tiles never span rows).
@@ -228,10 +228,11 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
       const TX* xg = x + n * args.x.sn + g * cin_g * args.x.sc;
       const bool interior = rowmode && np == NT && ow0 - d.pl >= 0 && ow0 + NT - 1 - d.pl + int64_t(d.kw - 1) * d.dw <= d.w - 1;
       const float* bptr = nullptr;
+      const TX* bx = nullptr;
       int64_t ldb = 0;
       if (rowmode) {
       } else if (direct) {
-        bptr = reinterpret_cast<const float*>(xg) + p0;
+        bx = xg + p0;
         ldb = args.x.sc;
       } else {
         if (key != packed_key) {
@@ -248,8 +249,9 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
         if (rowmode) {
           if (interior) ukernel_row<false, TX>(a, xg, args.x.sc, d, orow, ow0, np, cin_g, acc);
           else ukernel_row<true, TX>(a, xg, args.x.sc, d, orow, ow0, np, cin_g, acc);
-        } else if (direct && np < NT) {
-          ukernel<true>(a, bptr, ldb, K, np, acc);
+        } else if (direct) {
+          if (np < NT) ukernel<true>(a, bx, ldb, K, np, acc);
+          else ukernel<false>(a, bx, ldb, K, np, acc);
         } else {
           ukernel<false>(a, bptr, ldb, K, np, acc);
         }

@@ -1,0 +1,5 @@
+# tests/runtime: Engine / ExecutionContext — lifecycle, zero-copy I/O, two threads, error cases,
+# backend selection and fallback, plan files, profiling.
+if(TARGET vilrt_models AND TARGET vilrt_compiler)
+  vilrt_add_gtest(test_runtime_engine SOURCES test_engine.cpp LIBS vilrt_runtime vilrt_compiler vilrt_models vilrt_plan)
+endif()

@@ -1,0 +1,261 @@
+// Engine / ExecutionContext behaviour on a compiled LiteViLNet (64x96): life cycle and ownership,
+// the three ways to give inputs, zero-copy outputs, two contexts in two threads, clear errors for
+// wrong names / shapes / dtypes / unset inputs, backend choice with fallback or strict refusal,
+// plan files, and profile records that add up.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "vilrt/compiler/compile.h"
+#include "vilrt/error.h"
+#include "vilrt/models/litevilnet.h"
+#include "vilrt/runtime/engine.h"
+#include "vilrt/runtime/registry.h"
+
+namespace vilrt {
+namespace {
+
+const plan::Plan& small_plan() {
+  static const plan::Plan p = [] {
+    models::LiteViLNetOptions o;
+    o.height = 64;
+    o.width = 96;
+    o.seed = 5;
+    compiler::CompileOptions co;
+    co.layout = compiler::LayoutPolicy::Plain;
+    return compiler::compile(models::build_litevilnet(o), co).plan;
+  }();
+  return p;
+}
+
+rt::EngineOptions cpu_opts(int threads = 2) {
+  rt::EngineOptions o;
+  o.backend = "cpu";
+  o.threads = threads;
+  o.log_config = false;
+  return o;
+}
+
+std::vector<Tensor> inputs_for(const rt::Engine& e, uint64_t seed) {
+  std::vector<Tensor> v;
+  for (const auto& i : e.inputs()) {
+    Tensor t(i.shape);
+    fill_uniform(t, seed++, -1.f, 1.f);
+    v.push_back(std::move(t));
+  }
+  return v;
+}
+
+std::vector<float> run_once(rt::ExecutionContext& c, const std::vector<Tensor>& in) {
+  for (size_t i = 0; i < in.size(); ++i) c.set_input(c.engine().inputs()[i].name, rt::ConstTensorView(in[i]));
+  c.run();
+  const auto s = c.output("logits");
+  return {s.begin(), s.end()};
+}
+
+template <typename F>
+std::string error_of(F f, ErrorCategory* cat = nullptr) {
+  try {
+    f();
+  } catch (const Error& e) {
+    if (cat) *cat = e.category();
+    return e.message();
+  }
+  return "<no error>";
+}
+
+TEST(Engine, DescribesItsPlanAndIo) {
+  auto e = rt::Engine::create(small_plan(), cpu_opts());
+  ASSERT_EQ(e->inputs().size(), 2u);
+  EXPECT_EQ(e->inputs()[0].name, "rgb");
+  EXPECT_EQ(e->inputs()[1].shape, (Shape{1, 3, 64, 96}));
+  EXPECT_EQ(e->outputs().at(0).name, "logits");
+  EXPECT_EQ(e->primary_backend(), "cpu");
+  EXPECT_EQ(e->segments().size(), 1u);
+  EXPECT_GT(e->weight_bytes(), 0u);
+  EXPECT_GT(e->arena_bytes(), 0u);
+  EXPECT_NE(e->describe().find("cpu"), std::string::npos);
+  EXPECT_EQ(e->input_index("geo"), 1u);
+  EXPECT_TRUE(e->fallback_note().empty());
+}
+
+TEST(Engine, ContextKeepsTheEngineAliveAndRunsRepeatably) {
+  auto e = rt::Engine::create(small_plan(), cpu_opts());
+  auto ctx = e->create_context();
+  const auto in = inputs_for(*e, 3);
+  e.reset();  // the context holds its own reference
+  const auto a = run_once(*ctx, in);
+  const auto b = run_once(*ctx, in);
+  EXPECT_EQ(a, b);
+  bool finite = true;
+  for (float v : a) finite &= std::isfinite(v);
+  EXPECT_TRUE(finite);
+}
+
+TEST(Engine, InputViewsCopiesAndOwnBuffersAgree) {
+  auto e = rt::Engine::create(small_plan(), cpu_opts());
+  auto ctx = e->create_context();
+  const auto in = inputs_for(*e, 4);
+  const auto zero_copy = run_once(*ctx, in);
+  for (size_t i = 0; i < in.size(); ++i) ctx->copy_input(e->inputs()[i].name, rt::ConstTensorView(in[i]));
+  ctx->run();
+  const auto s1 = ctx->output("logits");
+  EXPECT_EQ(std::vector<float>(s1.begin(), s1.end()), zero_copy);
+  for (size_t i = 0; i < in.size(); ++i) {
+    auto buf = ctx->input_buffer(e->inputs()[i].name);
+    std::copy(in[i].data.begin(), in[i].data.end(), buf.begin());
+  }
+  Tensor out(e->outputs()[0].shape);
+  ctx->set_output("logits", rt::TensorView(out));
+  ctx->run();
+  EXPECT_EQ(out.data, zero_copy);                       // written in place
+  EXPECT_EQ(ctx->output("logits").data(), out.ptr());  // output() points at the caller's memory
+}
+
+TEST(Engine, TwoContextsInTwoThreadsMatchOneContext) {
+  auto e = rt::Engine::create(small_plan(), cpu_opts(2));
+  const auto in_a = inputs_for(*e, 10), in_b = inputs_for(*e, 20);
+  auto solo = e->create_context();
+  const auto want_a = run_once(*solo, in_a), want_b = run_once(*solo, in_b);
+  std::vector<float> got_a, got_b;
+  bool same_a = true, same_b = true;
+  std::thread ta([&] {
+    auto c = e->create_context();
+    for (int i = 0; i < 4; ++i) same_a &= (got_a = run_once(*c, in_a)) == want_a;
+  });
+  std::thread tb([&] {
+    auto c = e->create_context();
+    for (int i = 0; i < 4; ++i) same_b &= (got_b = run_once(*c, in_b)) == want_b;
+  });
+  ta.join();
+  tb.join();
+  EXPECT_TRUE(same_a);
+  EXPECT_TRUE(same_b);
+  EXPECT_NE(want_a, want_b);
+}
+
+TEST(Engine, ThreadCountsAndIsaLevelsAgree) {
+  const auto base_e = rt::Engine::create(small_plan(), cpu_opts(1));
+  auto c0 = base_e->create_context();
+  const auto in = inputs_for(*base_e, 30);
+  const auto want = run_once(*c0, in);
+  for (rt::CpuIsa isa : {rt::CpuIsa::Scalar, rt::CpuIsa::Auto}) {
+    auto o = cpu_opts(3);
+    o.cpu_isa = isa;
+    auto e = rt::Engine::create(small_plan(), o);
+    auto c = e->create_context();
+    const auto got = run_once(*c, in);
+    double d = 0;
+    for (size_t i = 0; i < got.size(); ++i) d = std::max(d, double(std::fabs(got[i] - want[i])));
+    EXPECT_LT(d, 1e-4) << rt::to_string(isa);
+  }
+}
+
+TEST(Engine, WrongInputNameShapeDtypeAndUnsetInputsAreClearErrors) {
+  auto e = rt::Engine::create(small_plan(), cpu_opts());
+  auto ctx = e->create_context();
+  Tensor good({1, 3, 64, 96}), bad({1, 3, 96, 64});
+  ErrorCategory cat{};
+  std::string m = error_of([&] { ctx->set_input("image", rt::ConstTensorView(good)); }, &cat);
+  EXPECT_EQ(cat, ErrorCategory::InvalidArgument);
+  EXPECT_NE(m.find("'image' is not an input"), std::string::npos) << m;
+  EXPECT_NE(m.find("'rgb' (1x3x64x96)"), std::string::npos) << m;
+  m = error_of([&] { ctx->set_input("rgb", rt::ConstTensorView(bad)); }, &cat);
+  EXPECT_NE(m.find("shape 1x3x96x64 given, the plan expects 1x3x64x96"), std::string::npos) << m;
+  std::vector<uint16_t> half(size_t(numel(good.shape)));
+  m = error_of([&] { ctx->set_input("rgb", rt::ConstTensorView(half.data(), good.shape, rt::ElementType::F16)); });
+  EXPECT_NE(m.find("dtype f16 given, the plan expects f32"), std::string::npos) << m;
+  m = error_of([&] { ctx->set_input("rgb", rt::ConstTensorView(static_cast<const float*>(nullptr), good.shape)); });
+  EXPECT_NE(m.find("null data pointer"), std::string::npos) << m;
+  ctx->set_input("rgb", rt::ConstTensorView(good));
+  m = error_of([&] { ctx->run(); }, &cat);
+  EXPECT_EQ(cat, ErrorCategory::InvalidArgument);
+  EXPECT_NE(m.find("input 'geo' (1x3x64x96) was never set"), std::string::npos) << m;
+  m = error_of([&] { (void)ctx->output("mask"); });
+  EXPECT_NE(m.find("'mask' is not an output"), std::string::npos) << m;
+  Tensor small_out({1, 1, 32, 48});
+  m = error_of([&] { ctx->set_output("logits", rt::TensorView(small_out)); });
+  EXPECT_NE(m.find("shape 1x1x32x48 given, the plan expects 1x1x64x96"), std::string::npos) << m;
+}
+
+TEST(Engine, BadOptionsAreRefused) {
+  auto o = cpu_opts();
+  o.backend = "tpu";
+  ErrorCategory cat{};
+  std::string m = error_of([&] { rt::Engine::create(small_plan(), o); }, &cat);
+  EXPECT_EQ(cat, ErrorCategory::InvalidArgument);
+  EXPECT_NE(m.find("backend 'tpu' is not in this build"), std::string::npos) << m;
+  o = cpu_opts();
+  o.threads = -2;
+  m = error_of([&] { rt::Engine::create(small_plan(), o); }, &cat);
+  EXPECT_NE(m.find("threads = -2"), std::string::npos) << m;
+}
+
+TEST(Engine, VulkanPlanWithoutUsableVulkanFallsBackOrRefusesAsOptionsSay) {
+  plan::Plan p = small_plan();
+  p.backend = plan::Backend::Vulkan;
+  const rt::Backend* vk = rt::find_backend("vulkan");
+  if (vk && vk->availability({}).available) GTEST_SKIP() << "a usable Vulkan device is present";
+  auto o = cpu_opts();
+  o.backend = "auto";  // the plan's backend
+  auto e = rt::Engine::create(p, o);
+  EXPECT_EQ(e->primary_backend(), "cpu");
+  EXPECT_NE(e->fallback_note().find("vulkan"), std::string::npos) << e->fallback_note();
+  auto c = e->create_context();
+  EXPECT_FALSE(run_once(*c, inputs_for(*e, 1)).empty());
+  o.fallback = rt::FallbackPolicy::Strict;
+  ErrorCategory cat{};
+  const std::string m = error_of([&] { rt::Engine::create(p, o); }, &cat);
+  EXPECT_TRUE(cat == ErrorCategory::Device || cat == ErrorCategory::InvalidArgument) << m;
+  EXPECT_NE(m.find("vulkan"), std::string::npos) << m;
+}
+
+TEST(Engine, LoadsPlanFilesAndRefusesBadOnes) {
+  const auto dir = std::filesystem::temp_directory_path() / "vilrt_test_engine";
+  std::filesystem::create_directories(dir);
+  const auto file = dir / "small.plan";
+  plan::save_plan(small_plan(), file);
+  auto e = rt::Engine::load(file, cpu_opts());
+  auto mem = rt::Engine::create(small_plan(), cpu_opts());
+  EXPECT_EQ(e->plan_hash(), mem->plan_hash());
+  auto c1 = e->create_context(), c2 = mem->create_context();
+  const auto in = inputs_for(*e, 2);
+  EXPECT_EQ(run_once(*c1, in), run_once(*c2, in));
+  ErrorCategory cat{};
+  std::string m = error_of([&] { rt::Engine::load(dir / "missing.plan", cpu_opts()); }, &cat);
+  EXPECT_EQ(cat, ErrorCategory::Io);
+  EXPECT_NE(m.find("missing.plan"), std::string::npos) << m;
+  {
+    std::ofstream f(dir / "junk.plan", std::ios::binary);
+    f << "not a plan at all, just some bytes that are long enough to have a header";
+  }
+  error_of([&] { rt::Engine::load(dir / "junk.plan", cpu_opts()); }, &cat);
+  EXPECT_EQ(cat, ErrorCategory::InvalidModel);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Engine, ProfileRecordsEveryKernelAndAddsUp) {
+  auto e = rt::Engine::create(small_plan(), cpu_opts());
+  auto c = e->create_context();
+  const auto in = inputs_for(*e, 8);
+  run_once(*c, in);
+  EXPECT_TRUE(c->profile().kernels.empty());
+  c->set_profiling(true);
+  run_once(*c, in);
+  const auto& pr = c->profile();
+  ASSERT_EQ(pr.kernels.size(), e->plan().kernels.size());
+  int64_t sum = 0, prev_end = 0;
+  for (const auto& k : pr.kernels) {
+    EXPECT_GE(k.end_ns, k.start_ns);
+    EXPECT_GE(k.start_ns, prev_end);  // in plan order, not overlapping
+    prev_end = k.end_ns;
+    sum += k.end_ns - k.start_ns;
+  }
+  EXPECT_LE(sum, pr.run_total_ns);
+  EXPECT_GT(pr.run_total_ns, 0);
+}
+
+}  // namespace
+}  // namespace vilrt
