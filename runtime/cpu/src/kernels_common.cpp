@@ -17,7 +17,7 @@ const KernelTable& kernel_table(rt::CpuIsa isa) {
 int64_t conv_scratch_floats(const KernelTable& t, const ConvDesc& d) {
   return (d.cin / d.groups) * d.kh * d.kw * t.conv_nt + 64;
 }
-int64_t resize_scratch_floats(int64_t w, int64_t) { return w + 64; }
+int64_t resize_scratch_floats(int64_t w, int64_t ow) { return w + ow + 96; }
 int64_t se_scratch_floats(int64_t c, int64_t s) { return 2 * c + s + 64; }
 int64_t eca_scratch_floats(int64_t c) { return 2 * c + 64; }
 int64_t ca_scratch_floats(int64_t c, int64_t h, int64_t w, int64_t m) { return (2 * c + m) * (h + w) + 64; }

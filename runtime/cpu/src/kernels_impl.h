@@ -34,14 +34,14 @@ inline void st(DType dt, M m, void* p, int64_t off, R v) {
   else V::store(m, static_cast<half_t*>(p) + off, v);
 }
 inline float ld1(DType dt, const void* p, int64_t off) {
-  return dt == DType::F32 ? static_cast<const float*>(p)[off] : vilrt::plan::half_to_float(static_cast<const half_t*>(p)[off]);
+  return dt == DType::F32 ? static_cast<const float*>(p)[off] : h2f(static_cast<const half_t*>(p)[off]);
 }
 inline void st1(DType dt, void* p, int64_t off, float v) {
   if (dt == DType::F32) static_cast<float*>(p)[off] = v;
-  else static_cast<half_t*>(p)[off] = vilrt::plan::float_to_half(v);
+  else static_cast<half_t*>(p)[off] = f2h(v);
 }
 inline float ldt(const float* p) { return *p; }
-inline float ldt(const half_t* p) { return vilrt::plan::half_to_float(*p); }
+inline float ldt(const half_t* p) { return h2f(*p); }
 
 // ------------------------------------------------------------------ activations
 
@@ -801,10 +801,15 @@ void resize(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t h, i
           const float a = tmp[t.x0[j]], bb = tmp[t.x1[j]];
           yo[j] = a + t.wx[j] * (bb - a);
         }
-      } else {
+      } else {  // FP16 output: blend into a float row, convert a vector at a time
+        float* row = tmp + ((w + 15) / 16) * 16;
         for (int64_t j = 0; j < ow; ++j) {
           const float a = tmp[t.x0[j]], bb = tmp[t.x1[j]];
-          st1(y.dt, y.p, oy_ + j, a + t.wx[j] * (bb - a));
+          row[j] = a + t.wx[j] * (bb - a);
+        }
+        for (int64_t j = 0; j < ow; j += VW) {
+          const M m = V::first(int(std::min<int64_t>(VW, ow - j)));
+          st(y.dt, m, y.p, oy_ + j, V::load(m, row + j));
         }
       }
     }

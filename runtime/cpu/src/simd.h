@@ -146,7 +146,7 @@ struct V {
     return _mm256_load_ps(t);
   }
   static float to_f(float x) { return x; }
-  static float to_f(half_t x) { return vilrt::plan::half_to_float(x); }
+  static float to_f(half_t x) { return _cvtsh_ss(x); }
 };
 #else
 struct V {
@@ -183,6 +183,15 @@ struct V {
   template <typename T>
   static R load_s2(M m, const T* p) { return load(m, p); }
 };
+#endif
+
+// ---- scalar binary16 conversion (F16C where the level has it) ----
+#if defined(VILRT_CPU_ISA_AVX512) || defined(VILRT_CPU_ISA_AVX2)
+inline float h2f(half_t h) { return _cvtsh_ss(h); }
+inline half_t f2h(float f) { return half_t(_cvtss_sh(f, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC)); }
+#else
+inline float h2f(half_t h) { return vilrt::plan::half_to_float(h); }
+inline half_t f2h(float f) { return vilrt::plan::float_to_half(f); }
 #endif
 
 // ---- math on vectors (shared by every level) ----
