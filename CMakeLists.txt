@@ -38,7 +38,8 @@ if(VILRT_BUILD_TESTS)
   include(GoogleTest)
 endif()
 
-# Order follows the data flow; a stage may only depend on the ones before it.
+# Order follows the data flow. Targets link across stages by name (the plan format library,
+# compiler/plan, is the contract between compiler and runtime and is linked by both).
 vilrt_add_stage(ir)
 vilrt_add_stage(runtime)     # reference executor, cpu, vulkan, engine
 vilrt_add_stage(compiler)    # onnx frontend, passes, plan writer
@@ -53,3 +54,4 @@ if(VILRT_BUILD_TESTS)
   vilrt_add_stage(tests)
 endif()
 vilrt_add_stage(examples)
+include(VilrtInstall)

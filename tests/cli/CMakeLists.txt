@@ -35,3 +35,15 @@ vilrt_cli_test(inspect_plan "plan format 1 .*kernels: [0-9]+ .*ConvPointwise" ${
 vilrt_cli_test(run_plan "plan executor: .*output logits +1x1x64x96" ${VILRT_BIN} run ${T}/lv64.plan --dump-outputs ${T}/plan_out)
 vilrt_cli_test(compile_plan_input "is a compiled plan" ${VILRT_BIN} compile ${T}/lv64.plan -o ${T}/x.plan)
 set_tests_properties(cli.inspect_plan cli.run_plan cli.compile_plan_input PROPERTIES FIXTURES_REQUIRED "cli_model;cli_plan")
+
+# ONNX straight into inspect / import / compile (PyTorch export at 64x96, opset 17).
+find_program(VILRT_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
+add_test(NAME cli.onnx_export COMMAND ${CMAKE_COMMAND} -E env PYTHONDONTWRITEBYTECODE=1
+  ${VILRT_PYTHON} ${CMAKE_SOURCE_DIR}/models/python/export_onnx.py --height 64 --width 96 --opset 17 -o ${T}/lv64.onnx)
+set_tests_properties(cli.onnx_export PROPERTIES FIXTURES_SETUP cli_onnx TIMEOUT 300)
+vilrt_cli_test(inspect_onnx "output +logits +float32 1x1x64x96.*parameters +14021096" ${VILRT_BIN} inspect ${T}/lv64.onnx)
+vilrt_cli_test(import_onnx "wrote .*lv64_onnx.vgraph" ${VILRT_BIN} import ${T}/lv64.onnx -o ${T}/lv64_onnx.vgraph)
+vilrt_cli_test(compile_onnx "kernels: .*wrote .*lv64_onnx.plan" ${VILRT_BIN} compile ${T}/lv64.onnx --fp16 -o ${T}/lv64_onnx.plan)
+vilrt_cli_test(shapes_on_vgraph "--shapes applies to ONNX models" ${VILRT_BIN} inspect ${T}/lv64.vgraph --shapes rgb:1x3x64x96)
+set_tests_properties(cli.inspect_onnx cli.import_onnx cli.compile_onnx PROPERTIES FIXTURES_REQUIRED cli_onnx)
+set_tests_properties(cli.shapes_on_vgraph PROPERTIES FIXTURES_REQUIRED cli_model)
