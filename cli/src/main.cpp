@@ -16,6 +16,10 @@ int main(int argc, char** argv) {
   vilrt::cli::add_compile(app);
   vilrt::cli::add_inspect(app);
   vilrt::cli::add_run(app);
+#ifdef VILRT_HAVE_API
+  vilrt::cli::add_segment(app);
+  vilrt::cli::add_eval(app);
+#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
