@@ -7,13 +7,49 @@
 #include "common.glsl"
 #include "epilogue.glsl"
 
+// Spec 13 = 0 selects the register-only path for CPU implementations (llvmpipe runs a workgroup's
+// invocations as SIMD chunks on one thread, and barriers cost a coroutine switch): each invocation of
+// an 8 x 1 workgroup computes 4 oc (uniform across the workgroup) x 4 consecutive p straight from
+// global memory. Workgroup id: x = p / 32, y = oc / 4, z = n.
+layout(constant_id = 13) const int USE_SHARED = 1;
 #define TM 32
 #define TN 32
 #define TK 16
 shared afp sW[TK][TM];
 shared afp sX[TK][TN];
 
+void main_direct() {
+  const int C = P_C, OC = P_OC, HW = P_H * P_W, OW = P_OW;
+  const int p0 = int(gl_GlobalInvocationID.x) * 4, oc0 = int(gl_WorkGroupID.y) * 4, n = int(gl_WorkGroupID.z);
+  if (p0 >= HW) return;
+  const ivec4 xs = VST(1);
+  const int xsh = VSH(1), xm = (1 << xsh) - 1;
+  const int xbase = VOFF(1) + n * xs.x;
+  const int woff = VOFF(2);
+  int pj[4];
+  [[unroll]] for (int j = 0; j < 4; ++j) pj[j] = min(p0 + j, HW - 1) * xs.w;
+  int wr[4];
+  [[unroll]] for (int i = 0; i < 4; ++i) wr[i] = woff + min(oc0 + i, OC - 1) * C;
+  afp acc[4][4];
+  [[unroll]] for (int i = 0; i < 4; ++i) [[unroll]] for (int j = 0; j < 4; ++j) acc[i][j] = afp(0);
+  for (int c = 0; c < C; ++c) {
+    const int xc = xbase + (c >> xsh) * xs.y + (c & xm);
+    afp b[4], a[4];
+    [[unroll]] for (int j = 0; j < 4; ++j) b[j] = afp(Xb[xc + pj[j]]);
+    [[unroll]] for (int i = 0; i < 4; ++i) a[i] = afp(Wb[wr[i] + c]);
+    [[unroll]] for (int i = 0; i < 4; ++i) [[unroll]] for (int j = 0; j < 4; ++j) acc[i][j] += a[i] * b[j];
+  }
+  [[unroll]] for (int j = 0; j < 4; ++j) {
+    const int p = p0 + j;
+    if (p >= HW) continue;
+    const int oh = p / OW, ow = p - oh * OW;
+    [[unroll]] for (int i = 0; i < 4; ++i)
+      if (oc0 + i < OC) store_out(n, oc0 + i, oh, ow, float(acc[i][j]));
+  }
+}
+
 void main() {
+  if (USE_SHARED == 0) { main_direct(); return; }
   const int C = P_C, OC = P_OC, HW = P_H * P_W, OW = P_OW;
   const int tx = int(gl_LocalInvocationID.x), ty = int(gl_LocalInvocationID.y);
   const int lid = ty * 8 + tx;

@@ -4,8 +4,9 @@
 // workgroup (j, b) takes positions [j CH, (j + 1) CH), CH = 16 x workgroup size, computes
 // s_p = scale q . K[:, p], its max m_j, e_p = exp(s_p - m_j), l_j = sum e_p and
 // acc_j[d] = sum_p e_p V[d, p], and writes (m_j, l_j, acc_j[0..D)) to partials [B][NWG][D + 2].
-// Memory O(N / CH * D); nothing N x N, no FP16 sum. Views: 0 partials (f32), 1 q (b, d) =
-// (0, 0, b, d), 2 K and 3 V: (0, b, d, p). pi[16] = (B, D, N, NWG), pf[0].x = scale.
+// Memory O(N / CH * D); nothing N x N, no FP16 sum. Views: 0 partials (f32), 1 q (b, d, 0, 0),
+// 2 K and 3 V: (b, d, h, w) with p = h W + w (plain or NC4HW4). pi[16] = (B, D, N, NWG),
+// pi[17].x = W, pf[0].x = scale.
 #include "common.glsl"
 BUF_F32_RW(1, Pt)
 BUF_RO(2, Qb)
@@ -21,13 +22,13 @@ void main() {
   const int j = int(gl_WorkGroupID.x), b = int(gl_WorkGroupID.y);
   const int tid = int(gl_LocalInvocationIndex), nt = int(gl_WorkGroupSize.x);
   const int CH = PPT * nt, p0 = j * CH, cnt = min(CH, N - p0);
-  for (int d = tid; d < D; d += nt) sq[d] = float(Qb[vat(1, 0, 0, b, d)]) * pf[0].x;
+  for (int d = tid; d < D; d += nt) sq[d] = float(Qb[vat(1, b, d, 0, 0)]) * pf[0].x;
   barrier();
   float mx = -3.402823e38;
   for (int i = tid; i < cnt; i += nt) {
-    const int p = p0 + i;
+    const int p = p0 + i, ph = p / pi[17].x, pw = p - ph * pi[17].x;
     float s = 0.0;
-    for (int d = 0; d < D; ++d) s += sq[d] * float(Kb[vat(2, 0, b, d, p)]);
+    for (int d = 0; d < D; ++d) s += sq[d] * float(Kb[vat(2, b, d, ph, pw)]);
     se[i] = s;
     mx = max(mx, s);
   }
@@ -55,7 +56,11 @@ void main() {
   if (tid == 0) { Pt[base] = m; Pt[base + 1] = red[0]; }
   for (int d = tid; d < D; d += nt) {
     float acc = 0.0;
-    for (int i = 0; i < cnt; ++i) acc += se[i] * float(Vb[vat(3, 0, b, d, p0 + i)]);
+    int ph = p0 / pi[17].x, pw = p0 - ph * pi[17].x;
+    for (int i = 0; i < cnt; ++i) {
+      acc += se[i] * float(Vb[vat(3, b, d, ph, pw)]);
+      if (++pw == pi[17].x) { pw = 0; ++ph; }
+    }
     Pt[base + 2 + d] = acc;
   }
 }

@@ -1,7 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // gqa_combine — pass 2: per image b, M = max_j m_j, L = sum_j l_j exp(m_j - M),
-// ctx[d] = sum_j acc_j[d] exp(m_j - M) / L (FP32). Views: 0 Y (b, d) = (0, 0, b, d) (sfp),
+// ctx[d] = sum_j acc_j[d] exp(m_j - M) / L (FP32). Views: 0 Y (b, d, 0, 0) (sfp),
 // 1 partials (f32). pi[16] = (B, D, N, NWG). Workgroup id x = b.
 #include "common.glsl"
 BUF_WO(1, Yb)
@@ -18,6 +18,6 @@ void main() {
   for (int d = tid; d < D; d += nt) {
     float acc = 0.0;
     for (int j = 0; j < NWG; ++j) acc += Pt[base + j * (D + 2) + 2 + d] * exp(Pt[base + j * (D + 2)] - M);
-    Yb[vat(0, 0, 0, b, d)] = sfp(acc / L);
+    Yb[vat(0, b, d, 0, 0)] = sfp(acc / L);
   }
 }

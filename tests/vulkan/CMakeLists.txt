@@ -1,5 +1,10 @@
 # tests/vulkan: every shader family against the reference kernels on lavapipe (or any device), with
-# the validation layer on and zero validation messages as a pass criterion; device-layer tests.
+# the validation layer on and zero validation messages as a pass criterion; device-layer tests;
+# LiteViLNet plans through the runtime core on the Vulkan backend (FP32, FP16 + FP32 islands, fallback).
 vilrt_add_gtest(test_vulkan
   SOURCES harness.cpp test_device.cpp test_kernels.cpp
   LIBS vilrt_vulkan vilrt_reference)
+if(TARGET vilrt_models AND TARGET vilrt_compiler AND TARGET vilrt_runtime)
+  vilrt_add_gtest(test_vulkan_plan SOURCES harness.cpp test_plan.cpp
+    LIBS vilrt_runtime vilrt_vulkan vilrt_compiler vilrt_models vilrt_reference vilrt_plan_exec)
+endif()

@@ -61,12 +61,14 @@ void check_node(const Case& c, const std::string& what, Tolerance tol) {
                         {shaders::Precision::F16Arith, tol.f16a, dev->caps().fp16_storage && dev->caps().fp16_arithmetic}};
   for (const V& v : variants) {
     if (!v.ok) continue;
-    // FP16 variants: compare against the reference run on FP16-rounded inputs' precision? No: against
-    // the FP32 reference with the FP16 bound (the bound covers input rounding too).
-    vk::NodeRunner r(dev, c.node, in, v.p);
-    const Tensor got = r.run();
-    const double e = rel_error(got, ref);
-    EXPECT_LE(e, v.tol) << what << " variant " << shaders::to_string(v.p) << ": normwise relative error " << e;
+    // FP16 variants are compared with the FP32 reference; their bound covers the input rounding too.
+    for (plan::Layout lay : {plan::Layout::Plain, plan::Layout::NC4HW4}) {
+      vk::NodeRunner r(dev, c.node, in, v.p, false, lay);
+      const Tensor got = r.run();
+      const double e = rel_error(got, ref);
+      EXPECT_LE(e, v.tol) << what << " variant " << shaders::to_string(v.p) << " layout " << plan::to_string(lay)
+                          << ": normwise relative error " << e;
+    }
   }
   expect_validation_clean();
 }

@@ -74,7 +74,11 @@ void encode_conv(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out
     for (int j = 0; j < 4; ++j) P.i[kFirstExtra + i][j] = ext[i][j];
   P.f[0][0] = ep.alpha;
   P.f[0][1] = ep.beta;
-  if (pointwise) {
+  if (pointwise && env.caps.is_cpu()) {  // register-only path: no barriers (see conv1x1.comp)
+    d.set_spec(13, 0);
+    d.set_local(8, 1, 1);
+    d.groups = {div_up(H * W, 32), div_up(OC, 4), uint32_t(N)};
+  } else if (pointwise) {
     d.set_local(8, 8, 1);
     d.groups = {div_up(H * W, 32), div_up(OC, 32), uint32_t(N)};
   } else if (depthwise) {

@@ -252,19 +252,38 @@ void encode_coordatt(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>&
   out.push_back(chanscale(x, a.out, maps, 1, a.precision, env, k.name + ".apply"));
 }
 
+// A tensor of logical shape [B, D, rest...] as (B, D, h, w): rank 4 as is, rank 3 [B, D, N] as
+// (B, D, 1, N), rank 2 [B, D] as (B, D, 1, 1). Any rank-4 [B, D, 1, 1] / [B, 1, D]-like q is flattened.
+DTensor bd_view(DTensor t, int64_t B, int64_t D) {
+  if (t.rank == 3) {
+    t.dims = {t.dims[1], t.dims[2], 1, t.dims[3]};
+    t.st = {t.st[1], t.st[2], 0, t.st[3]};
+  } else if (t.rank == 2) {
+    t.dims = {t.dims[2], t.dims[3], 1, 1};
+    t.st = {t.st[2], t.st[3], 0, 0};
+  }
+  if (t.dims[0] != B || t.dims[1] != D) {  // e.g. q as [B, 1, D]: only a dense plain one is re-viewed
+    if (!t.is_dense_plain() || t.numel() != B * D) fail(ErrorCategory::Unsupported, "tensor is not [B, D, ...]");
+    t.dims = {B, D, 1, 1};
+    t.st = {D, 1, 0, 0};
+  }
+  return t;
+}
+
 void encode_gqa(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
   const plan::Kernel& k = a.k;
   const DTensor &q = need(a, 0), &kt = need(a, 1), &vt = need(a, 2);
   const int rk = kt.rank;
   const int64_t B = kt.dims[size_t(4 - rk)], D = kt.dims[size_t(5 - rk)], N = kt.numel() / (B * D);
   if (D > 512) unsupported(k, "global-query attention with more than 512 channels");
-  if (!q.is_dense_plain() || !kt.is_dense_plain() || !vt.is_dense_plain() || !a.out.is_dense_plain())
-    unsupported(k, "global-query attention over non-dense tensors");
-  if (q.numel() != B * D || vt.numel() != kt.numel() || a.out.numel() != B * D) unsupported(k, "inconsistent q / K / V sizes");
+  if (rk < 3 || vt.dims != kt.dims || q.numel() != B * D || a.out.numel() != B * D) unsupported(k, "inconsistent q / K / V sizes");
   const uint32_t nt = 64, ch = 16 * nt, nwg = div_up(N, ch);
-  DTensor qv = q, kv = kt, vv = vt, yv = a.out;
-  qv.st = yv.st = {0, 0, D, 1};
-  kv.st = vv.st = {0, D * N, N, 1};
+  DTensor qv, kv, vv, yv;
+  try {
+    qv = bd_view(q, B, D), kv = bd_view(kt, B, D), vv = bd_view(vt, B, D), yv = bd_view(a.out, B, D);
+  } catch (const Error& e) {
+    unsupported(k, e.message());
+  }
   const DTensor part = f32_scratch(env, {B, int64_t(nwg), D + 2});
   const auto al = env.align();
   Dispatch d = new_dispatch("gqa", a.precision, k.name + ".partials");
@@ -274,6 +293,7 @@ void encode_gqa(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out)
   d.bind(3, vv, al);
   const int32_t ext[4] = {int32_t(B), int32_t(D), int32_t(N), int32_t(nwg)};
   for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = ext[i];
+  d.params.i[kFirstExtra + 1][0] = int32_t(kv.dims[3]);
   d.params.f[0][0] = attr_f(k, "scale", 1.f);
   d.set_local(nt, 1, 1);
   d.groups = {nwg, uint32_t(B), 1};

@@ -8,7 +8,44 @@
 
 namespace vilrt::vk {
 
-void pack_tensor(const Tensor& t, plan::DType dt, uint8_t* dst) {
+namespace {
+void put(uint8_t* dst, size_t i, plan::DType dt, float v) {
+  if (dt == plan::DType::F32) std::memcpy(dst + 4 * i, &v, 4);
+  else { const uint16_t h = plan::float_to_half(v); std::memcpy(dst + 2 * i, &h, 2); }
+}
+float get(const uint8_t* src, size_t i, plan::DType dt) {
+  if (dt == plan::DType::F32) { float f; std::memcpy(&f, src + 4 * i, 4); return f; }
+  uint16_t h;
+  std::memcpy(&h, src + 2 * i, 2);
+  return plan::half_to_float(h);
+}
+size_t packed_pos(const Shape& s, int64_t n, int64_t c, int64_t h, int64_t w) {
+  const auto st = plan::dense_strides(plan::Layout::NC4HW4, s);
+  return size_t(n * st[0] + (c / 4) * st[1] + h * st[2] + w * st[3] + c % 4);
+}
+}  // namespace
+
+bool packable_operand(plan::KernelKind kind, size_t i) {
+  using K = plan::KernelKind;
+  if (plan::is_conv_kind(kind)) return i == 0 || i >= 3;
+  switch (kind) {
+    case K::Gemm: case K::MatMul: case K::LayerNorm: case K::Softmax: case K::Slice: case K::Transpose: case K::Copy: return false;
+    case K::BatchNorm: case K::SqueezeExcite: case K::Eca: case K::CoordAttention: return i == 0;
+    default: return true;
+  }
+}
+
+void pack_tensor(const Tensor& t, plan::DType dt, uint8_t* dst, plan::Layout layout) {
+  if (layout == plan::Layout::NC4HW4 && t.rank() == 4) {
+    const size_t total = size_t(plan::dense_elements(layout, t.shape));
+    for (size_t i = 0; i < total; ++i) put(dst, i, dt, 0.f);
+    const int64_t N = t.dim(0), C = t.dim(1), H = t.dim(2), W = t.dim(3);
+    for (int64_t n = 0; n < N; ++n)
+      for (int64_t c = 0; c < C; ++c)
+        for (int64_t h = 0; h < H; ++h)
+          for (int64_t w = 0; w < W; ++w) put(dst, packed_pos(t.shape, n, c, h, w), dt, t.data[size_t(((n * C + c) * H + h) * W + w)]);
+    return;
+  }
   if (dt == plan::DType::F32) {
     std::memcpy(dst, t.data.data(), t.data.size() * 4);
     return;
@@ -17,8 +54,16 @@ void pack_tensor(const Tensor& t, plan::DType dt, uint8_t* dst) {
   for (size_t i = 0; i < t.data.size(); ++i) h[i] = plan::float_to_half(t.data[i]);
 }
 
-Tensor unpack_tensor(const uint8_t* src, plan::DType dt, const Shape& shape) {
+Tensor unpack_tensor(const uint8_t* src, plan::DType dt, const Shape& shape, plan::Layout layout) {
   Tensor t(shape);
+  if (layout == plan::Layout::NC4HW4 && shape.size() == 4) {
+    const int64_t N = shape[0], C = shape[1], H = shape[2], W = shape[3];
+    for (int64_t n = 0; n < N; ++n)
+      for (int64_t c = 0; c < C; ++c)
+        for (int64_t h = 0; h < H; ++h)
+          for (int64_t w = 0; w < W; ++w) t.data[size_t(((n * C + c) * H + h) * W + w)] = get(src, packed_pos(shape, n, c, h, w), dt);
+    return t;
+  }
   if (dt == plan::DType::F32) {
     std::memcpy(t.data.data(), src, t.data.size() * 4);
     return t;
@@ -86,7 +131,7 @@ plan::Kernel kernel_from_node(const ir::Node& n, const std::vector<const Tensor*
 }
 
 NodeRunner::NodeRunner(std::shared_ptr<Device> dev, const ir::Node& n, const std::vector<const Tensor*>& inputs,
-                       shaders::Precision precision, bool timestamps)
+                       shaders::Precision precision, bool timestamps, plan::Layout layout)
     : dev_(std::move(dev)) {
   kernel_ = kernel_from_node(n, inputs);
   std::vector<std::optional<Shape>> shapes;
@@ -96,30 +141,33 @@ NodeRunner::NodeRunner(std::shared_ptr<Device> dev, const ir::Node& n, const std
   auto& al = dev_->allocator();
   std::vector<Step> steps;
   KernelArgs args{kernel_, precision, {}, {}};
-  auto device_tensor = [&](const Shape& s, const Tensor* host, Allocation& a) {
-    const size_t bytes = size_t(numel(s)) * plan::dtype_size(dtype_);
+  auto device_tensor = [&](const Shape& s, const Tensor* host, Allocation& a, plan::Layout lay) {
+    if (s.size() != 4) lay = plan::Layout::Plain;
+    const size_t bytes = size_t(plan::dense_elements(lay, s)) * plan::dtype_size(dtype_);
     a = al.allocate(bytes, MemoryUsage::Device);
     if (host) {
       if (a.mapped) {
-        pack_tensor(*host, dtype_, a.mapped);
+        pack_tensor(*host, dtype_, a.mapped, lay);
         al.flush(a);
       } else {
         Allocation st = al.allocate(bytes, MemoryUsage::Upload);
-        pack_tensor(*host, dtype_, st.mapped);
+        pack_tensor(*host, dtype_, st.mapped, lay);
         al.flush(st);
         steps.push_back(CopyStep{{st.buffer, st.offset, bytes}, {a.buffer, a.offset, bytes}, "upload"});
         stage_.push_back(st);
       }
     }
-    return dense_tensor(a.buffer, a.offset, s, dtype_);
+    return dense_tensor(a.buffer, a.offset, s, dtype_, lay);
   };
-  for (const Tensor* t : inputs) {
+  for (size_t i = 0; i < inputs.size(); ++i) {
+    const Tensor* t = inputs[i];
     if (!t) { args.in.emplace_back(std::nullopt); continue; }
     Allocation a;
-    args.in.emplace_back(device_tensor(t->shape, t, a));
+    args.in.emplace_back(device_tensor(t->shape, t, a, packable_operand(kernel_.kind, i) ? layout : plan::Layout::Plain));
     allocs_.push_back(a);
   }
-  args.out = device_tensor(out_shape_, nullptr, out_);
+  out_layout_ = packable_operand(kernel_.kind, 0) && out_shape_.size() == 4 ? layout : plan::Layout::Plain;
+  args.out = device_tensor(out_shape_, nullptr, out_, out_layout_);
   EncodeEnv env{dev_->caps(), [&](const Shape& s, plan::DType dt) {
                   Allocation a = al.allocate(size_t(numel(s)) * plan::dtype_size(dt), MemoryUsage::Device);
                   allocs_.push_back(a);
@@ -127,7 +175,7 @@ NodeRunner::NodeRunner(std::shared_ptr<Device> dev, const ir::Node& n, const std
                 }};
   for (auto& d : encode_kernel(args, env)) steps.emplace_back(std::move(d));
   if (!out_.mapped) {
-    const size_t bytes = size_t(numel(out_shape_)) * plan::dtype_size(dtype_);
+    const size_t bytes = size_t(plan::dense_elements(out_layout_, out_shape_)) * plan::dtype_size(dtype_);
     out_stage_ = al.allocate(bytes, MemoryUsage::Readback);
     steps.push_back(CopyStep{{out_.buffer, out_.offset, bytes}, {out_stage_.buffer, out_stage_.offset, bytes}, "download"});
   }
@@ -147,7 +195,7 @@ Tensor NodeRunner::run() {
   program_->run();
   const Allocation& src = out_stage_ ? out_stage_ : out_;
   dev_->allocator().invalidate(src);
-  return unpack_tensor(src.mapped, dtype_, out_shape_);
+  return unpack_tensor(src.mapped, dtype_, out_shape_, out_layout_);
 }
 
 }  // namespace vilrt::vk

@@ -24,8 +24,9 @@ plan::Kernel kernel_from_node(const ir::Node& n, const std::vector<const Tensor*
 class NodeRunner {
  public:
   // Uploads inputs (converted to the variant's storage dtype), encodes and records the node.
+  // layout NC4HW4: rank-4 activations (not weights) are laid out channel-packed, as plans do.
   NodeRunner(std::shared_ptr<Device> dev, const ir::Node& n, const std::vector<const Tensor*>& inputs,
-             shaders::Precision precision, bool timestamps = false);
+             shaders::Precision precision, bool timestamps = false, plan::Layout layout = plan::Layout::Plain);
   ~NodeRunner();
   // Runs the recorded command buffer; returns the output widened to FP32.
   Tensor run();
@@ -36,13 +37,16 @@ class NodeRunner {
   plan::Kernel kernel_;
   Shape out_shape_;
   plan::DType dtype_;
+  plan::Layout out_layout_ = plan::Layout::Plain;
   std::vector<Allocation> allocs_, stage_;
   Allocation out_, out_stage_;
   std::unique_ptr<Program> program_;
 };
 
-// Host conversion helpers (FP32 <-> the storage dtype) into / out of a byte buffer.
-void pack_tensor(const Tensor& t, plan::DType dt, uint8_t* dst);
-Tensor unpack_tensor(const uint8_t* src, plan::DType dt, const Shape& shape);
+// Host conversion helpers (FP32 <-> the storage dtype, plain or NC4HW4 with zero padding lanes).
+void pack_tensor(const Tensor& t, plan::DType dt, uint8_t* dst, plan::Layout layout = plan::Layout::Plain);
+Tensor unpack_tensor(const uint8_t* src, plan::DType dt, const Shape& shape, plan::Layout layout = plan::Layout::Plain);
+// Whether operand i of a kernel kind is an activation that plans may keep channel-packed.
+bool packable_operand(plan::KernelKind kind, size_t i);
 
 }  // namespace vilrt::vk

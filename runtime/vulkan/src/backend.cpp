@@ -1,0 +1,535 @@
+// rt::Backend over the Vulkan device layer: supports / prepare (weights, pipelines) / contexts.
+#include "vilrt/vulkan/backend.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
+#include <map>
+#include <mutex>
+
+#include <fmt/format.h>
+#include <xxhash.h>
+
+#include "vilrt/compiler/half.h"
+#include "vilrt/error.h"
+#include "vilrt/runtime/registry.h"
+#include "vilrt/vulkan/kernels.h"
+#include "vilrt/vulkan/program.h"
+
+namespace vilrt::vk {
+
+namespace {
+
+std::mutex g_mutex;
+BackendConfig g_config;
+std::map<int, std::shared_ptr<Device>> g_devices;
+PrepareStats g_last_prepare;
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+std::filesystem::path cache_dir(const BackendConfig& c) {
+  if (c.pipeline_cache_dir == "-") return {};
+  if (!c.pipeline_cache_dir.empty()) return c.pipeline_cache_dir;
+  if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x) return std::filesystem::path(x) / "vilrt";
+  if (const char* h = std::getenv("HOME"); h && *h) return std::filesystem::path(h) / ".cache" / "vilrt";
+  return {};
+}
+
+// A stable key for the pipeline-cache file: model hash + every kernel's kind and spec constants.
+uint64_t plan_key(const plan::Plan& p) {
+  XXH64_state_t* s = XXH64_createState();
+  XXH64_reset(s, 0);
+  XXH64_update(s, &p.model_hash, sizeof p.model_hash);
+  XXH64_update(s, &p.fp16, sizeof p.fp16);
+  for (const auto& k : p.kernels) {
+    const uint16_t kind = uint16_t(k.kind);
+    XXH64_update(s, &kind, 2);
+    for (const auto& sc : k.spec_constants) XXH64_update(s, &sc, sizeof sc);
+    XXH64_update(s, &k.storage, 1);
+  }
+  const uint64_t h = XXH64_digest(s);
+  XXH64_freeState(s);
+  return h;
+}
+
+// Encoder inputs for kernel k over an arena (and a weight table), with dtype conversions.
+struct KernelPlanIo {
+  std::vector<std::optional<DTensor>> in;
+  DTensor out;
+};
+
+}  // namespace
+
+void set_backend_options(const BackendConfig& c) {
+  std::lock_guard l(g_mutex);
+  g_config = c;
+}
+BackendConfig backend_options() {
+  std::lock_guard l(g_mutex);
+  return g_config;
+}
+PrepareStats last_prepare_stats() {
+  std::lock_guard l(g_mutex);
+  return g_last_prepare;
+}
+
+std::shared_ptr<Device> shared_device(int index) {
+  std::lock_guard l(g_mutex);
+  auto it = g_devices.find(index);
+  if (it != g_devices.end() && !it->second->lost()) return it->second;
+  DeviceOptions o = g_config.device;
+  if (index >= 0) o.index = index;
+  auto d = Device::create(o);
+  g_devices[index] = d;
+  return d;
+}
+
+shaders::Precision kernel_precision(const plan::Plan& p, uint32_t k, const Capabilities& caps) {
+  const plan::Kernel& kn = p.kernels[k];
+  const plan::DType out = p.bindings.at(kn.outputs.at(0)).dtype;
+  if (out == plan::DType::F32) return shaders::Precision::F32;
+  if (kn.accumulate == plan::DType::F16 && caps.fp16_arithmetic) return shaders::Precision::F16Arith;
+  return shaders::Precision::F16Storage;
+}
+
+namespace {
+
+// Builds encoder arguments for kernel k: bindings placed at arena_offset in `arena`, weights from
+// `weight_of` (index, dtype) -> DTensor, activations of another dtype converted into scratch first.
+std::vector<Dispatch> encode_plan_kernel(const plan::Plan& p, uint32_t k, const Capabilities& caps, VkBuffer arena,
+                                         VkDeviceSize arena_offset,
+                                         const std::function<DTensor(uint32_t, plan::DType)>& weight_of, EncodeEnv& env) {
+  const plan::Kernel& kn = p.kernels[k];
+  const shaders::Precision prec = kernel_precision(p, k, caps);
+  const plan::DType sdt = storage_of(prec);
+  std::vector<Dispatch> pre;
+  KernelArgs a{kn, prec, {}, binding_tensor(p.bindings.at(kn.outputs.at(0)), arena, arena_offset)};
+  const bool is_convert = kn.kind == plan::KernelKind::Reorder || kn.kind == plan::KernelKind::Copy;
+  for (size_t i = 0; i < kn.operands.size(); ++i) {
+    const auto& o = kn.operands[i];
+    if (o.type == plan::Operand::Type::None) { a.in.emplace_back(std::nullopt); continue; }
+    if (o.type == plan::Operand::Type::Weight) { a.in.emplace_back(weight_of(o.index, sdt)); continue; }
+    DTensor t = binding_tensor(p.bindings.at(o.index), arena, arena_offset);
+    if (t.dtype != sdt && !is_convert) {  // FP32-island boundary without a reorder: convert at load
+      const plan::Binding& b = p.bindings[o.index];
+      DTensor c = env.scratch(b.shape, sdt);
+      pre.push_back(make_copy(t, c, env, fmt::format("{}.in{}.convert", kn.name, i)));
+      t = c;
+    }
+    a.in.emplace_back(t);
+  }
+  if (a.out.dtype != sdt && !is_convert) fail(ErrorCategory::Internal, "kernel '{}': output dtype differs from its variant", kn.name);
+  std::vector<Dispatch> ds = encode_kernel(a, env);
+  pre.insert(pre.end(), std::make_move_iterator(ds.begin()), std::make_move_iterator(ds.end()));
+  for (const Dispatch& d : pre) {  // device limits, checked at load
+    for (int i = 0; i < 3; ++i)
+      if (d.groups[size_t(i)] == 0 || d.groups[size_t(i)] > caps.max_workgroup_count[size_t(i)])
+        unsupported(kn, fmt::format("dispatch '{}' needs {} workgroups in dim {} (device limit {})", d.label, d.groups[size_t(i)], i,
+                                    caps.max_workgroup_count[size_t(i)]));
+    for (const auto& b : d.buffers)
+      if (b.range > caps.max_storage_buffer_range)
+        unsupported(kn, fmt::format("a binding of {} bytes exceeds maxStorageBufferRange {}", b.range, caps.max_storage_buffer_range));
+    const auto l = d.local();
+    if (uint64_t(l[0]) * l[1] * l[2] > caps.max_workgroup_invocations) unsupported(kn, "workgroup larger than the device allows");
+  }
+  return pre;
+}
+
+std::vector<Dispatch> dry_encode(const plan::Plan& p, uint32_t k, const Capabilities& caps) {
+  EncodeEnv env{caps, [](const Shape& s, plan::DType dt) { return dense_tensor(VK_NULL_HANDLE, 0, s, dt); }};
+  auto weight = [&](uint32_t w, plan::DType dt) { return dense_tensor(VK_NULL_HANDLE, 0, p.weight_refs.at(w).shape, dt); };
+  return encode_plan_kernel(p, k, caps, VK_NULL_HANDLE, 0, weight, env);
+}
+
+}  // namespace
+
+std::string unsupported_reason(const plan::Plan& p, uint32_t k, const Device& dev) {
+  const plan::Kernel& kn = p.kernels.at(k);
+  const auto cfg = backend_options();
+  if (std::find(cfg.cpu_kinds.begin(), cfg.cpu_kinds.end(), kn.kind) != cfg.cpu_kinds.end())
+    return "kind forced onto the CPU (BackendConfig::cpu_kinds)";
+  if (!kernel_row(kn.kind)) return "no Vulkan shader for this kind";
+  bool f16 = false;
+  for (const auto& o : kn.operands)
+    if (o.type == plan::Operand::Type::Binding) f16 |= p.bindings.at(o.index).dtype == plan::DType::F16;
+  for (uint32_t o : kn.outputs) f16 |= p.bindings.at(o).dtype == plan::DType::F16;
+  if (f16 && !dev.caps().fp16_storage) return "FP16 tensors need storageBuffer16BitAccess, which the device lacks";
+  try {
+    dry_encode(p, k, dev.caps());
+  } catch (const Error& e) {
+    if (e.category() == ErrorCategory::Unsupported) return e.message();
+    throw;
+  }
+  return "";
+}
+
+namespace {
+
+class VulkanSegment;
+
+// Transfers of a device segment at view granularity. The engine's SegmentIo lists root bindings;
+// with concat slices (views of one root) written by different segments, downloading a root would
+// overwrite the slices another backend wrote, and a root whose last writer is this segment may
+// still need the slices written elsewhere. So: upload = the engine's inputs plus every binding
+// (or sub-view) read here and written outside; download = exactly the bindings written here that a
+// kernel outside reads (through the binding itself, an ancestor or a sub-view) or that are (in) a
+// plan output.
+rt::SegmentIo segment_transfers(const plan::Plan& p, uint32_t first, uint32_t last, const rt::SegmentIo& engine_io) {
+  const size_t nb = p.bindings.size();
+  auto ancestors = [&](uint32_t b) {
+    std::vector<uint32_t> a;
+    for (int32_t v = p.bindings[b].view_of; v >= 0; v = p.bindings[size_t(v)].view_of) a.push_back(uint32_t(v));
+    return a;
+  };
+  auto related = [&](uint32_t x, uint32_t y) {  // same storage: equal, or one a view (chain) of the other
+    if (x == y) return true;
+    for (uint32_t a : ancestors(x)) if (a == y) return true;
+    for (uint32_t a : ancestors(y)) if (a == x) return true;
+    return false;
+  };
+  std::vector<int64_t> writer(nb, -1);  // kernel writing each binding (plan I/O: -1)
+  for (uint32_t k = 0; k < p.kernels.size(); ++k)
+    for (uint32_t o : p.kernels[k].outputs) writer[o] = k;
+  std::vector<bool> up(nb, false), down(nb, false), holds_input(nb, false);
+  for (const auto& t : p.inputs)
+    for (uint32_t s = 0; s < nb; ++s) holds_input[s] = holds_input[s] || related(t.binding, s);
+  (void)engine_io;  // the engine lists roots; this analysis works per view (see above)
+  for (uint32_t k = first; k < last; ++k)
+    for (const auto& op : p.kernels[k].operands) {
+      if (op.type != plan::Operand::Type::Binding) continue;
+      for (uint32_t s = 0; s < nb; ++s) {
+        if (!related(op.index, s)) continue;
+        const int64_t w = writer[s];
+        if (w >= int64_t(first) && w < int64_t(last)) continue;
+        if (w < 0 && !holds_input[s]) continue;  // never written (a concat root): its views carry the data
+        const auto anc = ancestors(op.index);
+        const bool is_ancestor = std::find(anc.begin(), anc.end(), s) != anc.end();
+        up[is_ancestor ? op.index : s] = true;
+      }
+    }
+  for (uint32_t k = first; k < last; ++k)
+    for (uint32_t o : p.kernels[k].outputs) {
+      bool needed = false;
+      for (const auto& t : p.outputs) needed |= related(o, t.binding);
+      for (uint32_t r = 0; r < p.kernels.size() && !needed; ++r) {
+        if (r >= first && r < last) continue;
+        for (const auto& op : p.kernels[r].operands)
+          if (op.type == plan::Operand::Type::Binding && related(o, op.index)) needed = true;
+      }
+      down[o] = down[o] || needed;
+    }
+  rt::SegmentIo io;
+  for (uint32_t b = 0; b < nb; ++b) {
+    if (up[b] && (writer[b] < int64_t(first) || writer[b] >= int64_t(last))) io.host_inputs.push_back(b);
+    if (down[b]) io.host_outputs.push_back(b);
+  }
+  return io;
+}
+
+class VulkanContext final : public rt::SegmentContext {
+ public:
+  explicit VulkanContext(const VulkanSegment& seg);
+  ~VulkanContext() override;
+  void execute(const rt::RunArgs& args) override;
+
+ private:
+  const VulkanSegment& seg_;
+  std::shared_ptr<Device> dev_;
+  Allocation arena_, up_, down_;
+  std::vector<Allocation> scratch_;
+  std::unique_ptr<Program> program_;
+  std::vector<std::pair<uint32_t, std::unique_ptr<Program>>> trace_;  // BackendConfig::trace
+  std::vector<int32_t> step_kernel_;  // plan kernel of each program step, -1 for transfers
+  struct Xfer { uint32_t binding; VkDeviceSize arena_off, stage_off, bytes; };
+  std::vector<Xfer> ups_, downs_;
+};
+
+class VulkanSegment final : public rt::PreparedSegment {
+ public:
+  VulkanSegment(const plan::Plan& p, uint32_t first, uint32_t last, const rt::SegmentIo& io, const rt::BackendOptions& opts)
+      : p_(p), first_(first), last_(last), io_(io), opts_(opts) {
+    const auto t0 = std::chrono::steady_clock::now();
+    dev_ = shared_device(opts.device_index);
+    const auto cfg = backend_options();
+    PrepareStats st;
+    std::string why;
+    st.cache = dev_->pipeline_cache().open(cache_dir(cfg), plan_key(p), &why);
+    st.cache_file = dev_->pipeline_cache().file().string();
+    upload_weights();
+    // Every kernel encodes (a failure here is a bug: supports() already encoded it) and its
+    // pipelines are created now, in parallel, so contexts only record.
+    std::vector<PipelineKey> keys;
+    for (uint32_t k = first_; k < last_; ++k)
+      for (const Dispatch& d : dry_encode(p_, k, dev_->caps())) keys.push_back(d.key);
+    const double pc0 = dev_->pipelines().compile_seconds();
+    dev_->pipelines().prepare(keys);
+    st.pipeline_seconds = dev_->pipelines().compile_seconds() - pc0;
+    st.pipelines = dev_->pipelines().size();
+    dev_->pipeline_cache().save();
+    st.seconds = seconds_since(t0);
+    std::lock_guard l(g_mutex);
+    g_last_prepare = st;
+    stats_ = st;
+  }
+  ~VulkanSegment() override { dev_->allocator().release(weights_); }
+
+  std::unique_ptr<rt::SegmentContext> create_context() const override { return std::make_unique<VulkanContext>(*this); }
+  uint64_t weight_bytes() const override { return weights_.size; }
+  uint64_t context_scratch_bytes() const override { return p_.memory.arena_bytes; }
+  std::string describe() const override {
+    size_t f32 = 0, f16s = 0, f16a = 0;
+    for (uint32_t k = first_; k < last_; ++k) {
+      const auto pr = kernel_precision(p_, k, dev_->caps());
+      (pr == shaders::Precision::F32 ? f32 : pr == shaders::Precision::F16Storage ? f16s : f16a)++;
+    }
+    return fmt::format("vulkan: {} ({}), kernels {}..{} (f32 {}, f16s {}, f16a {}), {} pipelines in {:.2f} s, pipeline cache {}",
+                       dev_->caps().name, device_type_name(dev_->caps().type), first_, last_, f32, f16s, f16a, stats_.pipelines,
+                       stats_.pipeline_seconds, to_string(stats_.cache));
+  }
+
+  DTensor weight(uint32_t index, plan::DType dt) const {
+    auto it = weight_pos_.find({index, dt});
+    if (it == weight_pos_.end()) fail(ErrorCategory::Internal, "weight {} ({}) was not uploaded", index, plan::to_string(dt));
+    return dense_tensor(weights_.buffer, weights_.offset + it->second, p_.weight_refs[index].shape, dt);
+  }
+
+  const plan::Plan& p_;
+  uint32_t first_, last_;
+  rt::SegmentIo io_;
+  rt::BackendOptions opts_;
+  std::shared_ptr<Device> dev_;
+  PrepareStats stats_;
+
+ private:
+  void upload_weights() {
+    // Which (weight, dtype) pairs the segment's kernels read.
+    std::vector<std::pair<uint32_t, plan::DType>> need;
+    for (uint32_t k = first_; k < last_; ++k) {
+      const plan::DType dt = storage_of(kernel_precision(p_, k, dev_->caps()));
+      for (const auto& o : p_.kernels[k].operands)
+        if (o.type == plan::Operand::Type::Weight && !weight_pos_.count({o.index, dt})) {
+          weight_pos_[{o.index, dt}] = 0;
+          need.emplace_back(o.index, dt);
+        }
+    }
+    VkDeviceSize total = 0;
+    const VkDeviceSize al = std::max<VkDeviceSize>(dev_->caps().min_storage_offset_alignment, 16);
+    for (const auto& [w, dt] : need) {
+      weight_pos_[{w, dt}] = total;
+      total += (VkDeviceSize(numel(p_.weight_refs[w].shape)) * plan::dtype_size(dt) + al - 1) / al * al;
+    }
+    if (total == 0) return;
+    auto& A = dev_->allocator();
+    weights_ = A.allocate(total, MemoryUsage::Device);
+    Allocation stage;
+    uint8_t* dst = weights_.mapped;
+    if (!dst) {
+      stage = A.allocate(total, MemoryUsage::Upload);
+      dst = stage.mapped;
+    }
+    for (const auto& [w, dt] : need) {
+      const plan::WeightRef& r = p_.weight_refs[w];
+      uint8_t* o = dst + weight_pos_[{w, dt}];
+      const uint8_t* src = p_.weights.data() + r.offset;
+      const size_t n = size_t(numel(r.shape));
+      if (r.dtype == dt) {
+        std::memcpy(o, src, n * plan::dtype_size(dt));
+      } else if (dt == plan::DType::F16) {  // f32 -> f16
+        for (size_t i = 0; i < n; ++i) {
+          float f;
+          std::memcpy(&f, src + 4 * i, 4);
+          const uint16_t h = plan::float_to_half(f);
+          std::memcpy(o + 2 * i, &h, 2);
+        }
+      } else {  // f16 -> f32
+        for (size_t i = 0; i < n; ++i) {
+          uint16_t h;
+          std::memcpy(&h, src + 2 * i, 2);
+          const float f = plan::half_to_float(h);
+          std::memcpy(o + 4 * i, &f, 4);
+        }
+      }
+    }
+    if (stage) {
+      A.flush(stage);
+      Program copy(dev_, {CopyStep{{stage.buffer, stage.offset, total}, {weights_.buffer, weights_.offset, total}, "weights"}});
+      copy.run();
+      A.release(stage);
+    } else {
+      A.flush(weights_);
+    }
+  }
+
+  struct WKey {
+    uint32_t w;
+    plan::DType dt;
+    bool operator<(const WKey& o) const { return w != o.w ? w < o.w : dt < o.dt; }
+  };
+  std::map<WKey, VkDeviceSize> weight_pos_;
+  Allocation weights_;
+};
+
+VulkanContext::VulkanContext(const VulkanSegment& seg) : seg_(seg), dev_(seg.dev_) {
+  auto& A = dev_->allocator();
+  const plan::Plan& p = seg.p_;
+  arena_ = A.allocate(std::max<uint64_t>(p.memory.arena_bytes, 16), MemoryUsage::Device, p.memory.alignment);
+  const bool mapped = arena_.mapped != nullptr;
+  if (mapped) std::memset(arena_.mapped, 0, arena_.size);  // NC4HW4 padding lanes start as zero
+  std::vector<Step> steps;
+  if (!mapped) {  // zero the arena once with a one-off fill through a copy program is not needed:
+    // padding lanes are never read by the device kernels; host-visible staging carries the data.
+  }
+  VkDeviceSize up_bytes = 0, down_bytes = 0;
+  const auto io = segment_transfers(p, seg.first_, seg.last_, seg.io_);
+  for (uint32_t b : io.host_inputs) {
+    ups_.push_back({b, p.bindings[b].offset, up_bytes, p.bindings[b].extent});
+    up_bytes += (p.bindings[b].extent + 15) / 16 * 16;
+  }
+  for (uint32_t b : io.host_outputs) {
+    downs_.push_back({b, p.bindings[b].offset, down_bytes, p.bindings[b].extent});
+    down_bytes += (p.bindings[b].extent + 15) / 16 * 16;
+  }
+  if (!mapped) {
+    if (up_bytes) up_ = A.allocate(up_bytes, MemoryUsage::Upload);
+    if (down_bytes) down_ = A.allocate(down_bytes, MemoryUsage::Readback);
+    for (const Xfer& x : ups_) {
+      steps.push_back(CopyStep{{up_.buffer, up_.offset + x.stage_off, x.bytes}, {arena_.buffer, arena_.offset + x.arena_off, x.bytes}, "upload"});
+      step_kernel_.push_back(-1);
+    }
+  }
+  EncodeEnv env{dev_->caps(), [&](const Shape& s, plan::DType dt) {
+                  Allocation a = A.allocate(VkDeviceSize(numel(s)) * plan::dtype_size(dt), MemoryUsage::Device);
+                  scratch_.push_back(a);
+                  return dense_tensor(a.buffer, a.offset, s, dt);
+                }};
+  auto weight = [&](uint32_t w, plan::DType dt) { return seg.weight(w, dt); };
+  for (uint32_t k = seg.first_; k < seg.last_; ++k)
+    for (Dispatch& d : encode_plan_kernel(p, k, dev_->caps(), arena_.buffer, arena_.offset, weight, env)) {
+      steps.emplace_back(std::move(d));
+      step_kernel_.push_back(int32_t(k));
+    }
+  if (!mapped)
+    for (const Xfer& x : downs_) {
+      steps.push_back(CopyStep{{arena_.buffer, arena_.offset + x.arena_off, x.bytes}, {down_.buffer, down_.offset + x.stage_off, x.bytes}, "download"});
+      step_kernel_.push_back(-1);
+    }
+  if (backend_options().trace) {  // one program per kernel (transfers stay in the first / last)
+    std::vector<Step> cur;
+    int32_t ck = -2;
+    for (size_t i = 0; i < steps.size(); ++i) {
+      if (step_kernel_[i] != ck && !cur.empty() && step_kernel_[i] >= 0) {
+        trace_.emplace_back(uint32_t(std::max(ck, 0)), std::make_unique<Program>(dev_, std::move(cur), true));
+        cur.clear();
+      }
+      if (step_kernel_[i] >= 0) ck = step_kernel_[i];
+      cur.push_back(std::move(steps[i]));
+    }
+    if (!cur.empty()) trace_.emplace_back(uint32_t(std::max(ck, 0)), std::make_unique<Program>(dev_, std::move(cur), true));
+    return;
+  }
+  program_ = std::make_unique<Program>(dev_, std::move(steps), seg.opts_.profile && backend_options().timestamps);
+}
+
+VulkanContext::~VulkanContext() {
+  program_.reset();
+  trace_.clear();
+  auto& A = dev_->allocator();
+  for (auto& a : scratch_) A.release(a);
+  A.release(arena_);
+  A.release(up_);
+  A.release(down_);
+}
+
+void VulkanContext::execute(const rt::RunArgs& args) {
+  auto& A = dev_->allocator();
+  const int64_t t0 = rt::now_ns();
+  uint8_t* up = arena_.mapped ? arena_.mapped : up_.mapped;
+  for (const Xfer& x : ups_) std::memcpy(up + (arena_.mapped ? x.arena_off : x.stage_off), args.binding_ptrs[x.binding], x.bytes);
+  if (arena_.mapped) A.flush(arena_); else A.flush(up_);
+  const int64_t t1 = rt::now_ns();
+  if (!trace_.empty()) {
+    for (auto& [k, prog] : trace_) {
+      const int64_t a = rt::now_ns();
+      prog->run();
+      if (const auto cb = backend_options().on_kernel; cb && arena_.mapped) {
+        A.invalidate(arena_);
+        cb(k, arena_.mapped);
+      }
+      const auto& kn = seg_.p_.kernels[k];
+      std::fprintf(stderr, "vulkan trace: kernel %u %-40s %-20s %8.3f ms wall, %8.3f ms device\n", k, kn.name.c_str(),
+                   plan::kernel_kind_name(kn.kind), double(rt::now_ns() - a) * 1e-6, prog->total_ms());
+    }
+  } else {
+    program_->run();
+  }
+  const int64_t t2 = rt::now_ns();
+  const uint8_t* down = arena_.mapped ? arena_.mapped : down_.mapped;
+  if (arena_.mapped) A.invalidate(arena_); else A.invalidate(down_);
+  for (const Xfer& x : downs_) std::memcpy(args.binding_ptrs[x.binding], down + (arena_.mapped ? x.arena_off : x.stage_off), x.bytes);
+  const int64_t t3 = rt::now_ns();
+  if (!args.profile) return;
+  rt::RunProfile& pr = *args.profile;
+  pr.upload_ns += t1 - t0;
+  pr.download_ns += t3 - t2;
+  const auto ms = program_ ? program_->step_ms() : std::vector<double>{};
+  const int64_t base = t1 - pr.run_start_ns;
+  int64_t at = base;
+  for (uint32_t k = seg_.first_; k < seg_.last_; ++k) pr.kernels[k] = {at, at, args.backend_id};
+  for (size_t i = 0; i < ms.size(); ++i) {
+    const int64_t d = int64_t(ms[i] * 1e6);
+    if (step_kernel_[i] < 0) {  // staging copies count as transfers
+      (i == 0 || step_kernel_[i - 1] < 0 ? pr.upload_ns : pr.download_ns) += d;
+    } else {
+      auto& r = pr.kernels[size_t(step_kernel_[i])];
+      if (r.end_ns == r.start_ns) r.start_ns = at;
+      r.end_ns = at + d;
+    }
+    at += d;
+  }
+  if (ms.empty()) {  // no timestamps: the whole segment as one span on its first kernel
+    pr.kernels[seg_.first_] = {base, t2 - pr.run_start_ns, args.backend_id};
+  }
+}
+
+class VulkanBackend final : public rt::Backend {
+ public:
+  const char* name() const override { return "vulkan"; }
+  rt::Availability availability(const rt::BackendOptions& o) const override {
+    rt::Availability a;
+    try {
+      auto d = shared_device(o.device_index);
+      a.available = true;
+      a.device = fmt::format("{} ({}, Vulkan {}.{})", d->caps().name, device_type_name(d->caps().type),
+                             VK_API_VERSION_MAJOR(d->caps().api_version), VK_API_VERSION_MINOR(d->caps().api_version));
+    } catch (const Error& e) {
+      a.reason = e.message();
+    }
+    return a;
+  }
+  bool supports(const plan::Plan& p, uint32_t k, std::string* why) const override {
+    std::shared_ptr<Device> d;
+    try {
+      d = shared_device(-1);
+    } catch (const Error& e) {
+      if (why) *why = e.message();
+      return false;
+    }
+    const std::string r = unsupported_reason(p, k, *d);
+    if (why) *why = r;
+    return r.empty();
+  }
+  std::unique_ptr<rt::PreparedSegment> prepare(const plan::Plan& p, uint32_t first, uint32_t last, const rt::SegmentIo& io,
+                                               const rt::BackendOptions& opts) const override {
+    return std::make_unique<VulkanSegment>(p, first, last, io, opts);
+  }
+};
+
+}  // namespace
+}  // namespace vilrt::vk
+
+namespace vilrt::rt {
+std::unique_ptr<Backend> make_vulkan_backend() { return std::make_unique<vk::VulkanBackend>(); }
+}  // namespace vilrt::rt
