@@ -186,6 +186,14 @@ void pack_tile(float* __restrict panel, const ConvDesc& d, const TX* __restrict 
             for (; i + VW <= hi; i += VW) V::store(o + i, V::load(row + iw0 + i));
             for (; i < hi; ++i) o[i] = ldt(row + iw0 + i);
             for (i = hi; i < g.len; ++i) o[i] = 0.f;
+          } else if (d.sw == 2) {  // even lanes of pairs: masked loads + permute
+            const int lo = int(std::clamp<int64_t>((-iw0 + 1) / 2, 0, g.len));
+            const int hi = int(std::clamp<int64_t>(iw0 >= d.w ? 0 : (d.w - 1 - iw0) / 2 + 1, lo, g.len));
+            for (int i = 0; i < lo; ++i) o[i] = 0.f;
+            int i = lo;
+            for (; i + VW <= hi; i += VW) V::store(o + i, V::load_s2(V::first(VW), row + iw0 + 2 * i));
+            for (; i < hi; ++i) o[i] = ldt(row + iw0 + 2 * i);
+            for (i = hi; i < g.len; ++i) o[i] = 0.f;
           } else {
             for (int i = 0; i < g.len; ++i) {
               const int64_t iw = iw0 + int64_t(i) * d.sw;
