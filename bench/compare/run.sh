@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Same-run baseline: vilrt (FP32 and FP16-storage plans) vs ONNX Runtime (onnxruntime-node) vs
+# Same-run baseline: vilrt (FP32, FP16-storage, FP16-storage + BF16 dot products) vs ONNX Runtime (onnxruntime-node) vs
 # PyTorch eager, on one ONNX export of LiteViLNet, the same inputs and the same thread count, run
 # back to back in rounds (so the machine's load hits all of them alike). Prints median latencies,
 # ratios, max |output - PyTorch| and road-decision agreement.
@@ -43,8 +43,8 @@ record() {  # name json-file-or-line
 }
 for r in $(seq 1 "$rounds"); do
   echo "round $r/$rounds"
-  for prec in fp32 fp16; do
-    flag=""; [[ $prec == fp16 ]] && flag="--fp16"
+  for prec in fp32 fp16 fp16_bf16; do
+    flag=""; [[ $prec == fp16 ]] && flag="--fp16"; [[ $prec == fp16_bf16 ]] && flag="--fp16 --bf16"
     "$bench" "$work/model.onnx" --backend cpu --threads "$threads" $flag --inputs "$work/io" --warmup "$warmup" \
       --iterations "$iterations" --repeats "$repeats" --no-peak --export-json "$work/vilrt_$prec.json" \
       --save-outputs "$work/out_vilrt_$prec" > "$work/vilrt_$prec.log" 2>&1

@@ -2,7 +2,7 @@
 # level in separate translation units with their own flags; the level is picked at run time.
 add_library(vilrt_cpu STATIC
   src/cpu_backend.cpp src/ops.cpp src/isa.cpp src/thread_pool.cpp src/kernels_common.cpp
-  src/kernels_scalar.cpp src/kernels_avx2.cpp src/kernels_avx512.cpp)
+  src/kernels_scalar.cpp src/kernels_avx2.cpp src/kernels_avx512.cpp src/kernels_avx512bf16.cpp)
 target_include_directories(vilrt_cpu PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(vilrt_cpu PUBLIC vilrt_runtime_api vilrt_plan PRIVATE vilrt_plan_exec vilrt_reference fmt::fmt Threads::Threads)
@@ -10,3 +10,5 @@ target_compile_options(vilrt_cpu PRIVATE -Wall -Wextra -O3)
 set_source_files_properties(src/kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;-mf16c")
 set_source_files_properties(src/kernels_avx512.cpp PROPERTIES COMPILE_OPTIONS
   "-mavx512f;-mavx512bw;-mavx512vl;-mavx512dq;-mavx2;-mfma;-mf16c;-mbmi2;-Wno-maybe-uninitialized")
+set_source_files_properties(src/kernels_avx512bf16.cpp PROPERTIES COMPILE_OPTIONS
+  "-mavx512f;-mavx512bw;-mavx512vl;-mavx512dq;-mavx512bf16;-mavx2;-mfma;-mf16c;-mbmi2;-Wno-maybe-uninitialized;-Wno-unused-function")

@@ -7,6 +7,8 @@
 //         FP16 storage (inputs, weights, intermediate and output storage rounded to binary16, FP32
 //         arithmetic): max|cpu - ref| <= 1e-2 * max|ref| (binary16 keeps 11 bits: 4.9e-4 relative per
 //         rounding; a few roundings plus the K-term sums of convs stay well inside 1e-2).
+//         BF16 dot products (EngineOptions::cpu_bf16; conv inputs and weights rounded to bfloat16,
+//         8 bits, 3.9e-3 relative each, FP32 sums): <= 3e-2 * max|ref|.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -117,6 +119,9 @@ std::vector<Spec> specs() {
   v.push_back(conv("conv3x3_blendres_6to5_5x7", 6, 5, 5, 7, 3, 1, 1, "sigmoid", true, true));
   v.push_back(conv("conv3x3_960to13_3x5", 960, 13, 3, 5, 3, 1, 1, "gelu_tanh"));
   v.push_back(conv("conv7x7_s2_4to6_15x17", 4, 6, 15, 17, 7, 2, 1, "relu", false, false, 1, false));
+  v.push_back(conv("conv3x3_40to48_9x13", 40, 48, 9, 13, 3, 1, 1, "relu"));
+  v.push_back(conv("conv3x3_oddK_15to33_11x7_res", 15, 33, 11, 7, 3, 1, 1, "hardswish", true));
+  v.push_back(conv("pointwise_96to40_7x9_blend", 96, 40, 7, 9, 1, 1, 1, "sigmoid", false, true));
   v.push_back(conv("pointwise_13to24_17x23", 13, 24, 17, 23, 1, 1, 1, "relu"));
   v.push_back(conv("pointwise_24to3_9x31_res", 24, 3, 9, 31, 1, 1, 1, "none", true));
   v.push_back(conv("pointwise_960to13_3x5", 960, 13, 3, 5, 1, 1, 1, "hardswish"));
@@ -247,13 +252,14 @@ std::vector<Spec> specs() {
 struct Param {
   size_t spec;
   bool fp16;
+  bool bf16 = false;
   rt::CpuIsa isa;
   compiler::LayoutPolicy layout;
 };
 
 std::string param_name(const ::testing::TestParamInfo<Param>& i) {
   static const auto all = specs();
-  std::string s = all[i.param.spec].name + (i.param.fp16 ? "_fp16_" : "_fp32_") + rt::to_string(i.param.isa) +
+  std::string s = all[i.param.spec].name + (i.param.fp16 ? "_fp16_" : "_fp32_") + (i.param.bf16 ? "bf16dot_" : "") + rt::to_string(i.param.isa) +
                   (i.param.layout == compiler::LayoutPolicy::Packed ? "_nc4hw4" : "");
   for (char& c : s)
     if (!isalnum(static_cast<unsigned char>(c))) c = '_';
@@ -265,8 +271,12 @@ std::vector<Param> params() {
   const size_t n = specs().size();
   for (size_t s = 0; s < n; ++s)
     for (rt::CpuIsa isa : {rt::CpuIsa::Avx512, rt::CpuIsa::Avx2, rt::CpuIsa::Scalar})
-      for (bool fp16 : {false, true}) v.push_back({s, fp16, isa, compiler::LayoutPolicy::Plain});
-  for (size_t s = 0; s < n; s += 7) v.push_back({s, false, rt::CpuIsa::Auto, compiler::LayoutPolicy::Packed});
+      for (bool fp16 : {false, true}) v.push_back({s, fp16, false, isa, compiler::LayoutPolicy::Plain});
+  for (size_t s = 0; s < n; s += 7) v.push_back({s, false, false, rt::CpuIsa::Auto, compiler::LayoutPolicy::Packed});
+  const auto all = specs();
+  for (size_t s = 0; s < n; ++s)
+    if (all[s].name.rfind("conv", 0) == 0 || all[s].name.rfind("pointwise", 0) == 0)
+      for (bool fp16 : {false, true}) v.push_back({s, fp16, true, rt::CpuIsa::Avx512, compiler::LayoutPolicy::Plain});
   return v;
 }
 
@@ -275,6 +285,7 @@ class CpuKernel : public ::testing::TestWithParam<Param> {};
 TEST_P(CpuKernel, MatchesReference) {
   const Param prm = GetParam();
   if (!cpu::isa_supported(prm.isa)) GTEST_SKIP() << "this CPU lacks " << rt::to_string(prm.isa);
+  if (prm.bf16 && !cpu::cpu_features().avx512bf16) GTEST_SKIP() << "this CPU lacks avx512_bf16";
   static const auto all = specs();
   OneNode one = all[prm.spec].build();
   // reference
@@ -298,6 +309,7 @@ TEST_P(CpuKernel, MatchesReference) {
   eo.backend = "cpu";
   eo.threads = 2;
   eo.cpu_isa = prm.isa;
+  eo.cpu_bf16 = prm.bf16;
   eo.log_config = false;
   auto engine = rt::Engine::create(std::move(plan), eo);
   auto ctx = engine->create_context();
@@ -313,7 +325,7 @@ TEST_P(CpuKernel, MatchesReference) {
     if (e > d) { d = e; worst = i; }
     m = std::max(m, double(std::fabs(want.data[i])));
   }
-  const double bound = prm.fp16 ? 1e-2 : 1e-4;
+  const double bound = prm.bf16 ? 3e-2 : prm.fp16 ? 1e-2 : 1e-4;
   EXPECT_LE(d / m, bound) << "worst element " << worst << ": got " << got[worst] << ", reference " << want.data[worst] << "; "
                           << engine->describe();
 }

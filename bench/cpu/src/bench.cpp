@@ -147,6 +147,7 @@ BenchResult run_bench(const BenchOptions& o) {
   eo.backend = o.backend;
   eo.threads = o.threads;
   eo.cpu_isa = o.isa;
+  eo.cpu_bf16 = o.bf16;
   eo.fallback = o.fallback;
   auto engine = rt::Engine::create(std::move(p), eo);
   const plan::Plan& pl = engine->plan();
@@ -154,7 +155,7 @@ BenchResult run_bench(const BenchOptions& o) {
   r.backend = engine->primary_backend();
   r.fallback_note = engine->fallback_note();
   r.engine_line = engine->describe();
-  r.precision = pl.fp16 ? "fp16-storage" : "fp32";
+  r.precision = std::string(pl.fp16 ? "fp16-storage" : "fp32") + (engine->describe().find("+bf16") != std::string::npos ? "+bf16-dot" : "");
   r.threads = engine->options().threads;
   r.isa = rt::to_string(cpu::select_isa(o.isa));
   r.cpu_model = cpu::cpu_features().model;

@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   app.add_option("--backend", o.backend, "cpu | vulkan | auto");
   app.add_option("--shape", shape, "HxW (builtin/onnx; checked against a plan)");
   app.add_flag("--fp16", o.fp16, "compile an FP16-storage plan (builtin/onnx)");
+  app.add_flag("--bf16", o.bf16, "CPU: AVX-512 BF16 dot products for the GEMM convs (where the CPU has them)");
   app.add_option("--warmup", o.warmup, "untimed runs before each repeat");
   app.add_option("--warmup-ms", o.warmup_ms, "warm up for this many ms instead");
   app.add_option("--iterations", o.iterations, "timed runs per repeat");

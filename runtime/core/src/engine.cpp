@@ -34,6 +34,7 @@ BackendOptions backend_options(const EngineOptions& o) {
   BackendOptions b;
   b.threads = o.threads;
   b.cpu_isa = o.cpu_isa;
+  b.cpu_bf16 = o.cpu_bf16;
   b.profile = o.profile;
   b.device_index = o.device_index;
   return b;

@@ -35,9 +35,10 @@ class CpuSegment final : public rt::PreparedSegment {
   CpuSegment(const plan::Plan& p, uint32_t first, uint32_t last, const rt::BackendOptions& o) : first_(first), last_(last) {
     isa_ = select_isa(o.cpu_isa);
     table_ = &kernel_table(isa_);
+    bf16_ = o.cpu_bf16 && isa_ == rt::CpuIsa::Avx512 && cpu_features().avx512bf16;
     threads_ = o.threads > 0 ? o.threads : cpu_features().cores;
     for (uint32_t k = first; k < last; ++k) {
-      ops_.push_back(make_op(p, k, *table_, threads_));
+      ops_.push_back(make_op(p, k, *table_, threads_, bf16_));
       scratch_ = std::max(scratch_, ops_.back()->scratch_floats(threads_));
       weights_ += ops_.back()->weight_bytes();
       generic_ += ops_.back()->generic() ? 1 : 0;
@@ -49,8 +50,8 @@ class CpuSegment final : public rt::PreparedSegment {
   uint64_t weight_bytes() const override { return weights_; }
   uint64_t context_scratch_bytes() const override { return uint64_t(scratch_) * 4 * uint64_t(threads_); }
   std::string describe() const override {
-    return fmt::format("cpu: {} ({}), {} thread(s), kernels {}..{} ({} on the reference fallback)", rt::to_string(isa_),
-                       cpu_features().model, threads_, first_, last_, generic_);
+    return fmt::format("cpu: {}{} ({}), {} thread(s), kernels {}..{} ({} on the reference fallback)", rt::to_string(isa_),
+                       bf16_ ? "+bf16" : "", cpu_features().model, threads_, first_, last_, generic_);
   }
 
   uint32_t first_, last_;
@@ -61,6 +62,7 @@ class CpuSegment final : public rt::PreparedSegment {
   int64_t scratch_ = 0;
   uint64_t weights_ = 0;
   int generic_ = 0;
+  bool bf16_ = false;
 };
 
 CpuSegmentContext::CpuSegmentContext(const CpuSegment& s, int threads, int64_t scratch_floats)

@@ -1,4 +1,6 @@
 // ISA selection of the kernel table and the scratch-size helpers (portable code).
+#include <cstring>
+
 #include "vilrt/cpu/kernels.h"
 #include "vilrt/error.h"
 
@@ -16,6 +18,17 @@ const KernelTable& kernel_table(rt::CpuIsa isa) {
 
 int64_t conv_scratch_floats(const KernelTable& t, const ConvDesc& d) {
   return (d.cin / d.groups) * d.kh * d.kw * t.conv_nt + 64;
+}
+int64_t conv_bf16_scratch_floats(const KernelTable& t, const ConvDesc& d) {
+  const int64_t k = (d.cin / d.groups) * d.kh * d.kw;
+  return (k + 1) * t.conv_nt + (k + 1) / 2 * t.conv_nt + 128;
+}
+uint16_t float_to_bf16(float f) {
+  uint32_t x;
+  std::memcpy(&x, &f, 4);
+  if ((x & 0x7FFFFFFFu) > 0x7F800000u) return uint16_t((x >> 16) | 0x40u);  // NaN stays NaN
+  x += 0x7FFFu + ((x >> 16) & 1u);
+  return uint16_t(x >> 16);
 }
 int64_t resize_scratch_floats(int64_t w, int64_t ow) { return w + ow + 96; }
 int64_t se_scratch_floats(int64_t c, int64_t s) { return 2 * c + s + 64; }

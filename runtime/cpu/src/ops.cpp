@@ -165,17 +165,20 @@ class ConvOp final : public Op {
   PlaneRef x, y, res, ga, gb;
   bool depthwise = false;
   std::vector<float> a, bias;  // packed (GEMM) or plain (depthwise) weights
+  std::vector<uint16_t> bf16w;  // BF16-pair packed weights when the BF16 kernel runs
   PackedConv pk;
   const KernelTable* t = nullptr;
+  ConvFn bf16 = nullptr;
   int64_t scratch = 0;
 
   void run(const RunEnv& e) const override {
     ConvArgs args{x.at(e), y.at(e), res.at(e), ga.at(e), gb.at(e)};
     if (depthwise) t->conv_dw(d, a.data(), bias.data(), args, e.ex);
+    else if (bf16) bf16(d, pk, args, e.ex);
     else t->conv_gemm(d, pk, args, e.ex);
   }
   int64_t scratch_floats(int) const override { return scratch; }
-  uint64_t weight_bytes() const override { return (a.size() + bias.size()) * 4; }
+  uint64_t weight_bytes() const override { return (a.size() + bias.size()) * 4 + bf16w.size() * 2; }
 };
 
 std::unique_ptr<Op> make_conv(const Plan& p, const Kernel& kn, const KernelTable& t) {
@@ -243,6 +246,25 @@ std::unique_ptr<Op> make_conv(const Plan& p, const Kernel& kn, const KernelTable
   op->pk = PackedConv{op->a.data(), op->bias.data(), MR, K, cb};
   op->scratch = conv_scratch_floats(t, d);
   return op;
+}
+
+// Switches a GEMM conv with enough work per packed element to the BF16 dot-product kernel.
+void to_bf16(ConvOp& op, const KernelTable& t) {
+  const ConvDesc& d = op.d;
+  const int64_t cout_g = d.cout / d.groups, K = op.pk.k;
+  if (op.depthwise || t.isa != rt::CpuIsa::Avx512 || cout_g < 32 || K < 64) return;
+  const int MR = t.conv_mr;
+  const int64_t cb = op.pk.cblocks, K2 = (K + 1) / 2;
+  op.bf16w.assign(size_t(d.groups * cb * K2 * MR * 2), 0);
+  for (int64_t gc = 0; gc < d.groups * cb; ++gc)
+    for (int64_t k = 0; k < K; ++k)
+      for (int r = 0; r < MR; ++r)
+        op.bf16w[size_t(((gc * K2 + k / 2) * MR + r) * 2 + k % 2)] = float_to_bf16(op.a[size_t((gc * K + k) * MR + r)]);
+  op.a.clear();
+  op.a.shrink_to_fit();
+  op.pk.a = reinterpret_cast<const float*>(op.bf16w.data());
+  op.bf16 = conv_gemm_bf16_avx512();
+  op.scratch = conv_bf16_scratch_floats(t, d);
 }
 
 class EwOp final : public Op {
@@ -865,11 +887,16 @@ Maker maker_for(KernelKind k) {
 
 }  // namespace
 
-std::unique_ptr<Op> make_op(const Plan& p, uint32_t k, const KernelTable& t, int) {
+std::unique_ptr<Op> make_op(const Plan& p, uint32_t k, const KernelTable& t, int, bool bf16) {
   const Kernel& kn = p.kernels[k];
   Maker m = maker_for(kn.kind);
   if (m) {
     try {
+      if (bf16 && plan::is_conv_kind(kn.kind)) {
+        auto op = make_conv(p, kn, t);
+        to_bf16(*static_cast<ConvOp*>(op.get()), t);
+        return op;
+      }
       return m(p, kn, t);
     } catch (const NoFast&) {
     }

@@ -28,7 +28,7 @@ class Op {
 
 // Builds the Op for plan kernel k. Never fails for a verified plan: kernels without a fast path get
 // the generic reference op (allocating; counted in describe()).
-std::unique_ptr<Op> make_op(const plan::Plan& p, uint32_t k, const KernelTable& t, int threads);
+std::unique_ptr<Op> make_op(const plan::Plan& p, uint32_t k, const KernelTable& t, int threads, bool bf16 = false);
 
 // Whether a fast path exists (for describe() / tests); why not in *why.
 bool has_fast_path(const plan::Plan& p, uint32_t k, std::string* why);

@@ -53,6 +53,10 @@ struct EngineOptions {
   FallbackPolicy fallback = FallbackPolicy::AllowCpu;
   bool profile = false;            // contexts record per-kernel times (RunProfile)
   CpuIsa cpu_isa = CpuIsa::Auto;   // force a CPU ISA level (tests, --isa); Auto = best available
+  // Reduced-precision CPU compute: dense/pointwise convs with enough work use AVX-512 BF16 dot
+  // products (inputs and weights rounded to bfloat16, FP32 accumulation) where the CPU has
+  // avx512_bf16; ignored elsewhere. The plan format cannot request this yet, so it is an option.
+  bool cpu_bf16 = false;
   int device_index = -1;           // device backends
   bool log_config = true;          // one info line with the effective configuration at load
 };

@@ -121,6 +121,14 @@ struct KernelTable {
 };
 
 const KernelTable& kernel_table(rt::CpuIsa isa);  // isa must be supported (select_isa)
+
+// The BF16 dot-product GEMM conv (AVX-512 + avx512_bf16): weights in PackedConv::a as BF16 pairs
+// [g][cblock][ceil(K/2)][mr][2] (pack_conv_bf16), scratch conv_bf16_scratch_floats.
+using ConvFn = void (*)(const ConvDesc&, const PackedConv&, const ConvArgs&, const Exec&);
+ConvFn conv_gemm_bf16_avx512();
+int64_t conv_bf16_scratch_floats(const KernelTable& t, const ConvDesc& d);
+// Round-to-nearest-even FP32 -> BF16 (as vcvtne2ps2bf16 does for finite values).
+uint16_t float_to_bf16(float f);
 const KernelTable& kernel_table_scalar();
 const KernelTable& kernel_table_avx2();
 const KernelTable& kernel_table_avx512();
