@@ -134,8 +134,10 @@ std::shared_ptr<Device> Device::create(const DeviceOptions& opts) {
                              has_instance_ext(VK_EXT_DEBUG_UTILS_EXTENSION_NAME, kValidationLayer));
   VkDebugUtilsMessengerCreateInfoEXT mci{};
   d->instance_ = make_instance(layer, dbg, d.get(), &mci);
-  if (dbg && vkCreateDebugUtilsMessengerEXT)
+  if (dbg && vkCreateDebugUtilsMessengerEXT) {
     check(vkCreateDebugUtilsMessengerEXT(d->instance_, &mci, nullptr, &d->messenger_), "vkCreateDebugUtilsMessengerEXT");
+    d->destroy_messenger_ = vkDestroyDebugUtilsMessengerEXT;
+  }
 
   const auto pds = physical_devices(d->instance_);
   if (pds.empty()) fail(ErrorCategory::Device, "no Vulkan device: the loader found no physical device (no ICD, or none usable)");
@@ -217,7 +219,7 @@ Device::~Device() {
   allocator_.reset();
   for (auto p : pools_) vkDestroyDescriptorPool(dev_, p, nullptr);
   if (dev_) vkDestroyDevice(dev_, nullptr);
-  if (messenger_) vkDestroyDebugUtilsMessengerEXT(instance_, messenger_, nullptr);
+  if (messenger_ && destroy_messenger_) destroy_messenger_(instance_, messenger_, nullptr);
   if (instance_) vkDestroyInstance(instance_, nullptr);
 }
 

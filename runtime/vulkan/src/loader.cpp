@@ -45,7 +45,10 @@ void load_loader(const std::string& library) {
 void load_instance_functions(VkInstance instance) {
   std::lock_guard lock(g_mutex);
   if (!g_gipa) fail(ErrorCategory::Internal, "Vulkan loader not loaded before instance functions");
-#define VILRT_VK_LOAD_INST(fn) fn = reinterpret_cast<PFN_##fn>(g_gipa(instance, #fn));
+// Keep an earlier non-null pointer: an instance without an extension (e.g. debug utils) returns null
+// for its functions, which must not clear what another instance resolved.
+#define VILRT_VK_LOAD_INST(fn) \
+  if (auto f = reinterpret_cast<PFN_##fn>(g_gipa(instance, #fn))) fn = f;
   VILRT_VK_INSTANCE_FUNCS(VILRT_VK_LOAD_INST)
   VILRT_VK_DEVICE_FUNCS(VILRT_VK_LOAD_INST)
 #undef VILRT_VK_LOAD_INST
