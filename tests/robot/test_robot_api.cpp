@@ -143,6 +143,46 @@ TEST(RobotPipeline, KittiScanMatchesPipelineLibraryAndEngine) {
   EXPECT_GE(l.download_ms, 0);
 }
 
+TEST(RobotPipeline, PathAndCommandOnANonTrivialMask) {
+  // Seeded weights put little road above p = 0.5; threshold at the frame's median probability so
+  // that about half the pixels are road and the path / pure-pursuit stage has something to do.
+  const LoadedFrame lf = kitti_scan("000001");
+  Pipeline first(engine());
+  const Result r0 = first.process(lf.frame());
+  cv::Mat sorted = r0.prob_input.reshape(1, 1).clone();
+  cv::sort(sorted, sorted, cv::SORT_ASCENDING);
+  PipelineOptions o;
+  o.threshold = sorted.at<float>(0, int(sorted.total() / 2));
+  ASSERT_GT(o.threshold, 0.f);
+  ASSERT_LT(o.threshold, 1.f);
+  o.path_options.min_run_px = 3;
+  Pipeline pipe(engine(), o);
+  const Result r = pipe.process(lf.frame());
+  EXPECT_TRUE(mats_equal(r.mask, pl::road_mask(r.prob_input, r.camera_size, o.threshold)));
+  const double road = cv::countNonZero(r.mask) / double(r.mask.total());
+  EXPECT_GT(road, 0.2);
+  EXPECT_LT(road, 0.8);
+  const pl::CenterPath path = pl::extract_center_path(r.mask, o.path_options);
+  EXPECT_GT(path.points.size(), 10u);
+  ASSERT_EQ(r.path.points.size(), path.points.size());
+  for (size_t i = 0; i < path.points.size(); ++i) {
+    EXPECT_EQ(r.path.points[i].row, path.points[i].row);
+    EXPECT_EQ(r.path.points[i].u, path.points[i].u);
+  }
+  const auto cmd = pl::pure_pursuit(path, pl::CameraIntrinsics::from_kitti(*lf.kitti_calib), o.pursuit);
+  EXPECT_TRUE(cmd.valid);
+  EXPECT_EQ(r.command.valid, cmd.valid);
+  EXPECT_EQ(r.command.v, cmd.v);
+  EXPECT_EQ(r.command.omega, cmd.omega);
+  EXPECT_EQ(r.command.target_u, cmd.target_u);
+  // Without intrinsics (frame or options) there is a path but no command.
+  Frame f = lf.frame();
+  f.camera.reset();
+  const Result n = pipe.process(f);
+  EXPECT_EQ(n.path.points.size(), path.points.size());
+  EXPECT_FALSE(n.command.valid);
+}
+
 TEST(RobotPipeline, OrfdDepthMatchesDepth3AndReusesAcrossFrameSizes) {
   Pipeline pipe(engine());
   Result r;  // reused across frames of three sizes
