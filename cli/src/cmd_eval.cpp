@@ -56,8 +56,9 @@ Pipeline open_pipeline(const EvalArgs& a, const std::string& plan) {
   fmt::print("plan {}:\n{}", plan, p.describe());
   const auto& meta = p.engine().plan().metadata;
   if (auto it = meta.find("seed"); it != meta.end())
-    fmt::print("note: the plan records weight seed {}; with the built-in seeded (untrained) weights the metrics are "
-               "meaningless — they check the evaluation path, not the model\n", it->second);
+    fmt::print("note: the plan records weight seed {}: unless its weights came from a trained dump (export-litevilnet "
+               "--weights), they are seeded random and the metrics are meaningless — they check the evaluation path, "
+               "not the model\n", it->second);
   return p;
 }
 

@@ -46,8 +46,8 @@ void segment(const SegmentArgs& a) {
   fmt::print("{}", pipe.describe());
   const auto& meta = pipe.engine().plan().metadata;
   if (auto it = meta.find("seed"); it != meta.end())
-    fmt::print("note      the plan records weight seed {}: with the built-in seeded weights the mask is not a trained "
-               "prediction\n", it->second);
+    fmt::print("note      the plan records weight seed {}: unless its weights came from a trained dump, the mask is "
+               "not a trained prediction\n", it->second);
 
   const Frame f = frame.frame();
   fmt::print("frame     {} {}x{}, {}\n", frame.id, frame.bgr.cols, frame.bgr.rows,
