@@ -337,6 +337,38 @@ inline R dw_vec_generic(const ConvDesc& d, const TX* xc, const float* wc, R bias
   return acc;
 }
 
+// One border (or narrow-row) output vector with compile-time K and S: the column masks depend on
+// the tap column only, so they are computed once per vector, not per (row, tap).
+template <int K, int S, typename TX>
+inline R dw_vec_masked(const ConvDesc& d, const TX* xc, const float* wc, R bias, int64_t oh, int64_t ow) {
+  const int lanes = int(std::min<int64_t>(VW, d.ow - ow));
+  M m[K];
+  for (int kw = 0; kw < K; ++kw) {
+    const int64_t iw0 = ow * S - d.pl + kw;
+    int lo, hi;
+    if constexpr (S == 1) {
+      lo = int(std::clamp<int64_t>(-iw0, 0, VW));
+      hi = int(std::clamp<int64_t>(d.w - iw0, 0, lanes));
+    } else {
+      lo = int(std::clamp<int64_t>((-iw0 + 1) / 2, 0, VW));
+      hi = int(std::clamp<int64_t>(iw0 >= d.w ? 0 : (d.w - 1 - iw0) / 2 + 1, 0, lanes));
+    }
+    m[kw] = V::range(lo, std::max(lo, hi));
+  }
+  R acc = bias;
+  for (int kh = 0; kh < K; ++kh) {
+    const int64_t ih = oh * d.sh - d.pt + kh;
+    if (ih < 0 || ih >= d.h) continue;
+    const TX* row = xc + ih * d.w + ow * S - d.pl;
+    const float* w = wc + kh * K;
+    for (int kw = 0; kw < K; ++kw) {
+      if constexpr (S == 1) acc = V::fma(V::set1(w[kw]), V::load(m[kw], row + kw), acc);
+      else acc = V::fma(V::set1(w[kw]), V::load_s2(m[kw], row + kw), acc);
+    }
+  }
+  return acc;
+}
+
 template <int S, typename TX>
 inline R load_s(const TX* p) {
   if constexpr (S == 1) return V::load(p);
@@ -391,9 +423,15 @@ void dw_plane(const ConvDesc& d, const ConvArgs& args, const Epi& epi, const flo
     hi = std::min<int64_t>(d.ow - VW + 1, last + 1);
     if (hi < lo) hi = lo;
   }
+  auto border = [&](int64_t oh, int64_t ow) {
+    if constexpr (K > 0) {
+      if (fast) return dw_vec_masked<K, S, TX>(d, xc, wc, bv, oh, ow);
+    }
+    return dw_vec_generic<TX>(d, xc, wc, bv, oh, ow);
+  };
   for (int64_t oh = oh0; oh < oh1; ++oh) {
     int64_t ow = 0;
-    for (; ow < std::min(lo, d.ow); ow += VW) emit(dw_vec_generic<TX>(d, xc, wc, bv, oh, ow), oh * d.ow + ow, int(std::min<int64_t>(VW, d.ow - ow)));
+    for (; ow < std::min(lo, d.ow); ow += VW) emit(border(oh, ow), oh * d.ow + ow, int(std::min<int64_t>(VW, d.ow - ow)));
     if (fast && ow < hi) {
       const TX* rows[16];
       int kh0 = -1, nrows = 0;
@@ -412,7 +450,7 @@ void dw_plane(const ConvDesc& d, const ConvArgs& args, const Epi& epi, const flo
       if (nrows == 0)
         for (; ow < hi; ow += VW) emit(bv, oh * d.ow + ow, VW);
     }
-    for (; ow < d.ow; ow += VW) emit(dw_vec_generic<TX>(d, xc, wc, bv, oh, ow), oh * d.ow + ow, int(std::min<int64_t>(VW, d.ow - ow)));
+    for (; ow < d.ow; ow += VW) emit(border(oh, ow), oh * d.ow + ow, int(std::min<int64_t>(VW, d.ow - ow)));
   }
 }
 
