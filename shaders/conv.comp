@@ -1,21 +1,27 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // conv — general direct convolution (grouped, strided, dilated; 1-D as H = 1). Each invocation
-// computes OCT output channels (spec 13: 4, or 1 for grouped convs) x 4 consecutive output columns.
-// Global id: x = column quad, y = output row, z = n * ceil(OC / OCT) + channel tile.
+// computes OCT output channels (spec 13; 1 for grouped convs) x OWT consecutive output columns
+// (spec 14). The channel tile is uniform across a workgroup, so weight loads are uniform: on CPU
+// implementations (one SIMD lane per invocation, divergent loads are gathers) OCT 16 x OWT 1 does 16
+// FMAs per gathered input value; GPUs use 4 x 4. Global id: x = column tile, y = output row,
+// z = n * ceil(OC / OCT) + channel tile.
 #include "common.glsl"
 #include "epilogue.glsl"
 layout(constant_id = 13) const int OCT = 4;
+layout(constant_id = 14) const int OWT = 4;
 
 void main() {
   const int C = P_C, H = P_H, W = P_W, OC = P_OC, OH = P_OH, OW = P_OW, CG = P_CG, OCG = P_OCG;
-  const int ow0 = int(gl_GlobalInvocationID.x) * 4, oh = int(gl_GlobalInvocationID.y);
+  // Row and channel tile from the workgroup id (local size y = z = 1): provably uniform, so the
+  // compiler keeps weight loads and row bounds checks scalar.
+  const int ow0 = int(gl_GlobalInvocationID.x) * OWT, oh = int(gl_WorkGroupID.y);
   const int tiles = (OC + OCT - 1) / OCT;
-  const int n = int(gl_GlobalInvocationID.z) / tiles, oc0 = (int(gl_GlobalInvocationID.z) % tiles) * OCT;
+  const int n = int(gl_WorkGroupID.z) / tiles, oc0 = (int(gl_WorkGroupID.z) % tiles) * OCT;
   if (ow0 >= OW || oh >= OH) return;
   const int g = oc0 / OCG;  // OCT == 1 when groups > 1, so the tile lies in one group
-  afp acc[OCT][4];
-  [[unroll]] for (int i = 0; i < OCT; ++i) [[unroll]] for (int j = 0; j < 4; ++j) acc[i][j] = afp(0);
+  afp acc[OCT][OWT];
+  [[unroll]] for (int i = 0; i < OCT; ++i) [[unroll]] for (int j = 0; j < OWT; ++j) acc[i][j] = afp(0);
   const ivec4 xs = VST(1);
   const int xsh = VSH(1), xm = (1 << xsh) - 1;
   const int woff = VOFF(2);
@@ -26,15 +32,15 @@ void main() {
       const int ih = oh * SH - P_PT + kh * P_DH;
       if (ih < 0 || ih >= H) continue;
       [[unroll]] for (int kw = 0; kw < KW; ++kw) {
-        afp xv[4];
-        [[unroll]] for (int j = 0; j < 4; ++j) {
+        afp xv[OWT];
+        [[unroll]] for (int j = 0; j < OWT; ++j) {
           const int iw = (ow0 + j) * SW - P_PL + kw * P_DW;
           xv[j] = (iw >= 0 && iw < W) ? afp(Xb[xc + ih * xs.z + iw * xs.w]) : afp(0);
         }
         [[unroll]] for (int i = 0; i < OCT; ++i) {
           const int oc = min(oc0 + i, OC - 1);
           const afp wv = afp(Wb[woff + ((oc * CG + c) * KH + kh) * KW + kw]);
-          [[unroll]] for (int j = 0; j < 4; ++j) acc[i][j] += wv * xv[j];
+          [[unroll]] for (int j = 0; j < OWT; ++j) acc[i][j] += wv * xv[j];
         }
       }
     }
@@ -42,7 +48,7 @@ void main() {
   [[unroll]] for (int i = 0; i < OCT; ++i) {
     const int oc = oc0 + i;
     if (oc >= OC) continue;
-    [[unroll]] for (int j = 0; j < 4; ++j)
+    [[unroll]] for (int j = 0; j < OWT; ++j)
       if (ow0 + j < OW) store_out(n, oc, oh, ow0 + j, float(acc[i][j]));
   }
 }

@@ -12,6 +12,8 @@
 // an 8 x 1 workgroup computes 4 oc (uniform across the workgroup) x 4 consecutive p straight from
 // global memory. Workgroup id: x = p / 32, y = oc / 4, z = n.
 layout(constant_id = 13) const int USE_SHARED = 1;
+layout(constant_id = 14) const int DOC = 4;  // register path: output channels per invocation (uniform)
+layout(constant_id = 15) const int DPX = 4;  // register path: positions per invocation
 #define TM 32
 #define TN 32
 #define TK 16
@@ -20,30 +22,30 @@ shared afp sX[TK][TN];
 
 void main_direct() {
   const int C = P_C, OC = P_OC, HW = P_H * P_W, OW = P_OW;
-  const int p0 = int(gl_GlobalInvocationID.x) * 4, oc0 = int(gl_WorkGroupID.y) * 4, n = int(gl_WorkGroupID.z);
+  const int p0 = int(gl_GlobalInvocationID.x) * DPX, oc0 = int(gl_WorkGroupID.y) * DOC, n = int(gl_WorkGroupID.z);
   if (p0 >= HW) return;
   const ivec4 xs = VST(1);
   const int xsh = VSH(1), xm = (1 << xsh) - 1;
   const int xbase = VOFF(1) + n * xs.x;
   const int woff = VOFF(2);
-  int pj[4];
-  [[unroll]] for (int j = 0; j < 4; ++j) pj[j] = min(p0 + j, HW - 1) * xs.w;
-  int wr[4];
-  [[unroll]] for (int i = 0; i < 4; ++i) wr[i] = woff + min(oc0 + i, OC - 1) * C;
-  afp acc[4][4];
-  [[unroll]] for (int i = 0; i < 4; ++i) [[unroll]] for (int j = 0; j < 4; ++j) acc[i][j] = afp(0);
+  int pj[DPX];
+  [[unroll]] for (int j = 0; j < DPX; ++j) pj[j] = min(p0 + j, HW - 1) * xs.w;
+  int wr[DOC];
+  [[unroll]] for (int i = 0; i < DOC; ++i) wr[i] = woff + min(oc0 + i, OC - 1) * C;
+  afp acc[DOC][DPX];
+  [[unroll]] for (int i = 0; i < DOC; ++i) [[unroll]] for (int j = 0; j < DPX; ++j) acc[i][j] = afp(0);
   for (int c = 0; c < C; ++c) {
     const int xc = xbase + (c >> xsh) * xs.y + (c & xm);
-    afp b[4], a[4];
-    [[unroll]] for (int j = 0; j < 4; ++j) b[j] = afp(Xb[xc + pj[j]]);
-    [[unroll]] for (int i = 0; i < 4; ++i) a[i] = afp(Wb[wr[i] + c]);
-    [[unroll]] for (int i = 0; i < 4; ++i) [[unroll]] for (int j = 0; j < 4; ++j) acc[i][j] += a[i] * b[j];
+    afp b[DPX], a[DOC];
+    [[unroll]] for (int j = 0; j < DPX; ++j) b[j] = afp(Xb[xc + pj[j]]);
+    [[unroll]] for (int i = 0; i < DOC; ++i) a[i] = afp(Wb[wr[i] + c]);
+    [[unroll]] for (int i = 0; i < DOC; ++i) [[unroll]] for (int j = 0; j < DPX; ++j) acc[i][j] += a[i] * b[j];
   }
-  [[unroll]] for (int j = 0; j < 4; ++j) {
+  [[unroll]] for (int j = 0; j < DPX; ++j) {
     const int p = p0 + j;
     if (p >= HW) continue;
     const int oh = p / OW, ow = p - oh * OW;
-    [[unroll]] for (int i = 0; i < 4; ++i)
+    [[unroll]] for (int i = 0; i < DOC; ++i)
       if (oc0 + i < OC) store_out(n, oc0 + i, oh, ow, float(acc[i][j]));
   }
 }

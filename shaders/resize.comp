@@ -29,8 +29,8 @@ int nearest_index(float x, int in_len) {
 
 void main() {
   const int C = pi[16].y, H = pi[16].z, W = pi[16].w, OH = pi[17].x, OW = pi[17].y;
-  const int ox = int(gl_GlobalInvocationID.x), oy = int(gl_GlobalInvocationID.y);
-  const int nc = int(gl_GlobalInvocationID.z), n = nc / C, c = nc - n * C;
+  const int ox = int(gl_GlobalInvocationID.x), oy = int(gl_WorkGroupID.y);  // local y = z = 1
+  const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
   if (ox >= OW || oy >= OH) return;
   const float fy = src_coord(oy, H, OH, pf[0].x), fx = src_coord(ox, W, OW, pf[0].y);
   if (MODE == 1) {

@@ -74,10 +74,14 @@ void encode_conv(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out
     for (int j = 0; j < 4; ++j) P.i[kFirstExtra + i][j] = ext[i][j];
   P.f[0][0] = ep.alpha;
   P.f[0][1] = ep.beta;
-  if (pointwise && env.caps.is_cpu()) {  // register-only path: no barriers (see conv1x1.comp)
+  const bool cpu = env.caps.is_cpu();
+  if (pointwise && cpu) {  // register-only path: no barriers, uniform weights (see conv1x1.comp)
+    const int doc = OC >= 16 ? 16 : OC >= 8 ? 8 : 4;
     d.set_spec(13, 0);
-    d.set_local(8, 1, 1);
-    d.groups = {div_up(H * W, 32), div_up(OC, 4), uint32_t(N)};
+    d.set_spec(14, doc);
+    d.set_spec(15, 1);
+    d.set_local(16, 1, 1);
+    d.groups = {div_up(H * W, 16), div_up(OC, doc), uint32_t(N)};
   } else if (pointwise) {
     d.set_local(8, 8, 1);
     d.groups = {div_up(H * W, 32), div_up(OC, 32), uint32_t(N)};
@@ -85,10 +89,12 @@ void encode_conv(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out
     d.set_local(16, 1, 1);
     d.groups = {div_up(div_up(OW, 4), 16), uint32_t(OH), uint32_t(N * C)};
   } else {
-    const int oct = G == 1 ? 4 : 1;
+    const int oct = G != 1 ? 1 : cpu ? (OC >= 16 ? 16 : OC >= 8 ? 8 : 4) : 4;
+    const int owt = cpu && G == 1 ? 1 : 4;
     d.set_spec(13, oct);
+    d.set_spec(14, owt);
     d.set_local(16, 1, 1);
-    d.groups = {div_up(div_up(OW, 4), 16), uint32_t(OH), uint32_t(N * div_up(OC, oct))};
+    d.groups = {div_up(div_up(OW, owt), 16), uint32_t(OH), uint32_t(N * div_up(OC, oct))};
   }
   out.push_back(std::move(d));
 }
