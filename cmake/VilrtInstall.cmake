@@ -39,18 +39,6 @@ if(NOT "${_pipeline_inc}" MATCHES "INSTALL_INTERFACE")
   set_property(TARGET vilrt_pipeline PROPERTY INTERFACE_INCLUDE_DIRECTORIES "${_inc}")
 endif()
 
-# vilrt_runtime links the Vulkan backend as $<TARGET_EXISTS:vilrt_vulkan> (runtime/vulkan is added
-# after runtime/core); that build-tree name means nothing to an installed consumer, so the exported
-# interface names the target itself (same link line in this build).
-get_target_property(_rt_libs vilrt_runtime INTERFACE_LINK_LIBRARIES)
-if(_rt_libs MATCHES "TARGET_EXISTS:vilrt_vulkan")
-  list(FILTER _rt_libs EXCLUDE REGEX "TARGET_EXISTS:vilrt_vulkan")
-  if(TARGET vilrt_vulkan)
-    list(APPEND _rt_libs "$<LINK_ONLY:vilrt_vulkan>")
-  endif()
-  set_property(TARGET vilrt_runtime PROPERTY INTERFACE_LINK_LIBRARIES "${_rt_libs}")
-endif()
-
 install(TARGETS ${_vilrt_install_targets} EXPORT vilrtTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}

@@ -8,7 +8,7 @@ target_link_libraries(vilrt_runtime_api INTERFACE vilrt_plan vilrt_ir)
 
 add_library(vilrt_runtime STATIC src/engine.cpp src/context.cpp src/registry.cpp)
 target_link_libraries(vilrt_runtime PUBLIC vilrt_runtime_api
-  PRIVATE vilrt_cpu spdlog::spdlog vilrt_xxhash
-  $<$<TARGET_EXISTS:vilrt_vulkan>:vilrt_vulkan>)
-target_compile_definitions(vilrt_runtime PRIVATE $<$<TARGET_EXISTS:vilrt_vulkan>:VILRT_HAVE_VULKAN=1>)
+  PRIVATE vilrt_cpu spdlog::spdlog vilrt_xxhash)
+# runtime/vulkan (added after this folder) links itself into vilrt_runtime and defines
+# VILRT_HAVE_VULKAN on it, so the installed export names the real target.
 target_compile_options(vilrt_runtime PRIVATE -Wall -Wextra)
