@@ -4,7 +4,10 @@
 // here, never in tests.
 //   bench_vulkan [--height 384] [--width 1248] [--fp16] [--plain] [--runs 5] [--profile] [--trace]
 //                [--cache DIR|-] [--cpu]   (--cpu: the CPU backend on the same plan, for ratios)
+//                [--check]  also run the reference executor (FP32, slow) and report the logits' max abs
+//                           error and the share of pixels with the same road decision at 0.5
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -14,6 +17,7 @@
 
 #include "vilrt/compiler/compile.h"
 #include "vilrt/models/litevilnet.h"
+#include "vilrt/reference/executor.h"
 #include "vilrt/runtime/engine.h"
 #include "vilrt/vulkan/backend.h"
 
@@ -22,7 +26,7 @@ using namespace vilrt;
 int main(int argc, char** argv) {
   int64_t H = 384, W = 1248;
   int runs = 5;
-  bool fp16 = false, plain = false, profile = false, trace = false, cpu = false, validation = false;
+  bool fp16 = false, plain = false, profile = false, trace = false, cpu = false, validation = false, check = false;
   std::string cache = "-";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -36,6 +40,7 @@ int main(int argc, char** argv) {
     else if (a == "--trace") trace = true;
     else if (a == "--cpu") cpu = true;
     else if (a == "--validation") validation = true;
+    else if (a == "--check") check = true;
     else if (a == "--cache") cache = next();
     else { std::fprintf(stderr, "unknown argument %s\n", a.c_str()); return 2; }
   }
@@ -114,6 +119,20 @@ int main(int argc, char** argv) {
       std::printf("  %8.2f ms  %-36s %-14s %.1f MMAC  %.1f GFLOP/s\n", top[i].first, kn.name.c_str(), plan::kernel_kind_name(kn.kind),
                   kn.macs * 1e-6, top[i].first > 0 ? 2 * kn.macs / (top[i].first * 1e6) : 0);
     }
+  }
+  if (check) {
+    const auto ref = ref::Executor(g).run(in).at("logits");
+    const auto y = ctx->output("logits");
+    double mx = 0, lo = 1e30, hi = -1e30;
+    size_t same = 0;
+    for (size_t i = 0; i < ref.data.size(); ++i) {
+      mx = std::max(mx, double(std::fabs(y[i] - ref.data[i])));
+      lo = std::min(lo, double(ref.data[i]));
+      hi = std::max(hi, double(ref.data[i]));
+      same += (y[i] >= 0.f) == (ref.data[i] >= 0.f);
+    }
+    std::printf("check vs FP32 reference executor: max abs logit error %.5g (reference logits in [%.4g, %.4g]), same road decision %.4f%%\n",
+                mx, lo, hi, 100.0 * double(same) / double(ref.data.size()));
   }
   return 0;
 }
