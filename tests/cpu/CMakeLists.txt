@@ -4,3 +4,6 @@ vilrt_add_gtest(test_cpu_kernels SOURCES test_kernels.cpp LIBS vilrt_runtime vil
 if(TARGET vilrt_models AND TARGET vilrt_compiler)
   vilrt_add_gtest(test_cpu_litevilnet SOURCES test_litevilnet.cpp LIBS vilrt_runtime vilrt_cpu vilrt_compiler vilrt_models vilrt_reference)
 endif()
+if(TARGET vilrt_compiler)
+  vilrt_add_gtest(test_cpu_fusion SOURCES test_fusion.cpp LIBS vilrt_runtime vilrt_cpu vilrt_compiler vilrt_reference)
+endif()

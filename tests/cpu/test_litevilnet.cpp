@@ -85,9 +85,9 @@ INSTANTIATE_TEST_SUITE_P(All, LiteViLNetCpu,
                          ::testing::Values(Case{false, compiler::LayoutPolicy::Plain, rt::CpuIsa::Avx512},
                                            Case{false, compiler::LayoutPolicy::Plain, rt::CpuIsa::Avx2},
                                            Case{false, compiler::LayoutPolicy::Plain, rt::CpuIsa::Scalar},
-                                           Case{false, compiler::LayoutPolicy::Auto, rt::CpuIsa::Auto},
+                                           Case{false, compiler::LayoutPolicy::Packed, rt::CpuIsa::Auto},
                                            Case{true, compiler::LayoutPolicy::Plain, rt::CpuIsa::Auto},
-                                           Case{true, compiler::LayoutPolicy::Auto, rt::CpuIsa::Auto}));
+                                           Case{true, compiler::LayoutPolicy::Packed, rt::CpuIsa::Auto}));
 
 }  // namespace
 }  // namespace vilrt

@@ -148,6 +148,7 @@ BenchResult run_bench(const BenchOptions& o) {
   eo.threads = o.threads;
   eo.cpu_isa = o.isa;
   eo.cpu_bf16 = o.bf16;
+  eo.cpu_fuse = o.fuse;
   eo.fallback = o.fallback;
   auto engine = rt::Engine::create(std::move(p), eo);
   const plan::Plan& pl = engine->plan();

@@ -31,8 +31,9 @@ ir::Graph conv_graph(const ConvCase& c) {
   return g;
 }
 
-void run_plan(benchmark::State& st, plan::Plan p, int threads, double macs) {
+void run_plan(benchmark::State& st, plan::Plan p, int threads, double macs, bool fuse = true) {
   rt::EngineOptions eo;
+  eo.cpu_fuse = fuse;
   eo.backend = "cpu";
   eo.threads = threads;
   eo.log_config = false;
@@ -73,6 +74,26 @@ CONV(dw3_64_s2_192x624, 64, 64, 192, 624, 3, 2, 64, "relu")
 CONV(dw5_72_s2_96x312, 72, 72, 96, 312, 5, 2, 72, "relu")
 CONV(dw5_120_48x156, 120, 120, 48, 156, 5, 1, 120, "relu")
 CONV(dw7_128_12x39, 128, 128, 12, 39, 7, 1, 128, "gelu")
+
+// MobileNetV3 expand (1x1, relu) -> depthwise 3x3 pair, fused by the backend or not (Arg 1).
+void BM_PwDw(benchmark::State& st, int64_t cin, int64_t cexp, int64_t h, int64_t w, int64_t k, int64_t s) {
+  ir::Graph g;
+  g.add_input("x", {1, cin, h, w});
+  g.add_weight("w1", rnd({cexp, cin, 1, 1}, 1));
+  g.add_weight("b1", rnd({cexp}, 2));
+  g.add_weight("w2", rnd({cexp, 1, k, k}, 3));
+  g.add_weight("b2", rnd({cexp}, 4));
+  const auto e = g.add_node(ir::OpType::FusedConv, "pw", {"x", "w1", "b1"}, {{"activation", std::string("relu")}});
+  g.add_output(g.add_node(ir::OpType::FusedConv, "dw", {e, "w2", "b2"},
+                          {{"strides", std::vector<int64_t>{s, s}}, {"pads", std::vector<int64_t>{k / 2, k / 2, k / 2, k / 2}},
+                           {"group", cexp}, {"activation", std::string("relu")}}));
+  ir::verify(g);
+  const double macs = double(cin * cexp * h * w) + double(cexp * k * k * (h / s) * (w / s));
+  run_plan(st, compile_one(g), 1, macs, st.range(0) != 0);
+}
+BENCHMARK_CAPTURE(BM_PwDw, stage1_16to64_s2_192x624, 16, 64, 192, 624, 3, 2)->Arg(0)->Arg(1)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PwDw, stage1_24to72_s1_96x312, 24, 72, 96, 312, 3, 1)->Arg(0)->Arg(1)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PwDw, stage3_112to672_s1_24x78, 112, 672, 24, 78, 3, 1)->Arg(0)->Arg(1)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace vilrt::bench

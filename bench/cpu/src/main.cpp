@@ -17,6 +17,8 @@ int main(int argc, char** argv) {
   app.add_option("--shape", shape, "HxW (builtin/onnx; checked against a plan)");
   app.add_flag("--fp16", o.fp16, "compile an FP16-storage plan (builtin/onnx)");
   app.add_flag("--bf16", o.bf16, "CPU: AVX-512 BF16 dot products for the GEMM convs (where the CPU has them)");
+  bool no_fuse = false;
+  app.add_flag("--no-fuse", no_fuse, "CPU: no pointwise->depthwise fusion");
   app.add_option("--warmup", o.warmup, "untimed runs before each repeat");
   app.add_option("--warmup-ms", o.warmup_ms, "warm up for this many ms instead");
   app.add_option("--iterations", o.iterations, "timed runs per repeat");
@@ -59,6 +61,7 @@ int main(int argc, char** argv) {
     o.export_json = json;
     o.save_outputs_dir = save;
     o.measure_peak = !no_peak;
+    o.fuse = !no_fuse;
     return vilrt::bench::run_bench_cli(o);
   } catch (const std::exception& e) {
     fmt::print(stderr, "vilrt-bench: error: {}\n", e.what());

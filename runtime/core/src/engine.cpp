@@ -35,6 +35,7 @@ BackendOptions backend_options(const EngineOptions& o) {
   b.threads = o.threads;
   b.cpu_isa = o.cpu_isa;
   b.cpu_bf16 = o.cpu_bf16;
+  b.cpu_fuse = o.cpu_fuse;
   b.profile = o.profile;
   b.device_index = o.device_index;
   return b;

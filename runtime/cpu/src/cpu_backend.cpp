@@ -37,11 +37,12 @@ class CpuSegment final : public rt::PreparedSegment {
     table_ = &kernel_table(isa_);
     bf16_ = o.cpu_bf16 && isa_ == rt::CpuIsa::Avx512 && cpu_features().avx512bf16;
     threads_ = o.threads > 0 ? o.threads : cpu_features().cores;
-    for (uint32_t k = first; k < last; ++k) {
-      ops_.push_back(make_op(p, k, *table_, threads_, bf16_));
-      scratch_ = std::max(scratch_, ops_.back()->scratch_floats(threads_));
-      weights_ += ops_.back()->weight_bytes();
-      generic_ += ops_.back()->generic() ? 1 : 0;
+    for (uint32_t k = first; k < last; ++k) ops_.push_back(make_op(p, k, *table_, threads_, bf16_));
+    if (o.cpu_fuse) fused_ = fuse_ops(p, first, ops_, *table_);
+    for (const auto& op : ops_) {
+      scratch_ = std::max(scratch_, op->scratch_floats(threads_));
+      weights_ += op->weight_bytes();
+      generic_ += op->generic() ? 1 : 0;
     }
   }
   std::unique_ptr<rt::SegmentContext> create_context() const override {
@@ -50,8 +51,8 @@ class CpuSegment final : public rt::PreparedSegment {
   uint64_t weight_bytes() const override { return weights_; }
   uint64_t context_scratch_bytes() const override { return uint64_t(scratch_) * 4 * uint64_t(threads_); }
   std::string describe() const override {
-    return fmt::format("cpu: {}{} ({}), {} thread(s), kernels {}..{} ({} on the reference fallback)", rt::to_string(isa_),
-                       bf16_ ? "+bf16" : "", cpu_features().model, threads_, first_, last_, generic_);
+    return fmt::format("cpu: {}{} ({}), {} thread(s), kernels {}..{} ({} on the reference fallback, {} pointwise->depthwise fused)",
+                       rt::to_string(isa_), bf16_ ? "+bf16" : "", cpu_features().model, threads_, first_, last_, generic_, fused_);
   }
 
   uint32_t first_, last_;
@@ -63,6 +64,7 @@ class CpuSegment final : public rt::PreparedSegment {
   uint64_t weights_ = 0;
   int generic_ = 0;
   bool bf16_ = false;
+  int fused_ = 0;
 };
 
 CpuSegmentContext::CpuSegmentContext(const CpuSegment& s, int threads, int64_t scratch_floats)

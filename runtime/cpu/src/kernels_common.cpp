@@ -1,4 +1,5 @@
 // ISA selection of the kernel table and the scratch-size helpers (portable code).
+#include <algorithm>
 #include <cstring>
 
 #include "vilrt/cpu/kernels.h"
@@ -29,6 +30,12 @@ uint16_t float_to_bf16(float f) {
   if ((x & 0x7FFFFFFFu) > 0x7F800000u) return uint16_t((x >> 16) | 0x40u);  // NaN stays NaN
   x += 0x7FFFu + ((x >> 16) & 1u);
   return uint16_t(x >> 16);
+}
+int64_t pw_dw_scratch_floats(const KernelTable& t, const ConvDesc& pw, const ConvDesc& dw) {
+  const int64_t rb = dw.sh == 1 ? 4 : 2, rows = (rb - 1) * dw.sh + dw.kh;
+  const int64_t cb = (pw.cout + t.conv_mr - 1) / t.conv_mr;
+  const int64_t g = std::clamp<int64_t>(384 * 1024 / 4 / (t.conv_mr * rows * pw.w), 1, cb);
+  return g * t.conv_mr * rows * pw.w + 64;
 }
 int64_t resize_scratch_floats(int64_t w, int64_t ow) { return w + ow + 96; }
 int64_t se_scratch_floats(int64_t c, int64_t s) { return 2 * c + s + 64; }

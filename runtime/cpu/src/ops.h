@@ -30,6 +30,13 @@ class Op {
 // the generic reference op (allocating; counted in describe()).
 std::unique_ptr<Op> make_op(const plan::Plan& p, uint32_t k, const KernelTable& t, int threads, bool bf16 = false);
 
+// Backend-level fusion over a segment's ops [first, first + ops.size()): a 1x1 conv whose output only
+// feeds the next kernel, a depthwise conv, becomes one banded op (the intermediate stays in scratch);
+// the 1x1 conv's slot becomes a no-op. Only where the intermediate is large (>= 4 MiB before a
+// stride-2 depthwise, >= 16 MiB before stride 1) and the depthwise output does not reuse the 1x1
+// input's storage. Returns the number of fusions.
+int fuse_ops(const plan::Plan& p, uint32_t first, std::vector<std::unique_ptr<Op>>& ops, const KernelTable& t);
+
 // Whether a fast path exists (for describe() / tests); why not in *why.
 bool has_fast_path(const plan::Plan& p, uint32_t k, std::string* why);
 

@@ -44,6 +44,7 @@ struct BackendOptions {
   int threads = 0;          // worker threads for CPU work; 0 = one per hardware core
   CpuIsa cpu_isa = CpuIsa::Auto;
   bool cpu_bf16 = false;    // CPU: BF16 dot products for GEMM convs where the CPU has avx512_bf16
+  bool cpu_fuse = true;     // CPU: fuse 1x1 conv -> depthwise conv pairs (intermediate kept in scratch)
   bool profile = false;     // contexts will pass a RunProfile
   int device_index = -1;    // device backends: -1 = first usable
 };

@@ -57,6 +57,9 @@ struct EngineOptions {
   // products (inputs and weights rounded to bfloat16, FP32 accumulation) where the CPU has
   // avx512_bf16; ignored elsewhere. The plan format cannot request this yet, so it is an option.
   bool cpu_bf16 = false;
+  // CPU: run a 1x1 conv whose output only feeds the next kernel, a depthwise conv, as one banded kernel
+  // (the intermediate never reaches the arena; its profile record reads 0 and the depthwise's holds both).
+  bool cpu_fuse = true;
   int device_index = -1;           // device backends
   bool log_config = true;          // one info line with the effective configuration at load
 };

@@ -118,6 +118,11 @@ struct KernelTable {
   // q: [B, D] (row stride qs), k/v: [B, D, N] as planes with hw = N; y: [B, D]
   void (*global_query_attention)(const Strided& q, const Planes& k, const Planes& v, const Strided& y, int64_t b, int64_t d, int64_t n,
                                  float scale, const Exec&);
+  // A 1x1 stride-1 conv (pw, packed weights pk, args pa: x in, y unused) feeding a depthwise conv (dw,
+  // weights [C][k*k], bias, args da: y out, res/blend): fused by row bands, the intermediate in scratch
+  // (pw_dw_scratch_floats).
+  void (*pw_dw)(const ConvDesc& pw, const PackedConv& pk, const ConvDesc& dw, const float* dw_w, const float* dw_b, const ConvArgs& pa,
+                const ConvArgs& da, const Exec&);
 };
 
 const KernelTable& kernel_table(rt::CpuIsa isa);  // isa must be supported (select_isa)
@@ -136,6 +141,7 @@ const KernelTable& kernel_table_avx512();
 // Per-thread scratch (floats) the kernels need.
 int64_t conv_scratch_floats(const KernelTable& t, const ConvDesc& d);
 int64_t resize_scratch_floats(int64_t w, int64_t ow);
+int64_t pw_dw_scratch_floats(const KernelTable& t, const ConvDesc& pw, const ConvDesc& dw);
 int64_t se_scratch_floats(int64_t c, int64_t s);
 int64_t eca_scratch_floats(int64_t c);
 int64_t ca_scratch_floats(int64_t c, int64_t h, int64_t w, int64_t m);

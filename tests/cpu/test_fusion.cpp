@@ -1,0 +1,91 @@
+// The CPU backend's pointwise -> depthwise fusion against the reference executor: stride-2 and
+// stride-1 pairs with intermediates large enough to be fused, odd sizes, FP32 and FP16 storage, fused
+// and unfused engines, and a chain whose memory plan may hand the depthwise output the 1x1 conv's
+// input storage (fusion must then be skipped, results unchanged).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "vilrt/compiler/compile.h"
+#include "vilrt/reference/executor.h"
+#include "vilrt/runtime/engine.h"
+
+namespace vilrt {
+namespace {
+
+Tensor rnd(Shape s, uint64_t seed, float lo = -1.f, float hi = 1.f) {
+  Tensor t(std::move(s));
+  fill_uniform(t, seed, lo, hi);
+  return t;
+}
+
+ir::Graph pair_graph(int64_t cin, int64_t cexp, int64_t h, int64_t w, int64_t k, int64_t s, bool chain) {
+  ir::Graph g;
+  g.add_input("x", {1, cin, h, w});
+  std::string in = "x";
+  if (chain) {  // a 3x3 conv first: its output dies at the 1x1 conv, so the planner may reuse it
+    g.add_weight("w0", rnd({cin, cin, 3, 3}, 7, -0.3f, 0.3f));
+    in = g.add_node(ir::OpType::FusedConv, "c0", {"x", "w0"},
+                    {{"pads", std::vector<int64_t>{1, 1, 1, 1}}, {"activation", std::string("relu")}});
+  }
+  g.add_weight("w1", rnd({cexp, cin, 1, 1}, 1, -0.5f, 0.5f));
+  g.add_weight("b1", rnd({cexp}, 2));
+  g.add_weight("w2", rnd({cexp, 1, k, k}, 3));
+  g.add_weight("b2", rnd({cexp}, 4));
+  const auto e = g.add_node(ir::OpType::FusedConv, "pw", {in, "w1", "b1"}, {{"activation", std::string("hardswish")}});
+  g.add_output(g.add_node(ir::OpType::FusedConv, "dw", {e, "w2", "b2"},
+                          {{"strides", std::vector<int64_t>{s, s}}, {"pads", std::vector<int64_t>{k / 2, k / 2, k / 2, k / 2}},
+                           {"group", cexp}, {"activation", std::string("relu")}}));
+  ir::verify(g);
+  return g;
+}
+
+struct Case {
+  int64_t cin, cexp, h, w, k, s;
+  bool chain, fp16;
+};
+
+class PwDwFusion : public ::testing::TestWithParam<Case> {};
+
+TEST_P(PwDwFusion, MatchesReferenceFusedAndUnfused) {
+  const Case c = GetParam();
+  const ir::Graph g = pair_graph(c.cin, c.cexp, c.h, c.w, c.k, c.s, c.chain);
+  const Tensor x = rnd({1, c.cin, c.h, c.w}, 11);
+  const Tensor want = ref::Executor(g).run({{"x", x}}).at(g.outputs[0]);
+  compiler::CompileOptions co;
+  co.fp16 = c.fp16;
+  co.layout = compiler::LayoutPolicy::Plain;
+  for (const auto& p : compiler::default_pipeline())
+    if (std::string(p.name) != "eliminate_dead_code") co.disable_passes.push_back(p.name);
+  const plan::Plan plan = compiler::compile(g, co).plan;
+  for (bool fuse : {true, false}) {
+    rt::EngineOptions eo;
+    eo.backend = "cpu";
+    eo.threads = 2;
+    eo.cpu_fuse = fuse;
+    eo.log_config = false;
+    auto e = rt::Engine::create(plan, eo);
+    if (fuse && !c.chain)
+      EXPECT_NE(e->describe().find("1 pointwise->depthwise fused"), std::string::npos) << e->describe();
+    auto ctx = e->create_context();
+    ctx->set_input("x", rt::ConstTensorView(x));
+    ctx->run();
+    const auto got = ctx->output(g.outputs[0]);
+    double d = 0, m = 1e-30;
+    for (size_t i = 0; i < got.size(); ++i) {
+      d = std::max(d, double(std::fabs(got[i] - want.data[i])));
+      m = std::max(m, double(std::fabs(want.data[i])));
+    }
+    EXPECT_LE(d / m, c.fp16 ? 1e-2 : 1e-4) << "fuse " << fuse << "; " << e->describe();
+  }
+}
+
+// Intermediates: 64x130x161 f32 (5.1 MiB, s2), 56x211x403 f32 (18.2 MiB, s1: fused from 16 MiB),
+// 128x130x161 f16 (5.1 MiB, s2).
+INSTANTIATE_TEST_SUITE_P(All, PwDwFusion,
+                         ::testing::Values(Case{13, 64, 130, 161, 3, 2, false, false}, Case{13, 64, 130, 161, 5, 2, false, false},
+                                           Case{9, 56, 211, 403, 3, 1, false, false}, Case{13, 64, 130, 161, 3, 2, true, false},
+                                           Case{13, 128, 130, 161, 3, 2, false, true}));
+
+}  // namespace
+}  // namespace vilrt
