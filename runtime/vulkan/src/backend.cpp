@@ -83,6 +83,19 @@ std::shared_ptr<Device> shared_device(int index) {
   DeviceOptions o = g_config.device;
   if (index >= 0) o.index = index;
   auto d = Device::create(o);
+  // Release the shared devices before the driver's own exit-time destructors run (they were
+  // registered when the ICD was loaded, i.e. before this handler, so they run after it).
+  static const bool registered = [] {
+    std::atexit([] {
+      std::map<int, std::shared_ptr<Device>> devs;
+      {
+        std::lock_guard l2(g_mutex);
+        devs.swap(g_devices);
+      }
+    });
+    return true;
+  }();
+  (void)registered;
   g_devices[index] = d;
   return d;
 }
