@@ -9,7 +9,7 @@ namespace vilrt::cli {
 
 void add_compile(CLI::App& app) {
   struct Args {
-    std::string in, out, shapes, backend = "cpu";
+    std::string in, out, shapes, backend = "cpu", layout = "auto";
     compiler::CompileOptions opts;
     bool no_reuse = false;
   };
@@ -19,6 +19,8 @@ void add_compile(CLI::App& app) {
   c->add_option("-o,--output", a->out, "output plan file")->required();
   c->add_flag("--fp16", a->opts.fp16, "FP16 storage for weights and activations (FP32 arithmetic, FP32 islands)");
   c->add_option("--backend", a->backend, "target backend")->check(CLI::IsMember({"cpu", "vulkan"}))->default_val("cpu");
+  c->add_option("--layout", a->layout, "activation layout: auto (nc4hw4 for vulkan, plain for cpu), plain, packed")
+      ->check(CLI::IsMember({"auto", "plain", "packed"}))->default_val("auto");
   c->add_option("--fp32-node", a->opts.fp32_nodes, "keep this source node in FP32 (repeatable)");
   c->add_flag("--no-memory-reuse", a->no_reuse, "give every buffer its own arena range (debugging)");
   c->add_flag("-v,--verbose", a->opts.verbose, "list every rewrite");
@@ -26,6 +28,9 @@ void add_compile(CLI::App& app) {
   c->callback([a] {
     a->opts.backend = a->backend == "vulkan" ? plan::Backend::Vulkan : plan::Backend::Cpu;
     a->opts.memory_reuse = !a->no_reuse;
+    a->opts.layout = a->layout == "plain"    ? compiler::LayoutPolicy::Plain
+                     : a->layout == "packed" ? compiler::LayoutPolicy::Packed
+                                             : compiler::LayoutPolicy::Auto;
     const ir::Graph g = load_model(a->in, a->shapes);
     const auto r = compiler::compile(g, a->opts);
     plan::save_plan(r.plan, a->out);

@@ -12,6 +12,13 @@ namespace {
 
 using namespace vilrt::compiler;
 
+// These tests exercise the packed (NC4HW4) lowering; Auto picks it only for the Vulkan backend.
+CompileOptions packed() {
+  CompileOptions o;
+  o.layout = LayoutPolicy::Packed;
+  return o;
+}
+
 const ir::Graph& net() {
   static const ir::Graph g = [] {
     models::LiteViLNetOptions o;
@@ -24,7 +31,7 @@ const ir::Graph& net() {
 }
 
 const CompileResult& compiled() {
-  static const CompileResult r = compile(net());
+  static const CompileResult r = compile(net(), packed());
   return r;
 }
 
@@ -83,7 +90,7 @@ TEST(LiteViLNet, ArenaReuseAtLeastThreeTimesSmaller) {
 }
 
 TEST(LiteViLNet, Fp16PlanRunsWithFp16StorageAndStaysClose) {
-  CompileOptions o;
+  CompileOptions o = packed();
   o.fp16 = true;
   const auto r = compile(net(), o);
   size_t f16_weights = 0;
@@ -103,7 +110,7 @@ TEST(LiteViLNet, Fp16PlanRunsWithFp16StorageAndStaysClose) {
 
 TEST(LiteViLNet, DeterministicAndRoundTrips) {
   const auto a = plan::serialize(compiled().plan);
-  const auto b = plan::serialize(compile(net()).plan);
+  const auto b = plan::serialize(compile(net(), packed()).plan);
   EXPECT_EQ(a, b);
   const plan::Plan back = plan::deserialize(a, "litevilnet");
   EXPECT_EQ(plan::serialize(back), a);

@@ -7,6 +7,13 @@ namespace vilrt::testing {
 namespace {
 
 using namespace vilrt::compiler;
+
+// These tests exercise the packed (NC4HW4) lowering; Auto picks it only for the Vulkan backend.
+CompileOptions packed() {
+  CompileOptions o;
+  o.layout = LayoutPolicy::Packed;
+  return o;
+}
 using plan::DType;
 using plan::KernelKind;
 using plan::Layout;
@@ -32,7 +39,7 @@ ir::Graph decoder_block(int64_t cin, int64_t cskip) {
 
 TEST(Lowering, PackedPlanMatchesReferenceWithConcatEliminated) {
   const ir::Graph g = decoder_block(8, 6);
-  const auto r = compile(g);
+  const auto r = compile(g, packed());
   EXPECT_LE(plan_vs_reference(g, r.plan), 1e-5);
   EXPECT_EQ(r.summary.concats_eliminated, 1);
   for (const auto& k : r.plan.kernels) EXPECT_NE(k.kind, KernelKind::Concat);
@@ -52,10 +59,10 @@ TEST(Lowering, PackedPlanMatchesReferenceWithConcatEliminated) {
 
 TEST(Lowering, MisalignedConcatIsKeptInPackedLayoutButEliminatedInPlain) {
   const ir::Graph g = decoder_block(6, 5);  // first input has 6 channels: not a whole NC4HW4 block
-  const auto packed = compile(g);
-  EXPECT_EQ(packed.summary.concats_eliminated, 0);
-  EXPECT_LE(plan_vs_reference(g, packed.plan), 1e-5);
-  CompileOptions o;
+  const auto pk = compile(g, packed());
+  EXPECT_EQ(pk.summary.concats_eliminated, 0);
+  EXPECT_LE(plan_vs_reference(g, pk.plan), 1e-5);
+  CompileOptions o = packed();
   o.layout = LayoutPolicy::Plain;
   const auto plain = compile(g, o);
   EXPECT_EQ(plain.summary.concats_eliminated, 1);
@@ -71,7 +78,7 @@ TEST(Lowering, ConvKindsAndTypedParams) {
   y = b.conv("pw", y, 8, 12, 1);
   y = b.op(OpType::HardSwish, "act", {b.conv("full", y, 12, 4, 3)});
   b.g.add_output(y);
-  const auto r = compile(b.g);
+  const auto r = compile(b.g, packed());
   EXPECT_LE(plan_vs_reference(b.g, r.plan), 1e-5);
   std::map<std::string, const plan::Kernel*> by;
   for (const auto& k : r.plan.kernels) by[k.name] = &k;
@@ -89,7 +96,7 @@ TEST(Lowering, ConvKindsAndTypedParams) {
 
 TEST(Lowering, Fp16StorageWithFp32IslandsAndOverrides) {
   const ir::Graph g = decoder_block(8, 6);
-  CompileOptions o;
+  CompileOptions o = packed();
   o.fp16 = true;
   const auto r = compile(g, o);
   EXPECT_TRUE(r.plan.features.fp16_storage);
@@ -128,7 +135,7 @@ TEST(Lowering, MemoryPlanReusesAndNeverOverlapsLiveBuffers) {
   std::string y = "x";
   for (int i = 0; i < 8; ++i) y = b.op(OpType::Relu, "r" + std::to_string(i), {b.conv("c" + std::to_string(i), y, 8, 8, 3)});
   b.g.add_output(y);
-  const auto r = compile(b.g);
+  const auto r = compile(b.g, packed());
   EXPECT_LE(plan_vs_reference(b.g, r.plan), 1e-5);
   const auto& m = r.plan.memory;
   EXPECT_LT(m.arena_bytes * 3, m.no_reuse_bytes);
@@ -141,7 +148,7 @@ TEST(Lowering, MemoryPlanReusesAndNeverOverlapsLiveBuffers) {
       EXPECT_FALSE(live_together && overlap) << i << " " << j;
     }
   }
-  CompileOptions o;
+  CompileOptions o = packed();
   o.memory_reuse = false;
   const auto nr = compile(b.g, o);
   EXPECT_EQ(nr.plan.memory.arena_bytes, nr.plan.memory.no_reuse_bytes);
@@ -154,7 +161,7 @@ TEST(Lowering, ReshapesAreViewsAndNonDenseReshapesCopies) {
   std::string t = b.g.add_node(OpType::Transpose, "t", {"x"}, {{"perm", std::vector<int64_t>{0, 2, 1, 3}}});
   std::string y = b.reshape("flat", t, {1, 60});
   b.g.add_output(b.op(OpType::Sigmoid, "s", {y}));
-  const auto r = compile(b.g);
+  const auto r = compile(b.g, packed());
   EXPECT_LE(plan_vs_reference(b.g, r.plan), 1e-5);
   EXPECT_EQ(r.summary.kernels_by_kind.count("Copy"), 0u);  // reshape of a dense plain tensor: a view
   EXPECT_GE(r.summary.views, 1);
@@ -173,11 +180,11 @@ TEST(Lowering, FusedBlocksRunThroughThePlan) {
   y = b.bn("p.bn", b.conv("p", y, 32, 16, 1, 1, 1, false), 16);
   b.g.add_output(b.op(OpType::Add, "res", {"x", y}));
   ir::verify(b.g);
-  const auto r = compile(b.g);
+  const auto r = compile(b.g, packed());
   EXPECT_EQ(r.summary.kernels_by_kind.at("SqueezeExcite"), 1);
   EXPECT_EQ(r.plan.kernels.size(), 4u + 2u);  // e, d, SE, p(+residual) and two reorders
   EXPECT_LE(plan_vs_reference(b.g, r.plan), 1e-5);
-  CompileOptions o;
+  CompileOptions o = packed();
   o.fp16 = true;
   EXPECT_LE(plan_vs_reference(b.g, compile(b.g, o).plan), 1e-2);
 }

@@ -116,7 +116,7 @@ CompileResult compile(const ir::Graph& src, const CompileOptions& opts) {
   s.configuration = {
       fmt::format("backend: {}", plan::to_string(opts.backend)),
       fmt::format("precision: {}", opts.fp16 ? "fp16 storage, fp32 arithmetic" : "fp32"),
-      fmt::format("layout: {}", opts.layout == LayoutPolicy::Plain ? "plain" : "nc4hw4 (packed)"),
+      fmt::format("layout: {}", (opts.layout == LayoutPolicy::Packed || (opts.layout == LayoutPolicy::Auto && opts.backend == plan::Backend::Vulkan)) ? "nc4hw4 (packed)" : "plain"),
       fmt::format("concat elimination: {}", opts.concat_elimination ? "on" : "off"),
       fmt::format("memory reuse: {}, alignment {} bytes", opts.memory_reuse ? "on" : "off", opts.arena_alignment),
   };

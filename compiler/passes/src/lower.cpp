@@ -108,7 +108,10 @@ struct Lowering {
     return v;
   }
 
-  bool packed_policy() const { return opts.layout != LayoutPolicy::Plain; }
+  bool packed_policy() const {
+    // Auto: NC4HW4 for Vulkan (vec4 shaders), plain NCHW for the CPU backend (its kernels are planar).
+    return opts.layout == LayoutPolicy::Packed || (opts.layout == LayoutPolicy::Auto && opts.backend == plan::Backend::Vulkan);
+  }
 
   void build() {
     for (const auto& in : g.inputs) {

@@ -22,7 +22,7 @@
 
 namespace vilrt::compiler {
 
-enum class LayoutPolicy { Auto, Plain, Packed };  // Auto = Packed (NC4HW4) for both backends
+enum class LayoutPolicy { Auto, Plain, Packed };  // Auto: Packed (NC4HW4) for Vulkan, Plain for CPU
 
 struct CompileOptions {
   bool fp16 = false;                    // FP16 storage of weights and activations, FP32 arithmetic

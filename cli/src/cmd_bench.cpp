@@ -1,0 +1,146 @@
+// vilrt bench — the paper's latency protocol, trtexec style (bench/cpu/include/vilrt/bench/bench.h):
+// model-only by default; --end-to-end times the whole robot pipeline (preprocess -> model ->
+// postprocess) on a real frame instead.
+#include <fmt/core.h>
+
+#include <cmath>
+#include <filesystem>
+#include <thread>
+
+#include "commands.h"
+#include "vilrt/bench/bench.h"
+#include "vilrt/error.h"
+#include "vilrt/vilrt.h"
+
+namespace vilrt::cli {
+
+namespace {
+struct BenchArgs {
+  bench::BenchOptions o;
+  std::string shape, isa = "auto", fallback = "allow-cpu", inputs, trace, json, save;
+  bool peak_only = false, no_peak = false, end_to_end = false;
+  // --end-to-end frame (default: the KITTI scan 000001 in the shared data folder)
+  std::string rgb, lidar, calib, depth, depth_format = "kitti";
+};
+
+std::string data_file(const std::string& rel) { return (std::filesystem::path(VILRT_DEFAULT_DATA_DIR) / rel).string(); }
+
+double mean_of(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0 : s / double(v.size());
+}
+
+double sd_of(const std::vector<double>& v) {
+  if (v.size() < 2) return 0;
+  const double m = mean_of(v);
+  double s = 0;
+  for (double x : v) s += (x - m) * (x - m);
+  return std::sqrt(s / double(v.size() - 1));
+}
+
+void end_to_end(const BenchArgs& a) {
+  if (!a.o.model.ends_with(".plan") && !std::filesystem::exists(a.o.model))
+    fail(ErrorCategory::InvalidArgument, "bench --end-to-end takes a compiled plan file, got '{}'", a.o.model);
+  FrameFiles files;
+  files.rgb = a.rgb.empty() ? data_file("kitti_object/image_2/000001.png") : a.rgb;
+  if (a.depth.empty()) {
+    files.lidar = a.lidar.empty() ? data_file("kitti_object/velodyne/000001.bin") : a.lidar;
+    files.calib = a.calib.empty() ? data_file("kitti_object/calib/000001.txt") : a.calib;
+  } else {
+    files.depth = a.depth;
+    files.calib = a.calib;
+    files.depth_format = parse_depth_format(a.depth_format);
+  }
+  const LoadedFrame frame = load_frame(files);
+  rt::EngineOptions eo;
+  eo.backend = a.o.backend;
+  eo.threads = a.o.threads;
+  eo.fallback = a.fallback == "strict" ? rt::FallbackPolicy::Strict : rt::FallbackPolicy::AllowCpu;
+  eo.log_config = false;
+  Pipeline pipe = Pipeline::open(a.o.model, PipelineOptions{}, eo);
+  fmt::print("{}", pipe.describe());
+  fmt::print("frame     {} {}x{} ({})\n", frame.id, frame.bgr.cols, frame.bgr.rows,
+             frame.lidar ? fmt::format("LiDAR, {} points", frame.points.size()) : std::string("depth"));
+  const Frame f = frame.frame();
+  std::vector<double> fps;
+  std::vector<Latency> all;
+  for (int r = 0; r < a.o.repeats; ++r) {
+    const auto lat = time_end_to_end(pipe, f, a.o.warmup, a.o.iterations);
+    double total = 0;
+    for (const auto& l : lat) total += l.total_ms;
+    fps.push_back(1000.0 * double(lat.size()) / total);
+    all.insert(all.end(), lat.begin(), lat.end());
+  }
+  fmt::print("end to end (preprocess + model + postprocess), {} repeats x {} runs after {} warm-up runs each\n",
+             a.o.repeats, a.o.iterations, a.o.warmup);
+  fmt::print("FPS       {:.3f} ± {:.3f} (mean ± sample SD over repeats)\n", mean_of(fps), sd_of(fps));
+  fmt::print("{}", format_latency_summary(summarize(all)));
+}
+}  // namespace
+
+void add_bench(CLI::App& app) {
+  auto a = std::make_shared<BenchArgs>();
+  auto* c = app.add_subcommand("bench", "Time a plan (model-only FPS protocol: batch 1, mean ± SD over 3 repeats)");
+  auto& o = a->o;
+  c->add_option("model", o.model, "FILE.plan, FILE.onnx or 'litevilnet' (built-in, compiled in-process)");
+  c->add_option("--backend", o.backend, "cpu | vulkan | auto (the plan's)")->default_val("cpu");
+  c->add_option("--shape", a->shape, "HxW (built-in/ONNX; checked against a plan)");
+  c->add_flag("--fp16", o.fp16, "built-in/ONNX: compile an FP16-storage plan");
+  c->add_flag("--bf16", o.bf16, "CPU: BF16 dot products for the GEMM convs where the CPU has them");
+  c->add_option("--warmup", o.warmup, "untimed runs before each repeat")->default_val(10);
+  c->add_option("--warmup-ms", o.warmup_ms, "warm up for this many ms instead of --warmup runs");
+  c->add_option("--iterations", o.iterations, "timed runs per repeat")->default_val(50);
+  c->add_option("--repeats", o.repeats, "repeats; FPS is mean ± SD over them")->default_val(3);
+  c->add_option("--threads", o.threads, "CPU threads (0 = all cores)")->default_val(0);
+  c->add_option("--isa", a->isa, "CPU ISA: auto | avx512 | avx2 | scalar")->default_val("auto");
+  c->add_option("--fallback", a->fallback, "allow-cpu | strict")->default_val("allow-cpu");
+  c->add_option("--inputs", a->inputs, "directory of NAME.f32 raw inputs (default: seeded random)");
+  c->add_option("--seed", o.seed, "seed of the random inputs");
+  c->add_flag("--with-copies", o.end_to_end, "model-only timing plus the input/output copies");
+  c->add_flag("--end-to-end", a->end_to_end, "time the whole pipeline on a real frame (preprocess, model, postprocess)");
+  c->add_option("--rgb", a->rgb, "--end-to-end: camera image (default: KITTI scan 000001)");
+  c->add_option("--lidar", a->lidar, "--end-to-end: velodyne .bin");
+  c->add_option("--calib", a->calib, "--end-to-end: calib file");
+  c->add_option("--depth", a->depth, "--end-to-end: 16-bit depth PNG instead of LiDAR");
+  c->add_option("--depth-format", a->depth_format, "kitti | orfd");
+  c->add_flag("--profile", o.profile, "per-kernel table (times add up to the total)");
+  c->add_option("--trace", a->trace, "write Chrome-trace / Perfetto JSON of one run");
+  c->add_option("--export-json", a->json, "write every figure as JSON");
+  c->add_option("--save-outputs", a->save, "write the outputs as NAME.f32 into this directory");
+  c->add_flag("--peak", a->peak_only, "only measure the machine's FMA peak");
+  c->add_flag("--no-peak", a->no_peak, "skip the FMA peak measurement");
+  c->callback([a] {
+    auto& o = a->o;
+    if (a->peak_only) {
+      const int t = o.threads > 0 ? o.threads : int(std::thread::hardware_concurrency());
+      fmt::print("FMA peak: {:.1f} GFLOP/s FP32 on {} thread(s)\n", bench::measure_fma_peak(t), t);
+      return;
+    }
+    if (!a->shape.empty()) {
+      const auto x = a->shape.find('x');
+      if (x == std::string::npos) fail(ErrorCategory::InvalidArgument, "--shape wants HxW, got '{}'", a->shape);
+      o.shape = {std::stoll(a->shape.substr(0, x)), std::stoll(a->shape.substr(x + 1))};
+    }
+    if (a->isa == "auto") o.isa = rt::CpuIsa::Auto;
+    else if (a->isa == "avx512") o.isa = rt::CpuIsa::Avx512;
+    else if (a->isa == "avx2") o.isa = rt::CpuIsa::Avx2;
+    else if (a->isa == "scalar") o.isa = rt::CpuIsa::Scalar;
+    else fail(ErrorCategory::InvalidArgument, "--isa: auto | avx512 | avx2 | scalar, got '{}'", a->isa);
+    if (a->fallback != "allow-cpu" && a->fallback != "strict")
+      fail(ErrorCategory::InvalidArgument, "--fallback: allow-cpu | strict, got '{}'", a->fallback);
+    o.fallback = a->fallback == "strict" ? rt::FallbackPolicy::Strict : rt::FallbackPolicy::AllowCpu;
+    o.inputs_dir = a->inputs;
+    o.trace_file = a->trace;
+    o.export_json = a->json;
+    o.save_outputs_dir = a->save;
+    o.measure_peak = !a->no_peak;
+    if (a->end_to_end) {
+      end_to_end(*a);
+      return;
+    }
+    bench::run_bench_cli(o);
+  });
+}
+
+}  // namespace vilrt::cli
