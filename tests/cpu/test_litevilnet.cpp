@@ -79,6 +79,10 @@ TEST_P(LiteViLNetCpu, MatchesReferenceExecutor) {
   ctx->run();
   const double rd = rel_diff(ctx->output("logits"), reference());
   EXPECT_LT(rd, c.fp16 ? 2e-2 : 1e-4) << engine->describe();
+  // every kernel on a fast path, NC4HW4 plans included (run as plain by the CPU backend)
+  EXPECT_NE(engine->describe().find("(0 on the reference fallback"), std::string::npos) << engine->describe();
+  if (c.layout == compiler::LayoutPolicy::Auto)
+    EXPECT_EQ(engine->describe().find(" 0 NC4HW4 bindings run as plain"), std::string::npos) << engine->describe();
 }
 
 INSTANTIATE_TEST_SUITE_P(All, LiteViLNetCpu,

@@ -37,8 +37,21 @@ class CpuSegment final : public rt::PreparedSegment {
     table_ = &kernel_table(isa_);
     bf16_ = o.cpu_bf16 && isa_ == rt::CpuIsa::Avx512 && cpu_features().avx512bf16;
     threads_ = o.threads > 0 ? o.threads : cpu_features().cores;
-    for (uint32_t k = first; k < last; ++k) ops_.push_back(make_op(p, k, *table_, threads_, bf16_));
-    if (o.cpu_fuse) fused_ = fuse_ops(p, first, ops_, *table_);
+    const plan::Plan* src = &p;
+    if (first == 0 && last == p.kernels.size()) {  // the whole plan: NC4HW4 may run as plain
+      int n = 0;
+      if (auto q = relayout_plain(p, &n)) {
+        relaid_ = std::make_unique<plan::Plan>(std::move(*q));
+        src = relaid_.get();
+        relaid_count_ = n;
+      }
+    }
+    for (uint32_t k = first; k < last; ++k) ops_.push_back(make_op(*src, k, *table_, threads_, bf16_));
+    if (o.cpu_fuse) fused_ = fuse_ops(*src, first, ops_, *table_);
+    if (relaid_) {
+      relaid_->weights.clear();
+      relaid_->weights.shrink_to_fit();
+    }
     for (const auto& op : ops_) {
       scratch_ = std::max(scratch_, op->scratch_floats(threads_));
       weights_ += op->weight_bytes();
@@ -51,8 +64,10 @@ class CpuSegment final : public rt::PreparedSegment {
   uint64_t weight_bytes() const override { return weights_; }
   uint64_t context_scratch_bytes() const override { return uint64_t(scratch_) * 4 * uint64_t(threads_); }
   std::string describe() const override {
-    return fmt::format("cpu: {}{} ({}), {} thread(s), kernels {}..{} ({} on the reference fallback, {} pointwise->depthwise fused)",
-                       rt::to_string(isa_), bf16_ ? "+bf16" : "", cpu_features().model, threads_, first_, last_, generic_, fused_);
+    return fmt::format("cpu: {}{} ({}), {} thread(s), kernels {}..{} ({} on the reference fallback, {} pointwise->depthwise fused, {} "
+                       "NC4HW4 bindings run as plain)",
+                       rt::to_string(isa_), bf16_ ? "+bf16" : "", cpu_features().model, threads_, first_, last_, generic_, fused_,
+                       relaid_count_);
   }
 
   uint32_t first_, last_;
@@ -65,6 +80,8 @@ class CpuSegment final : public rt::PreparedSegment {
   int generic_ = 0;
   bool bf16_ = false;
   int fused_ = 0;
+  std::unique_ptr<plan::Plan> relaid_;  // the plan with NC4HW4 bindings as plain (ops may point into it)
+  int relaid_count_ = 0;
 };
 
 CpuSegmentContext::CpuSegmentContext(const CpuSegment& s, int threads, int64_t scratch_floats)

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -36,6 +37,13 @@ std::unique_ptr<Op> make_op(const plan::Plan& p, uint32_t k, const KernelTable& 
 // stride-2 depthwise, >= 16 MiB before stride 1) and the depthwise output does not reuse the 1x1
 // input's storage. Returns the number of fusions.
 int fuse_ops(const plan::Plan& p, uint32_t first, std::vector<std::unique_ptr<Op>>& ops, const KernelTable& t);
+
+// When the CPU runs the whole plan, NC4HW4 activations can be reinterpreted as plain NCHW at the same
+// offset (a plain tensor fits in its packed extent; channel-slice views at multiples of 4 keep their
+// byte offset), so every kernel takes a fast path and Reorders become plain copies. Returns the
+// relaid plan (with a copy of the weights, which the caller may free once the ops are built), or nullopt when some
+// binding cannot be reinterpreted (e.g. a reshape view of a packed tensor). *count = bindings changed.
+std::optional<plan::Plan> relayout_plain(const plan::Plan& p, int* count);
 
 // Whether a fast path exists (for describe() / tests); why not in *why.
 bool has_fast_path(const plan::Plan& p, uint32_t k, std::string* why);
