@@ -3,3 +3,7 @@
 if(TARGET vilrt_models AND TARGET vilrt_compiler)
   vilrt_add_gtest(test_runtime_engine SOURCES test_engine.cpp LIBS vilrt_runtime vilrt_compiler vilrt_models vilrt_plan)
 endif()
+if(TARGET vilrt_vulkan AND TARGET test_runtime_engine)
+  target_link_libraries(test_runtime_engine PRIVATE vilrt_vulkan)
+  target_compile_definitions(test_runtime_engine PRIVATE VILRT_TEST_HAVE_VULKAN=1)
+endif()

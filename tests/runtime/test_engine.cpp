@@ -3,6 +3,9 @@
 // wrong names / shapes / dtypes / unset inputs, backend choice with fallback or strict refusal,
 // plan files, and profile records that add up.
 #include <gtest/gtest.h>
+#ifdef VILRT_TEST_HAVE_VULKAN
+#include "vilrt/vulkan/backend.h"
+#endif
 
 #include <filesystem>
 #include <fstream>
@@ -197,7 +200,13 @@ TEST(Engine, VulkanPlanWithoutUsableVulkanFallsBackOrRefusesAsOptionsSay) {
   plan::Plan p = small_plan();
   p.backend = plan::Backend::Vulkan;
   const rt::Backend* vk = rt::find_backend("vulkan");
-  if (vk && vk->availability({}).available) GTEST_SKIP() << "a usable Vulkan device is present";
+#ifdef VILRT_TEST_HAVE_VULKAN
+  // Make Vulkan unusable for this process: point the backend at a loader that does not exist.
+  auto cfg = vk::backend_options();
+  cfg.device.loader_library = "libvilrt-test-no-such-vulkan.so.1";
+  vk::set_backend_options(cfg);
+#endif
+  ASSERT_FALSE(vk && vk->availability({}).available) << "Vulkan still usable: the test cannot simulate its absence";
   auto o = cpu_opts();
   o.backend = "auto";  // the plan's backend
   auto e = rt::Engine::create(p, o);

@@ -150,6 +150,9 @@ BenchResult run_bench(const BenchOptions& o) {
   eo.cpu_bf16 = o.bf16;
   eo.cpu_fuse = o.fuse;
   eo.fallback = o.fallback;
+  // Device backends record timestamp queries into their command buffers only when the engine is
+  // created with profiling on; --profile asks for that (timed runs then carry the queries too).
+  eo.profile = o.profile;
   auto engine = rt::Engine::create(std::move(p), eo);
   const plan::Plan& pl = engine->plan();
   auto ctx = engine->create_context();
