@@ -109,12 +109,14 @@ void Engine::build() {
   // Per-kernel assignment.
   const uint32_t nk = uint32_t(plan_.kernels.size());
   kernel_backend_.assign(nk, 0);
-  std::string unsupported;
+  std::string unsupported, on_cpu;
   size_t n_unsupported = 0;
   for (uint32_t k = 0; k < nk; ++k) {
     std::string why;
     if (primary->supports(plan_, k, &why)) continue;
     ++n_unsupported;
+    if (n_unsupported <= 8)
+      on_cpu += fmt::format("{}{} '{}' ({})", n_unsupported > 1 ? "; " : "", k, plan_.kernels[k].name, why.empty() ? "unsupported" : why);
     if (opts_.fallback == FallbackPolicy::Strict || !cpu || cpu == primary) {
       unsupported += fmt::format("\n  kernel {} '{}' ({}): {}", k, plan_.kernels[k].name, plan::kernel_kind_name(plan_.kernels[k].kind), why);
       continue;
@@ -129,7 +131,8 @@ void Engine::build() {
     fail(ErrorCategory::Unsupported, "backend '{}' cannot run {} kernel(s) of the plan{}:{}", primary->name(), n_unsupported,
          opts_.fallback == FallbackPolicy::Strict ? " (FallbackPolicy::Strict)" : "", unsupported);
   if (backends_.size() > 1 && fallback_note_.empty())
-    fallback_note_ = fmt::format("{} kernel(s) run on cpu (not supported by {})", n_unsupported, primary->name());
+    fallback_note_ = fmt::format("{} kernel(s) on cpu (not supported by {}): {}{}", n_unsupported, primary->name(), on_cpu,
+                                 n_unsupported > 8 ? fmt::format("; ... {} more", n_unsupported - 8) : "");
 
   // Segments and the bindings crossing their boundaries.
   std::vector<int> producer_seg(plan_.bindings.size(), -1);  // -1: plan input / never written
