@@ -6,6 +6,9 @@
 
 #include <fmt/format.h>
 
+#include "vilrt/error.h"
+#include "vilrt/ir/ops.h"
+
 namespace vilrt::onnx::detail {
 
 const char* dtype_name(int32_t dt) {
@@ -57,17 +60,13 @@ std::vector<int64_t> bstrides(const Shape& in, const Shape& out) {
   return st;
 }
 
+// ir::broadcast_shapes, with its error turned into this evaluator's ConstError.
 Shape bshape(const Shape& a, const Shape& b) {
-  const size_t r = std::max(a.size(), b.size());
-  Shape out(r);
-  for (size_t i = 0; i < r; ++i) {
-    const int64_t da = i < r - a.size() ? 1 : a[i - (r - a.size())];
-    const int64_t db = i < r - b.size() ? 1 : b[i - (r - b.size())];
-    if (da != db && da != 1 && db != 1)
-      err(fmt::format("shapes {} and {} do not broadcast", shape_str(a), shape_str(b)));
-    out[i] = da == 1 ? db : da;
+  try {
+    return vilrt::ir::broadcast_shapes(a, b);
+  } catch (const vilrt::Error& e) {
+    err(e.message());
   }
-  return out;
 }
 
 // Calls f(flat_out, offsets...) for every output element.
