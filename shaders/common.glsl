@@ -35,12 +35,19 @@ layout(std140, binding = 0) uniform Params {
   ivec4 pi[24];
   vec4 pf[8];
 };
+// Every read of the block goes through PI / PF, indexed with a runtime zero (pi[23].w, always 0; the
+// host never sets it). lavapipe specialises a pipeline on each distinct value of a block field that
+// a branch or loop bound reads at a constant offset ("inlined uniforms"), so every kernel shape would
+// cost its own LLVM compile at its first dispatch; a non-constant offset keeps one compile per pipeline.
+#define P_ZERO pi[23].w
+#define PI(i) pi[P_ZERO + (i)]
+#define PF(i) pf[P_ZERO + (i)]
 
 // Element index of logical (n, c, h, w) in view k. packshift 2 = NC4HW4 (c >> 2 blocks, c & 3 lane),
 // 0 = plain strides. Broadcast dims have stride 0.
-#define VST(k) pi[2 * (k)]
-#define VOFF(k) pi[2 * (k) + 1].x
-#define VSH(k) pi[2 * (k) + 1].y
+#define VST(k) PI(2 * (k))
+#define VOFF(k) PI(2 * (k) + 1).x
+#define VSH(k) PI(2 * (k) + 1).y
 int vat(int k, int n, int c, int h, int w) {
   const ivec4 st = VST(k);
   const int sh = VSH(k);

@@ -12,7 +12,7 @@ layout(std430, binding = 3) writeonly buffer Y32_ { float Y32[]; };
 layout(std430, binding = 4) readonly buffer X16_ { float16_t X16[]; };
 
 void main() {
-  const int C = pi[16].y, H = pi[16].z, W = pi[16].w;
+  const int C = PI(16).y, H = PI(16).z, W = PI(16).w;
   const int w = int(gl_GlobalInvocationID.x), h = int(gl_WorkGroupID.y);  // local y = z = 1
   const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
   if (w >= W || h >= H) return;

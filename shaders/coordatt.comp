@@ -16,7 +16,7 @@ BUF_RO(5, Wc)
 BUF_RO(6, Bc)
 
 void main() {
-  const int C = pi[16].y, M = pi[16].z, P = pi[16].w, H = pi[17].x;
+  const int C = PI(16).y, M = PI(16).z, P = PI(16).w, H = PI(17).x;
   const int p = int(gl_GlobalInvocationID.x), r = int(gl_GlobalInvocationID.y), n = int(gl_GlobalInvocationID.z);
   if (p >= P) return;
   if (MODE == 0) {

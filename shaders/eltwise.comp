@@ -15,7 +15,7 @@ BUF_RO(3, Bb)
 BUF_RO(4, Cb)
 
 void main() {
-  const int C = pi[16].y, H = pi[16].z, W = pi[16].w;
+  const int C = PI(16).y, H = PI(16).z, W = PI(16).w;
   const int w = int(gl_GlobalInvocationID.x), h = int(gl_WorkGroupID.y);  // local y = z = 1
   const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
   if (w >= W || h >= H) return;
@@ -26,8 +26,8 @@ void main() {
     float v;
     if (OP == 7) v = erf_approx(a);
     else if (OP == 8) v = sqrt(a);
-    else if (OP == 10) v = a >= pf[0].z ? 1.0 : 0.0;
-    else v = activate(OP, a, pf[0].x, pf[0].y);
+    else if (OP == 10) v = a >= PF(0).z ? 1.0 : 0.0;
+    else v = activate(OP, a, PF(0).x, PF(0).y);
     Yb[yi] = sfp(v);
     return;
   }

@@ -14,7 +14,7 @@ BUF_F32_RW(3, Yf)
 shared float red[256];
 
 void main() {
-  const int C = pi[16].y, H = pi[16].z, W = pi[16].w;
+  const int C = PI(16).y, H = PI(16).z, W = PI(16).w;
   const int ow = int(gl_WorkGroupID.x), oh = int(gl_WorkGroupID.y);
   const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
   const int RH = RED_H != 0 ? H : 1, RW = RED_W != 0 ? W : 1;

@@ -28,11 +28,11 @@ int nearest_index(float x, int in_len) {
 }
 
 void main() {
-  const int C = pi[16].y, H = pi[16].z, W = pi[16].w, OH = pi[17].x, OW = pi[17].y;
+  const int C = PI(16).y, H = PI(16).z, W = PI(16).w, OH = PI(17).x, OW = PI(17).y;
   const int ox = int(gl_GlobalInvocationID.x), oy = int(gl_WorkGroupID.y);  // local y = z = 1
   const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
   if (ox >= OW || oy >= OH) return;
-  const float fy = src_coord(oy, H, OH, pf[0].x), fx = src_coord(ox, W, OW, pf[0].y);
+  const float fy = src_coord(oy, H, OH, PF(0).x), fx = src_coord(ox, W, OW, PF(0).y);
   if (MODE == 1) {
     Yb[vat(0, n, c, oy, ox)] = Xb[vat(1, n, c, nearest_index(fy, H), nearest_index(fx, W))];
     return;

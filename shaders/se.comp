@@ -15,17 +15,17 @@ BUF_RO(6, B2)
 shared float hid[1024];
 
 void main() {
-  const int C = pi[16].y, S = pi[16].z, n = int(gl_WorkGroupID.x);
+  const int C = PI(16).y, S = PI(16).z, n = int(gl_WorkGroupID.x);
   const int tid = int(gl_LocalInvocationIndex), nt = int(gl_WorkGroupSize.x);
   for (int j = tid; j < S; j += nt) {
     float acc = float(B1[VOFF(3) + j]);
     for (int c = 0; c < C; ++c) acc += float(W1[VOFF(2) + j * C + c]) * Pb[VOFF(1) + n * C + c];
-    hid[j] = activate(ACT, acc, pf[0].x, pf[0].y);
+    hid[j] = activate(ACT, acc, PF(0).x, PF(0).y);
   }
   barrier();
   for (int c = tid; c < C; c += nt) {
     float acc = float(B2[VOFF(5) + c]);
     for (int j = 0; j < S; ++j) acc += float(W2[VOFF(4) + c * S + j]) * hid[j];
-    Sb[VOFF(0) + n * C + c] = activate(GATE, acc, pf[0].x, pf[0].y);
+    Sb[VOFF(0) + n * C + c] = activate(GATE, acc, PF(0).x, PF(0).y);
   }
 }

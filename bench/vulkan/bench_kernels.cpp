@@ -1,6 +1,8 @@
 // bench_kernels — single kernels on the Vulkan device (NodeRunner), each run N times after a warm-up:
 // median device time (timestamps) and wall time, GFLOP/s. Only timing; correctness is in tests.
-//   bench_kernels [--runs 10] [--fp16]
+//   bench_kernels [--runs 10] [--fp16] [--plain] [--no-texel]
+// NC4HW4 tensors by default (the texel conv families); --plain uses dense NCHW (storage-buffer shaders),
+// --no-texel turns the texel families off (DeviceOptions::texel_buffers).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -34,12 +36,17 @@ Tensor rnd(const Shape& s, uint64_t seed) {
 int main(int argc, char** argv) {
   int runs = 10;
   shaders::Precision p = shaders::Precision::F32;
+  plan::Layout layout = plan::Layout::NC4HW4;
+  vk::DeviceOptions dopt;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--runs" && i + 1 < argc) runs = std::stoi(argv[++i]);
     else if (a == "--fp16") p = shaders::Precision::F16Storage;
+    else if (a == "--plain") layout = plan::Layout::Plain;
+    else if (a == "--no-texel") dopt.texel_buffers = false;
+    else { std::fprintf(stderr, "unknown argument %s\n", a.c_str()); return 2; }
   }
-  auto dev = vk::Device::create({});
+  auto dev = vk::Device::create(dopt);
   struct C { const char* what; int64_t cin, cout, h, w, k, s, g; };
   const C cases[] = {
       {"pw 16->64 @192x624", 16, 64, 192, 624, 1, 1, 1},
@@ -56,7 +63,7 @@ int main(int argc, char** argv) {
     ir::Node n = conv(c.g, c.k, c.s, "relu");
     Tensor x = rnd({1, c.cin, c.h, c.w}, 1), w = rnd({c.cout, c.cin / c.g, c.k, c.k}, 2), b = rnd({c.cout}, 3);
     const auto t0 = std::chrono::steady_clock::now();
-    vk::NodeRunner r(dev, n, {&x, &w, &b}, p, true);
+    vk::NodeRunner r(dev, n, {&x, &w, &b}, p, true, layout);
     const auto t1 = std::chrono::steady_clock::now();
     r.run();  // first run (lazy JIT on some drivers)
     const auto t2 = std::chrono::steady_clock::now();

@@ -54,7 +54,7 @@ int32_t Allocator::new_block(VkDeviceSize bytes, MemoryUsage usage) {
   VkBufferCreateInfo bi{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
   bi.size = b.size;
   bi.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
-             VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+             VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
   bi.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
   check(vkCreateBuffer(dev_, &bi, nullptr, &b.buffer), "vkCreateBuffer");
   VkMemoryRequirements req{};
@@ -153,6 +153,13 @@ VkDeviceSize Allocator::bytes_reserved() const {
   VkDeviceSize s = 0;
   for (const Block& b : blocks_) s += b.size;
   return s;
+}
+
+VkDeviceSize Allocator::buffer_size(VkBuffer b) const {
+  std::lock_guard lock(mutex_);
+  for (const Block& bl : blocks_)
+    if (bl.buffer == b) return bl.size;
+  return 0;
 }
 
 }  // namespace vilrt::vk

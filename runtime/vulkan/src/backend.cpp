@@ -7,6 +7,7 @@
 #include <cstring>
 #include <map>
 #include <mutex>
+#include <tuple>
 
 #include <fmt/format.h>
 #include <xxhash.h>
@@ -110,21 +111,26 @@ shaders::Precision kernel_precision(const plan::Plan& p, uint32_t k, const Capab
 
 namespace {
 
-// Builds encoder arguments for kernel k: bindings placed at arena_offset in `arena`, weights from
-// `weight_of` (index, dtype) -> DTensor, activations of another dtype converted into scratch first.
-std::vector<Dispatch> encode_plan_kernel(const plan::Plan& p, uint32_t k, const Capabilities& caps, VkBuffer arena,
-                                         VkDeviceSize arena_offset,
-                                         const std::function<DTensor(uint32_t, plan::DType)>& weight_of, EncodeEnv& env) {
+// Weight lookup of the encoders: (weight index, storage dtype, packing) -> device tensor.
+using WeightOf = std::function<DTensor(uint32_t, plan::DType, WeightPack)>;
+
+// Encoder arguments for kernel k: bindings placed at arena_offset in `arena`, activations of another
+// dtype converted into scratch first (dispatches appended to `pre`), then each weight in the packing
+// the encoder asks for given those views (weight_pack), from `weight_of`.
+KernelArgs plan_kernel_args(const plan::Plan& p, uint32_t k, const Capabilities& caps, VkBuffer arena, VkDeviceSize arena_offset,
+                            const WeightOf& weight_of, EncodeEnv& env, std::vector<Dispatch>& pre) {
   const plan::Kernel& kn = p.kernels[k];
   const shaders::Precision prec = kernel_precision(p, k, caps);
   const plan::DType sdt = storage_of(prec);
-  std::vector<Dispatch> pre;
   KernelArgs a{kn, prec, {}, binding_tensor(p.bindings.at(kn.outputs.at(0)), arena, arena_offset)};
   const bool is_convert = kn.kind == plan::KernelKind::Reorder || kn.kind == plan::KernelKind::Copy;
   for (size_t i = 0; i < kn.operands.size(); ++i) {
     const auto& o = kn.operands[i];
     if (o.type == plan::Operand::Type::None) { a.in.emplace_back(std::nullopt); continue; }
-    if (o.type == plan::Operand::Type::Weight) { a.in.emplace_back(weight_of(o.index, sdt)); continue; }
+    if (o.type == plan::Operand::Type::Weight) {  // placeholder until the activations are known
+      a.in.emplace_back(dense_tensor(VK_NULL_HANDLE, 0, p.weight_refs.at(o.index).shape, sdt));
+      continue;
+    }
     DTensor t = binding_tensor(p.bindings.at(o.index), arena, arena_offset);
     if (t.dtype != sdt && !is_convert) {  // FP32-island boundary without a reorder: convert at load
       const plan::Binding& b = p.bindings[o.index];
@@ -134,7 +140,17 @@ std::vector<Dispatch> encode_plan_kernel(const plan::Plan& p, uint32_t k, const 
     }
     a.in.emplace_back(t);
   }
+  for (size_t i = 0; i < kn.operands.size(); ++i)
+    if (kn.operands[i].type == plan::Operand::Type::Weight) a.in[i] = weight_of(kn.operands[i].index, sdt, weight_pack(a, i, caps));
   if (a.out.dtype != sdt && !is_convert) fail(ErrorCategory::Internal, "kernel '{}': output dtype differs from its variant", kn.name);
+  return a;
+}
+
+std::vector<Dispatch> encode_plan_kernel(const plan::Plan& p, uint32_t k, const Capabilities& caps, VkBuffer arena,
+                                         VkDeviceSize arena_offset, const WeightOf& weight_of, EncodeEnv& env) {
+  const plan::Kernel& kn = p.kernels[k];
+  std::vector<Dispatch> pre;
+  const KernelArgs a = plan_kernel_args(p, k, caps, arena, arena_offset, weight_of, env, pre);
   std::vector<Dispatch> ds = encode_kernel(a, env);
   pre.insert(pre.end(), std::make_move_iterator(ds.begin()), std::make_move_iterator(ds.end()));
   for (const Dispatch& d : pre) {  // device limits, checked at load
@@ -151,10 +167,30 @@ std::vector<Dispatch> encode_plan_kernel(const plan::Plan& p, uint32_t k, const 
   return pre;
 }
 
+// A weight placeholder in `pack` (shape only) for encoding without device memory.
+DTensor weight_placeholder(const plan::Plan& p, uint32_t w, plan::DType dt, WeightPack pack) {
+  return dense_tensor(VK_NULL_HANDLE, 0, {packed_weight_elements(pack, p.weight_refs.at(w).shape)}, dt);
+}
+
 std::vector<Dispatch> dry_encode(const plan::Plan& p, uint32_t k, const Capabilities& caps) {
   EncodeEnv env{caps, [](const Shape& s, plan::DType dt) { return dense_tensor(VK_NULL_HANDLE, 0, s, dt); }};
-  auto weight = [&](uint32_t w, plan::DType dt) { return dense_tensor(VK_NULL_HANDLE, 0, p.weight_refs.at(w).shape, dt); };
+  auto weight = [&](uint32_t w, plan::DType dt, WeightPack pack) {
+    return pack == WeightPack::Dense ? dense_tensor(VK_NULL_HANDLE, 0, p.weight_refs.at(w).shape, dt) : weight_placeholder(p, w, dt, pack);
+  };
   return encode_plan_kernel(p, k, caps, VK_NULL_HANDLE, 0, weight, env);
+}
+
+// The (weight, dtype, packing) triples kernel k reads, decided as encode_plan_kernel decides them.
+std::vector<std::tuple<uint32_t, plan::DType, WeightPack>> kernel_weights(const plan::Plan& p, uint32_t k, const Capabilities& caps) {
+  std::vector<std::tuple<uint32_t, plan::DType, WeightPack>> out;
+  EncodeEnv env{caps, [](const Shape& s, plan::DType dt) { return dense_tensor(VK_NULL_HANDLE, 0, s, dt); }};
+  auto weight = [&](uint32_t w, plan::DType dt, WeightPack pack) {
+    out.emplace_back(w, dt, pack);
+    return pack == WeightPack::Dense ? dense_tensor(VK_NULL_HANDLE, 0, p.weight_refs.at(w).shape, dt) : weight_placeholder(p, w, dt, pack);
+  };
+  std::vector<Dispatch> pre;
+  plan_kernel_args(p, k, caps, VK_NULL_HANDLE, 0, weight, env, pre);
+  return out;
 }
 
 }  // namespace
@@ -303,10 +339,11 @@ class VulkanSegment final : public rt::PreparedSegment {
                        stats_.pipeline_seconds, to_string(stats_.cache));
   }
 
-  DTensor weight(uint32_t index, plan::DType dt) const {
-    auto it = weight_pos_.find({index, dt});
+  DTensor weight(uint32_t index, plan::DType dt, WeightPack pack) const {
+    auto it = weight_pos_.find({index, dt, pack});
     if (it == weight_pos_.end()) fail(ErrorCategory::Internal, "weight {} ({}) was not uploaded", index, plan::to_string(dt));
-    return dense_tensor(weights_.buffer, weights_.offset + it->second, p_.weight_refs[index].shape, dt);
+    if (pack == WeightPack::Dense) return dense_tensor(weights_.buffer, weights_.offset + it->second, p_.weight_refs[index].shape, dt);
+    return dense_tensor(weights_.buffer, weights_.offset + it->second, {packed_weight_elements(pack, p_.weight_refs[index].shape)}, dt);
   }
 
   const plan::Plan& p_;
@@ -318,51 +355,55 @@ class VulkanSegment final : public rt::PreparedSegment {
 
  private:
   void upload_weights() {
-    // Which (weight, dtype) pairs the segment's kernels read.
-    std::vector<std::pair<uint32_t, plan::DType>> need;
-    for (uint32_t k = first_; k < last_; ++k) {
-      const plan::DType dt = storage_of(kernel_precision(p_, k, dev_->caps()));
-      for (const auto& o : p_.kernels[k].operands)
-        if (o.type == plan::Operand::Type::Weight && !weight_pos_.count({o.index, dt})) {
-          weight_pos_[{o.index, dt}] = 0;
-          need.emplace_back(o.index, dt);
+    // Which (weight, dtype, packing) triples the segment's kernels read.
+    std::vector<WKey> need;
+    for (uint32_t k = first_; k < last_; ++k)
+      for (const auto& [w, dt, pack] : kernel_weights(p_, k, dev_->caps()))
+        if (!weight_pos_.count({w, dt, pack})) {
+          weight_pos_[{w, dt, pack}] = 0;
+          need.push_back({w, dt, pack});
         }
-    }
     VkDeviceSize total = 0;
-    const VkDeviceSize al = std::max<VkDeviceSize>(dev_->caps().min_storage_offset_alignment, 16);
-    for (const auto& [w, dt] : need) {
-      weight_pos_[{w, dt}] = total;
-      total += (VkDeviceSize(numel(p_.weight_refs[w].shape)) * plan::dtype_size(dt) + al - 1) / al * al;
+    const VkDeviceSize al = std::max<VkDeviceSize>({dev_->caps().min_storage_offset_alignment, dev_->caps().min_texel_offset_alignment, 16});
+    for (const WKey& key : need) {
+      weight_pos_[key] = total;
+      total += (VkDeviceSize(packed_weight_elements(key.pack, p_.weight_refs[key.w].shape)) * plan::dtype_size(key.dt) + al - 1) / al * al;
     }
     if (total == 0) return;
     auto& A = dev_->allocator();
-    weights_ = A.allocate(total, MemoryUsage::Device);
+    weights_ = A.allocate(total, MemoryUsage::Device, al);
     Allocation stage;
     uint8_t* dst = weights_.mapped;
     if (!dst) {
       stage = A.allocate(total, MemoryUsage::Upload);
       dst = stage.mapped;
     }
-    for (const auto& [w, dt] : need) {
-      const plan::WeightRef& r = p_.weight_refs[w];
-      uint8_t* o = dst + weight_pos_[{w, dt}];
+    for (const WKey& key : need) {
+      const plan::WeightRef& r = p_.weight_refs[key.w];
+      uint8_t* o = dst + weight_pos_[key];
       const uint8_t* src = p_.weights.data() + r.offset;
       const size_t n = size_t(numel(r.shape));
-      if (r.dtype == dt) {
-        std::memcpy(o, src, n * plan::dtype_size(dt));
-      } else if (dt == plan::DType::F16) {  // f32 -> f16
-        for (size_t i = 0; i < n; ++i) {
-          float f;
-          std::memcpy(&f, src + 4 * i, 4);
-          const uint16_t h = plan::float_to_half(f);
-          std::memcpy(o + 2 * i, &h, 2);
-        }
-      } else {  // f16 -> f32
+      if (key.pack == WeightPack::Dense && r.dtype == key.dt) {
+        std::memcpy(o, src, n * plan::dtype_size(key.dt));
+        continue;
+      }
+      std::vector<float> f(n);
+      if (r.dtype == plan::DType::F32) {
+        std::memcpy(f.data(), src, n * 4);
+      } else {
         for (size_t i = 0; i < n; ++i) {
           uint16_t h;
           std::memcpy(&h, src + 2 * i, 2);
-          const float f = plan::half_to_float(h);
-          std::memcpy(o + 4 * i, &f, 4);
+          f[i] = plan::half_to_float(h);
+        }
+      }
+      if (key.pack != WeightPack::Dense) f = pack_weight(key.pack, r.shape, f);
+      if (key.dt == plan::DType::F32) {
+        std::memcpy(o, f.data(), f.size() * 4);
+      } else {
+        for (size_t i = 0; i < f.size(); ++i) {
+          const uint16_t h = plan::float_to_half(f[i]);
+          std::memcpy(o + 2 * i, &h, 2);
         }
       }
     }
@@ -379,7 +420,8 @@ class VulkanSegment final : public rt::PreparedSegment {
   struct WKey {
     uint32_t w;
     plan::DType dt;
-    bool operator<(const WKey& o) const { return w != o.w ? w < o.w : dt < o.dt; }
+    WeightPack pack;
+    bool operator<(const WKey& o) const { return std::tie(w, dt, pack) < std::tie(o.w, o.dt, o.pack); }
   };
   std::map<WKey, VkDeviceSize> weight_pos_;
   Allocation weights_;
@@ -418,7 +460,7 @@ VulkanContext::VulkanContext(const VulkanSegment& seg) : seg_(seg), dev_(seg.dev
                   scratch_.push_back(a);
                   return dense_tensor(a.buffer, a.offset, s, dt);
                 }};
-  auto weight = [&](uint32_t w, plan::DType dt) { return seg.weight(w, dt); };
+  auto weight = [&](uint32_t w, plan::DType dt, WeightPack pack) { return seg.weight(w, dt, pack); };
   for (uint32_t k = seg.first_; k < seg.last_; ++k)
     for (Dispatch& d : encode_plan_kernel(p, k, dev_->caps(), arena_.buffer, arena_.offset, weight, env)) {
       steps.emplace_back(std::move(d));

@@ -1,5 +1,7 @@
 #include "vilrt/vulkan/capabilities.h"
 
+#include <algorithm>
+
 #include <fmt/format.h>
 
 #include "vilrt/compiler/plan.h"
@@ -85,6 +87,15 @@ Capabilities probe(VkPhysicalDevice pd) {
   c.max_bound_descriptor_sets = l.maxBoundDescriptorSets;
   c.max_storage_buffers_per_stage = l.maxPerStageDescriptorStorageBuffers;
   c.timestamp_period_ns = l.timestampPeriod;
+  c.min_texel_offset_alignment = std::max<uint64_t>(l.minTexelBufferOffsetAlignment, 1);
+  c.max_texel_elements = l.maxTexelBufferElements;
+  auto texel_ok = [&](VkFormat f) {
+    VkFormatProperties fp{};
+    vkGetPhysicalDeviceFormatProperties(pd, f, &fp);
+    return (fp.bufferFeatures & VK_FORMAT_FEATURE_UNIFORM_TEXEL_BUFFER_BIT) != 0;
+  };
+  c.texel_f32 = texel_ok(VK_FORMAT_R32G32B32A32_SFLOAT);
+  c.texel_f16 = texel_ok(VK_FORMAT_R16G16B16A16_SFLOAT);
 
   uint32_t nq = 0;
   vkGetPhysicalDeviceQueueFamilyProperties(pd, &nq, nullptr);
@@ -121,7 +132,7 @@ std::string Capabilities::describe() const {
   return fmt::format(
       "device: {} ({}), vendor 0x{:04x} device 0x{:04x}, driver {} {} (0x{:x}), Vulkan {}.{}.{}\n"
       "features: fp16 storage {}, fp16 arithmetic {}, int8 {}, subgroup size {} [{}..{}] (arith {}, shuffle {}, "
-      "size control {}), timestamps {} ({} bits, {} ns/tick), unified memory {}\n"
+      "size control {}), timestamps {} ({} bits, {} ns/tick), unified memory {}, texel buffers f32 {} f16 {}\n"
       "limits: workgroup {} invocations [{}, {}, {}], shared {} B, push constants {} B, storage range {} B, "
       "storage offset align {}, uniform offset align {}, {} storage buffers per stage\n"
       "pipeline cache uuid {}",
@@ -129,7 +140,7 @@ std::string Capabilities::describe() const {
       VK_API_VERSION_MAJOR(api_version), VK_API_VERSION_MINOR(api_version), VK_API_VERSION_PATCH(api_version),
       fp16_storage, fp16_arithmetic, int8_arithmetic, subgroup_size, min_subgroup_size, max_subgroup_size,
       subgroup_arithmetic, subgroup_shuffle, subgroup_size_control, timestamps, timestamp_valid_bits,
-      timestamp_period_ns, unified_memory, max_workgroup_invocations, max_workgroup_size[0], max_workgroup_size[1],
+      timestamp_period_ns, unified_memory, texel_f32, texel_f16, max_workgroup_invocations, max_workgroup_size[0], max_workgroup_size[1],
       max_workgroup_size[2], max_shared_memory, max_push_constants, max_storage_buffer_range,
       min_storage_offset_alignment, min_uniform_offset_alignment, max_storage_buffers_per_stage, uuid);
 }

@@ -169,6 +169,7 @@ std::shared_ptr<Device> Device::create(const DeviceOptions& opts) {
   d->index_ = pick;
   d->pd_ = pds[size_t(pick)];
   d->caps_ = caps[size_t(pick)];
+  if (!opts.texel_buffers) d->caps_.texel_f32 = d->caps_.texel_f16 = false;
   if (d->caps_.max_workgroup_invocations == 0) fail(ErrorCategory::Device, "Vulkan device '{}' has no compute queue", d->caps_.name);
 
   // Logical device: one compute queue; 16-bit storage and float16 arithmetic when present.
@@ -241,11 +242,13 @@ std::vector<VkDescriptorSet> Device::allocate_sets(uint32_t count) {
     if (r != VK_ERROR_OUT_OF_POOL_MEMORY && r != VK_ERROR_FRAGMENTED_POOL) check(r, "vkAllocateDescriptorSets");
   }
   const uint32_t cap = std::max(opts_.descriptor_sets, count);
-  VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, cap}, {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, cap * kMaxBuffers}};
+  VkDescriptorPoolSize sizes[3] = {{VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, cap},
+                                   {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, cap * kMaxBuffers},
+                                   {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, cap * kMaxBuffers}};
   VkDescriptorPoolCreateInfo pi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   pi.flags = VK_DESCRIPTOR_POOL_CREATE_FREE_DESCRIPTOR_SET_BIT;
   pi.maxSets = cap;
-  pi.poolSizeCount = 2;
+  pi.poolSizeCount = 3;
   pi.pPoolSizes = sizes;
   VkDescriptorPool pool = VK_NULL_HANDLE;
   check(vkCreateDescriptorPool(dev_, &pi, nullptr, &pool), "vkCreateDescriptorPool");

@@ -59,6 +59,7 @@ DTensor binding_tensor(const plan::Binding& b, VkBuffer arena, VkDeviceSize aren
   t.rank = int(b.shape.size());
   t.dims = pad4(b.shape);
   t.packed = b.layout == plan::Layout::NC4HW4;
+  t.owns_padding = b.view_of < 0;
   for (size_t i = 0; i < b.shape.size(); ++i) t.st[4 - b.shape.size() + i] = b.strides[i];
   return t;
 }
@@ -76,6 +77,26 @@ void Dispatch::bind(uint32_t slot, const DTensor& t, VkDeviceSize align, bool wr
   }
   params.i[2 * slot + 1][0] = int32_t(rem / t.elem_size());
   params.i[2 * slot + 1][1] = t.packed ? 2 : 0;
+}
+
+bool texel_compatible(const DTensor& t) {
+  const VkDeviceSize texel = 4 * t.elem_size();
+  if (t.byte_offset % texel) return false;
+  if (!t.packed) return true;  // a flat texel array (packed weights): only its start matters
+  for (int d = 0; d < 4; ++d)
+    if (t.st[size_t(d)] % 4) return false;
+  return true;
+}
+
+void Dispatch::bind_texel(uint32_t slot, const DTensor& t) {
+  if (slot >= kMaxViews) fail(ErrorCategory::Internal, "dispatch '{}': texel slot {} out of range", label, slot);
+  if (!texel_compatible(t)) fail(ErrorCategory::Internal, "dispatch '{}': view {} is not texel-aligned", label, slot);
+  const VkDeviceSize texel = 4 * t.elem_size();
+  if (t.byte_offset / texel > VkDeviceSize(INT32_MAX)) fail(ErrorCategory::Unsupported, "dispatch '{}': texel offset beyond int32", label);
+  texels[slot] = {t.buffer, t.byte_offset, std::max((t.extent + texel - 1) / texel * texel, texel), t.dtype};
+  for (int d = 0; d < 4; ++d) params.i[2 * slot][d] = t.packed ? int32_t(t.st[size_t(d)] / 4) : 0;
+  params.i[2 * slot + 1][0] = int32_t(t.byte_offset / texel);
+  params.i[2 * slot + 1][1] = 0;
 }
 
 void Dispatch::bind_raw(uint32_t slot, const BufferRange& r, bool written) {

@@ -1,4 +1,6 @@
 // Conv family host side: picks conv1x1 (tiled GEMM), dwconv or the general conv shader.
+#include <algorithm>
+
 #include <fmt/format.h>
 
 #include "vilrt/error.h"
@@ -18,12 +20,138 @@ DTensor as_nchw(DTensor t) {
 
 bool flat_hw(const DTensor& t) { return t.dims[2] == 1 || t.st[2] == t.st[3] * t.dims[3]; }
 
+// ---- texel families (conv4, dw4) ----
+enum class TexelForm { None, Conv, Flat, Depthwise };
+
+uint64_t texels_of(const DTensor& t) { return (t.extent + 4 * t.elem_size() - 1) / (4 * t.elem_size()); }
+
+// Which texel family runs kernel a, if any: groups 1 or depthwise, 2-D, X and Y NC4HW4 on texel
+// boundaries, Y's padding lanes its own unless OC is a multiple of 4, sizes within the device's
+// texel-buffer limit, and the device reads RGBA texels of the storage type.
+TexelForm texel_form(const KernelArgs& a, const Capabilities& caps) {
+  const plan::Kernel& k = a.k;
+  if (!k.has_conv || a.in.empty() || !a.in[0]) return TexelForm::None;
+  const bool f16 = storage_of(a.precision) == plan::DType::F16;
+  if (f16 ? !caps.texel_f16 : !caps.texel_f32) return TexelForm::None;
+  const DTensor& x = *a.in[0];
+  const DTensor& y = a.out;
+  if (x.rank != 4 || y.rank != 4 || !x.packed || !y.packed || !texel_compatible(x) || !texel_compatible(y)) return TexelForm::None;
+  const int64_t C = x.dims[1], OC = y.dims[1], G = k.conv.groups;
+  if (OC % 4 && !y.owns_padding) return TexelForm::None;
+  const bool dw = G == C && G == OC && G > 1;
+  if (G != 1 && !dw) return TexelForm::None;
+  const auto& cp = k.conv;
+  const uint64_t wtexels = uint64_t((OC + 3) / 4) * (dw ? 1 : (C + 3) / 4) * cp.kernel_h * cp.kernel_w * (dw ? 1 : 4);
+  // Views span whole allocator blocks (64 MiB, or one larger allocation): ask for 2^24 texels.
+  if (caps.max_texel_elements < (1u << 24) || texels_of(x) >= caps.max_texel_elements || wtexels >= caps.max_texel_elements)
+    return TexelForm::None;
+  if (dw) return TexelForm::Depthwise;
+  const bool flat = cp.kernel_h == 1 && cp.kernel_w == 1 && cp.stride_h == 1 && cp.stride_w == 1 && cp.pad_top == 0 && cp.pad_left == 0 &&
+                    y.dims[2] == x.dims[2] && y.dims[3] == x.dims[3] && flat_hw(x);
+  return flat ? TexelForm::Flat : TexelForm::Conv;
+}
+
+// Epilogue operand t (already broadcast to y's dims) through texels (2) or element loads (1).
+int epilogue_mode(const DTensor& orig, const DTensor& t, const DTensor& y) {
+  return t.packed && texel_compatible(t) && orig.dims[1] == y.dims[1] ? 2 : 1;
+}
+
+void encode_conv_texel(const KernelArgs& a, TexelForm form, EncodeEnv& env, std::vector<Dispatch>& out) {
+  const plan::Kernel& k = a.k;
+  const DTensor& x = *a.in[0];
+  const DTensor& y = a.out;
+  const DTensor& w = *a.in.at(1);
+  const plan::ConvParams& cp = k.conv;
+  const int64_t N = x.dims[0], C = x.dims[1], H = x.dims[2], W = x.dims[3];
+  const int64_t OC = y.dims[1], OH = y.dims[2], OW = y.dims[3];
+  const int64_t G = cp.groups, CG = C / G, OCG = OC / G;
+  const bool dw = form == TexelForm::Depthwise;
+  const WeightPack pack = dw ? WeightPack::DwTexel : WeightPack::ConvTexel;
+  const int64_t want = packed_weight_elements(pack, {OC, CG, cp.kernel_h, cp.kernel_w});
+  if (w.numel() != want) unsupported(k, fmt::format("texel-packed weight has {} elements, expected {}", w.numel(), want));
+  // FP32 accumulation in every variant: an f16a request runs the f16 storage build.
+  const shaders::Precision prec = a.precision == shaders::Precision::F16Arith ? shaders::Precision::F16Storage : a.precision;
+  Dispatch d = new_dispatch(dw ? "dw4" : "conv4", prec, k.name);
+  const VkDeviceSize al = env.align();
+  d.bind(0, y, al, true);
+  d.bind_texel(1, x);
+  d.bind_texel(2, w);
+  auto opt = [&](size_t i) -> const DTensor* { return i < a.in.size() && a.in[i] ? &*a.in[i] : nullptr; };
+  if (const DTensor* b = opt(2)) d.bind(3, *b, al);
+  auto epi = [&](uint32_t slot, const DTensor& t) {
+    const DTensor bt = t.broadcast_to(y.dims);
+    const int mode = epilogue_mode(t, bt, y);
+    if (mode == 2) d.bind_texel(slot, bt); else d.bind(slot, bt, al);
+    return mode;
+  };
+  const DTensor* r = opt(3);
+  const DTensor* ga = opt(4);
+  const DTensor* gb = opt(5);
+  const int rmode = r ? epi(4, *r) : 0;
+  int bmode = 0;
+  if (ga && gb) {
+    const int ma = epi(5, *ga), mb = epi(6, *gb);
+    if (ma != mb) {  // one mode for both: element loads
+      d.bind(5, ga->broadcast_to(y.dims), al);
+      d.bind(6, gb->broadcast_to(y.dims), al);
+      d.texels[5] = d.texels[6] = {};
+      bmode = 1;
+    } else {
+      bmode = ma;
+    }
+  }
+  const int npx = 8;
+  const int noc4 = dw ? 1 : ((OC + 3) / 4 >= 2 ? 2 : 1);
+  d.set_spec(1, int32_t(k.epilogue.activation));
+  d.set_spec(2, cp.kernel_h);
+  d.set_spec(3, cp.kernel_w);
+  d.set_spec(4, cp.stride_h);
+  d.set_spec(5, cp.stride_w);
+  d.set_spec(7, opt(2) ? 1 : 0);
+  d.set_spec(8, rmode);
+  d.set_spec(9, bmode);
+  d.set_spec(13, npx);
+  if (!dw) {
+    d.set_spec(14, noc4);
+    d.set_spec(15, form == TexelForm::Flat ? 1 : 0);
+  }
+  d.set_spec(16, cp.dilation_w);
+  auto& P = d.params;
+  const int32_t ext[4][4] = {{int32_t(N), int32_t(C), int32_t(H), int32_t(W)},
+                             {int32_t(OC), int32_t(OH), int32_t(OW), int32_t(G)},
+                             {cp.pad_top, cp.pad_left, cp.dilation_h, cp.dilation_w},
+                             {cp.stride_h, cp.stride_w, int32_t(CG), int32_t(OCG)}};
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) P.i[kFirstExtra + i][j] = ext[i][j];
+  P.f[0][0] = k.epilogue.alpha;
+  P.f[0][1] = k.epilogue.beta;
+  const uint32_t lsx = env.caps.is_cpu() ? 8 : 64;  // one SIMD chunk per workgroup on llvmpipe
+  d.set_local(lsx, 1, 1);
+  const int64_t tiles = form == TexelForm::Flat ? (OH * OW + npx - 1) / npx : OH * ((OW + npx - 1) / npx);
+  const int64_t qz = dw ? (C + 3) / 4 : ((OC + 3) / 4 + noc4 - 1) / noc4;
+  d.groups = {div_up(tiles, lsx), 1, uint32_t(N * qz)};
+  out.push_back(std::move(d));
+}
+
 }  // namespace
+
+WeightPack weight_pack(const KernelArgs& a, size_t i, const Capabilities& caps) {
+  if (i != 1 || !plan::is_conv_kind(a.k.kind)) return WeightPack::Dense;
+  switch (texel_form(a, caps)) {
+    case TexelForm::None: return WeightPack::Dense;
+    case TexelForm::Depthwise: return WeightPack::DwTexel;
+    default: return WeightPack::ConvTexel;
+  }
+}
 
 void encode_conv(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
   const plan::Kernel& k = a.k;
   if (!k.has_conv) unsupported(k, "conv kernel without conv parameters");
   if (!a.in.at(0) || !a.in.at(1)) unsupported(k, "conv without input or weight");
+  if (const TexelForm tf = texel_form(a, env.caps); tf != TexelForm::None) {
+    encode_conv_texel(a, tf, env, out);
+    return;
+  }
   const DTensor x = as_nchw(*a.in[0]);
   const DTensor y = as_nchw(a.out);
   const DTensor& w = *a.in[1];

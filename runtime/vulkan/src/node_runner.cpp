@@ -168,6 +168,16 @@ NodeRunner::NodeRunner(std::shared_ptr<Device> dev, const ir::Node& n, const std
   }
   out_layout_ = packable_operand(kernel_.kind, 0) && out_shape_.size() == 4 ? layout : plan::Layout::Plain;
   args.out = device_tensor(out_shape_, nullptr, out_, out_layout_);
+  // The weight in the packing the encoder picks for these views (as the backend uploads it).
+  for (size_t i = 0; i < inputs.size(); ++i) {
+    const WeightPack pack = inputs[i] ? weight_pack(args, i, dev_->caps()) : WeightPack::Dense;
+    if (pack == WeightPack::Dense) continue;
+    Tensor packed({packed_weight_elements(pack, inputs[i]->shape)});
+    packed.data = pack_weight(pack, inputs[i]->shape, inputs[i]->data);
+    Allocation a;
+    args.in[i] = device_tensor(packed.shape, &packed, a, plan::Layout::Plain);
+    allocs_.push_back(a);
+  }
   EncodeEnv env{dev_->caps(), [&](const Shape& s, plan::DType dt) {
                   Allocation a = al.allocate(size_t(numel(s)) * plan::dtype_size(dt), MemoryUsage::Device);
                   allocs_.push_back(a);

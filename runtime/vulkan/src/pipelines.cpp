@@ -18,10 +18,12 @@ std::string PipelineKey::str() const {
 }
 
 PipelineLibrary::PipelineLibrary(VkDevice dev, VkPipelineCache cache) : dev_(dev), cache_(cache) {
-  std::vector<VkDescriptorSetLayoutBinding> b(kMaxBuffers + 1);
-  for (uint32_t i = 0; i <= kMaxBuffers; ++i) {
+  std::vector<VkDescriptorSetLayoutBinding> b(kFirstTexel + kMaxBuffers);
+  for (uint32_t i = 0; i < b.size(); ++i) {
     b[i].binding = i;
-    b[i].descriptorType = i == 0 ? VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+    b[i].descriptorType = i == 0 ? VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER
+                          : i < kFirstTexel ? VK_DESCRIPTOR_TYPE_STORAGE_BUFFER
+                                            : VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
     b[i].descriptorCount = 1;
     b[i].stageFlags = VK_SHADER_STAGE_COMPUTE_BIT;
   }

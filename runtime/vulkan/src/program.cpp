@@ -1,5 +1,6 @@
 #include "vilrt/vulkan/program.h"
 
+#include <algorithm>
 #include <cstring>
 
 #include "vilrt/error.h"
@@ -52,6 +53,7 @@ Program::~Program() {
   VkDevice d = dev_->handle();
   if (fence_ && !dev_->lost()) vkWaitForFences(d, 1, &fence_, VK_TRUE, 1'000'000'000ull);
   dev_->free_sets(sets_);
+  for (auto& [t, v] : views_) vkDestroyBufferView(d, v, nullptr);
   if (queries_) vkDestroyQueryPool(d, queries_, nullptr);
   if (fence_) vkDestroyFence(d, fence_, nullptr);
   if (pool_) vkDestroyCommandPool(d, pool_, nullptr);
@@ -70,12 +72,29 @@ void Program::record() {
     params_ = dev_->allocator().allocate(ub_stride * nd, dev_->allocator().device_is_host_visible() ? MemoryUsage::Device
                                                                                                      : MemoryUsage::Upload, ub_align);
     if (!params_.mapped) fail(ErrorCategory::Device, "parameter buffer is not host-visible");
-    dummy_ = dev_->allocator().allocate(256, MemoryUsage::Device);
+    dummy_ = dev_->allocator().allocate(256, MemoryUsage::Device, std::max<VkDeviceSize>(caps.min_texel_offset_alignment, 256));
     sets_ = dev_->allocate_sets(uint32_t(nd));
   }
   // descriptor sets + parameter blocks
   std::vector<VkWriteDescriptorSet> writes;
   std::vector<VkDescriptorBufferInfo> infos((kMaxBuffers + 1) * nd);
+  std::vector<VkBufferView> tviews(kMaxBuffers * nd, VK_NULL_HANDLE);
+  auto texel_view = [&](const TexelRange& t) -> VkBufferView {  // the whole buffer in t's format
+    const auto key = std::make_pair(t.buffer, t.dtype);
+    if (auto it = views_.find(key); it != views_.end()) return it->second;
+    VkBufferViewCreateInfo vi{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
+    vi.buffer = t.buffer;
+    vi.format = t.dtype == plan::DType::F16 ? VK_FORMAT_R16G16B16A16_SFLOAT : VK_FORMAT_R32G32B32A32_SFLOAT;
+    vi.offset = 0;
+    vi.range = VK_WHOLE_SIZE;
+    const VkDeviceSize texel = t.dtype == plan::DType::F16 ? 8 : 16;
+    if (const VkDeviceSize bytes = dev_->allocator().buffer_size(t.buffer); bytes / texel > caps.max_texel_elements)
+      fail(ErrorCategory::Device, "a texel view of {} texels exceeds maxTexelBufferElements {}", bytes / texel, caps.max_texel_elements);
+    VkBufferView v = VK_NULL_HANDLE;
+    check(vkCreateBufferView(d, &vi, nullptr, &v), "vkCreateBufferView");
+    views_.emplace(key, v);
+    return v;
+  };
   size_t di = 0;
   for (const Step& s : steps_) {
     const Dispatch* disp = std::get_if<Dispatch>(&s);
@@ -94,6 +113,18 @@ void Program::record() {
       w.descriptorCount = 1;
       w.descriptorType = b == 0 ? VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
       w.pBufferInfo = &inf[b];
+      writes.push_back(w);
+    }
+    for (uint32_t b = 0; b < kMaxBuffers; ++b) {
+      const TexelRange& t = disp->texels[b];
+      VkBufferView& v = tviews[di * kMaxBuffers + b];
+      v = texel_view(t.buffer ? t : TexelRange{dummy_.buffer, dummy_.offset, 256, plan::DType::F32});
+      VkWriteDescriptorSet w{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+      w.dstSet = sets_[di];
+      w.dstBinding = kFirstTexel + b;
+      w.descriptorCount = 1;
+      w.descriptorType = VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
+      w.pTexelBufferView = &v;
       writes.push_back(w);
     }
     ++di;
@@ -134,6 +165,8 @@ void Program::record() {
         if (!br.buffer) continue;
         (disp->writes[b] ? w : r).push_back({br.buffer, br.offset, br.offset + br.range});
       }
+      for (const TexelRange& t : disp->texels)
+        if (t.buffer) r.push_back({t.buffer, t.offset, t.offset + t.range});
     } else {
       const CopyStep& c = std::get<CopyStep>(steps_[si]);
       r.push_back({c.src.buffer, c.src.offset, c.src.offset + c.dst.range});

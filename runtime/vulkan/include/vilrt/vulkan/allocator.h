@@ -47,6 +47,7 @@ class Allocator {
   void invalidate(const Allocation& a) const;
 
   VkDeviceSize bytes_reserved() const;  // sum of block sizes
+  VkDeviceSize buffer_size(VkBuffer b) const;  // size of the block buffer b (0 if not one of ours)
   bool device_is_host_visible() const { return device_host_visible_; }
 
  private:

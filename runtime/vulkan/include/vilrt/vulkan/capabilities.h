@@ -35,6 +35,12 @@ struct Capabilities {
   uint32_t timestamp_valid_bits = 0;
   float timestamp_period_ns = 1.f;
   bool unified_memory = false;    // a DEVICE_LOCAL | HOST_VISIBLE memory type exists
+  // Uniform texel buffers of RGBA32F / RGBA16F (one texel = the 4 channels of an NC4HW4 pixel): the
+  // conv families read activations and weights through them (one vector fetch per texel; on CPU
+  // implementations a storage-buffer load is a per-invocation loop). DeviceOptions can turn them off.
+  bool texel_f32 = false, texel_f16 = false;
+  uint64_t min_texel_offset_alignment = 1;
+  uint64_t max_texel_elements = 0;
   uint64_t device_local_bytes = 0;
   // limits
   uint32_t max_workgroup_invocations = 0;

@@ -37,6 +37,7 @@ struct DeviceOptions {
   std::string loader_library;        // "" = libvulkan.so.1
   uint32_t descriptor_sets = 4096;   // capacity of the device's descriptor pool
   uint64_t submit_timeout_ns = 120'000'000'000ull;  // a submission that takes longer is an error
+  bool texel_buffers = true;         // false: the conv families use their storage-buffer shaders only
 };
 
 struct PhysicalDeviceInfo {

@@ -9,6 +9,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "vilrt/compiler/plan.h"
@@ -28,6 +29,8 @@ struct DTensor {
   std::array<int64_t, 4> st{0, 0, 0, 0};
   bool packed = false;           // NC4HW4: element (n,c,h,w) at n*st0 + (c/4)*st1 + h*st2 + w*st3 + c%4
   int rank = 4;                  // the logical rank before padding
+  bool owns_padding = true;      // NC4HW4 padding lanes of the last channel quad are this tensor's own
+                                 // (false for a concat slice: they may be the next slice's channels)
 
   size_t elem_size() const { return plan::dtype_size(dtype); }
   int64_t numel() const { return dims[0] * dims[1] * dims[2] * dims[3]; }
@@ -51,16 +54,31 @@ struct alignas(16) ParamBlock {
 };
 static_assert(sizeof(ParamBlock) == 512, "ParamBlock must match shaders/common.glsl Params (512 bytes)");
 inline constexpr uint32_t kMaxViews = 8;
-inline constexpr uint32_t kFirstExtra = 16;  // pi[16..23]: family-specific integers
+inline constexpr uint32_t kFirstExtra = 16;  // pi[16..23]: family-specific integers (not pi[23].w:
+                                             // the shaders' runtime zero, see common.glsl P_ZERO)
 
 struct BufferRange {
   VkBuffer buffer = VK_NULL_HANDLE;
   VkDeviceSize offset = 0, range = 0;
 };
 
+// A uniform texel buffer binding: RGBA texels of the dtype (one texel = 4 elements). The view spans
+// the whole VkBuffer (one view per buffer and format; the shader adds the absolute texel offset), so
+// every view a pipeline sees has the same size: CPU implementations specialise their code on view
+// properties such as power-of-two sizes. offset/range are the bytes read (barriers only).
+struct TexelRange {
+  VkBuffer buffer = VK_NULL_HANDLE;
+  VkDeviceSize offset = 0, range = 0;
+  plan::DType dtype = plan::DType::F32;
+  bool operator<(const TexelRange& o) const {
+    return std::tie(buffer, offset, range, dtype) < std::tie(o.buffer, o.offset, o.range, o.dtype);
+  }
+};
+
 struct Dispatch {
   PipelineKey key;                                 // family, precision, spec constants (local size: 10..12)
   std::array<BufferRange, kMaxBuffers> buffers{};  // binding i+1; empty = the dummy buffer
+  std::array<TexelRange, kMaxBuffers> texels{};    // binding kFirstTexel+i; empty = the dummy view
   std::array<bool, kMaxBuffers> writes{};          // binding i+1 is written by this dispatch
   ParamBlock params;
   std::array<uint32_t, 3> groups{1, 1, 1};
@@ -69,12 +87,19 @@ struct Dispatch {
   // Binds t to storage binding `slot` + 1 and fills view `slot` (slot < kMaxViews), aligning the
   // descriptor offset down to `align` and putting the remainder into the view's element offset.
   void bind(uint32_t slot, const DTensor& t, VkDeviceSize align, bool written = false);
+  // Binds t as RGBA texels to texel binding kFirstTexel + slot and fills view `slot` in texel units:
+  // strides / 4 and the texel offset of element 0 in its VkBuffer. t must start on a texel and (if
+  // NC4HW4) have strides that are multiples of 4 elements: texel_compatible() says so.
+  void bind_texel(uint32_t slot, const DTensor& t);
   // Binds a raw range (no view) to storage binding slot + 1.
   void bind_raw(uint32_t slot, const BufferRange& r, bool written = false);
   void set_spec(uint32_t id, int32_t value);  // keeps key.spec sorted
   void set_local(uint32_t x, uint32_t y = 1, uint32_t z = 1);
   std::array<uint32_t, 3> local() const;
 };
+
+// t can be bound as RGBA texels: starts on a texel and, if NC4HW4, every stride is a multiple of 4.
+bool texel_compatible(const DTensor& t);
 
 inline uint32_t div_up(int64_t a, int64_t b) { return uint32_t((a + b - 1) / b); }
 

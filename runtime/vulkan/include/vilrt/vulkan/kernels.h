@@ -28,6 +28,18 @@ struct EncodeEnv {
   VkDeviceSize align() const { return std::max<VkDeviceSize>(caps.min_storage_offset_alignment, 4); }
 };
 
+// How a weight operand is laid out in device memory for the kernel reading it. The texel forms are
+// arrays of RGBA texels (4 elements each), zero-padded to whole channel quads.
+enum class WeightPack : uint8_t {
+  Dense = 0,      // the plan's layout
+  ConvTexel = 1,  // conv4.comp: [ceil(OC/4)][ceil(C/4)][KH][KW][4 input lanes] texels of 4 output channels
+  DwTexel = 2,    // dw4.comp:   [ceil(C/4)][KH][KW] texels of 4 channels
+};
+// Elements of a weight of plan shape `shape` in `pack` (shape [OC, C, KH, KW]; 1-D shapes: [n]).
+int64_t packed_weight_elements(WeightPack pack, const Shape& shape);
+// The dense weight (plan shape, FP32 values) rearranged into `pack`.
+std::vector<float> pack_weight(WeightPack pack, const Shape& shape, const std::vector<float>& dense);
+
 struct KernelArgs {
   const plan::Kernel& k;
   shaders::Precision precision;            // variant every dispatch of this kernel uses
@@ -42,6 +54,10 @@ struct KernelRow {
   EncodeFn encode;
   bool fp32_math_only;  // the family accumulates in FP32 whatever the variant (no f16a build)
 };
+
+// The packing kernel a wants for its weight operand i, decided from a's activation views (the weight
+// entry itself may be a placeholder). Dense unless a texel family can run the kernel.
+WeightPack weight_pack(const KernelArgs& a, size_t i, const Capabilities& caps);
 
 // The row for a kind, or nullptr when the Vulkan backend has no shader for it.
 const KernelRow* kernel_row(plan::KernelKind kind);

@@ -22,7 +22,7 @@ namespace vilrt::vk {
 #define VILRT_VK_INSTANCE_FUNCS(X)                                                                   \
   X(vkDestroyInstance) X(vkEnumeratePhysicalDevices) X(vkGetPhysicalDeviceProperties)                \
   X(vkGetPhysicalDeviceProperties2) X(vkGetPhysicalDeviceFeatures2) X(vkGetPhysicalDeviceQueueFamilyProperties) \
-  X(vkGetPhysicalDeviceMemoryProperties) X(vkEnumerateDeviceExtensionProperties) X(vkCreateDevice)   \
+  X(vkGetPhysicalDeviceMemoryProperties) X(vkGetPhysicalDeviceFormatProperties) X(vkEnumerateDeviceExtensionProperties) X(vkCreateDevice)   \
   X(vkGetDeviceProcAddr) X(vkCreateDebugUtilsMessengerEXT) X(vkDestroyDebugUtilsMessengerEXT)
 
 #define VILRT_VK_DEVICE_FUNCS(X)                                                                     \
@@ -39,7 +39,7 @@ namespace vilrt::vk {
   X(vkCmdBindPipeline) X(vkCmdBindDescriptorSets) X(vkCmdDispatch) X(vkCmdPipelineBarrier)           \
   X(vkCmdCopyBuffer) X(vkCmdFillBuffer) X(vkCmdPushConstants) X(vkCmdWriteTimestamp)                 \
   X(vkCmdResetQueryPool) X(vkCreateQueryPool) X(vkDestroyQueryPool) X(vkGetQueryPoolResults)         \
-  X(vkCreateFence) X(vkDestroyFence) X(vkResetFences) X(vkWaitForFences) X(vkGetFenceStatus)
+  X(vkCreateBufferView) X(vkDestroyBufferView) X(vkCreateFence) X(vkDestroyFence) X(vkResetFences) X(vkWaitForFences) X(vkGetFenceStatus)
 
 #define VILRT_VK_DECLARE(name) extern PFN_##name name;
 VILRT_VK_GLOBAL_FUNCS(VILRT_VK_DECLARE)

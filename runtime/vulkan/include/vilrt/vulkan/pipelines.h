@@ -1,6 +1,7 @@
 // vilrt/vulkan/pipelines.h — compute pipelines of a device, keyed by (shader family, precision
 // variant, specialization constants). Every pipeline shares one descriptor-set layout (binding 0 =
-// the kernel's parameter block, a uniform buffer; bindings 1..kMaxBuffers = storage buffers) and one
+// the kernel's parameter block, a uniform buffer; bindings 1..kMaxBuffers = storage buffers;
+// bindings kFirstTexel..kFirstTexel+kMaxBuffers-1 = uniform texel buffers of the same slots) and one
 // pipeline layout, so a plan's kernels differ only by pipeline and descriptor set. Pipelines are
 // created through the device's VkPipelineCache; prepare() creates many at once on worker threads.
 //
@@ -21,7 +22,8 @@
 
 namespace vilrt::vk {
 
-inline constexpr uint32_t kMaxBuffers = 8;  // storage-buffer bindings 1..8
+inline constexpr uint32_t kMaxBuffers = 8;   // storage-buffer bindings 1..8 (slot + 1)
+inline constexpr uint32_t kFirstTexel = 9;   // uniform-texel-buffer bindings 9..16 (slot + 9)
 
 struct PipelineKey {
   std::string family;

@@ -5,12 +5,14 @@
 // bytes read or written, since the previous barrier (read-after-write, write-after-read, WAW);
 // independent dispatches run without one. Optional timestamps: one query before the first step and
 // one after each, so per-step device time is the difference of neighbours.
-// Ownership: owns its command pool/buffer, fence, descriptor sets, parameter buffer and query pool;
+// Ownership: owns its command pool/buffer, fence, descriptor sets, texel buffer views, parameter buffer
+// and query pool;
 // keeps the Device alive. Thread-safety: run() is not reentrant (one Program per context).
 // Failure: Error(Device) on Vulkan failures; run() on a lost device throws and never hangs
 // (DeviceOptions::submit_timeout_ns bounds the wait).
 #pragma once
 
+#include <map>
 #include <memory>
 #include <string>
 #include <variant>
@@ -57,6 +59,7 @@ class Program {
   VkQueryPool queries_ = VK_NULL_HANDLE;
   Allocation params_, dummy_;
   std::vector<VkDescriptorSet> sets_;
+  std::map<std::pair<VkBuffer, plan::DType>, VkBufferView> views_;  // one whole-buffer view per format
 };
 
 }  // namespace vilrt::vk
