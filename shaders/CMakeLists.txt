@@ -57,6 +57,8 @@ vilrt_shader(conv            f32 f16s f16a)  # general conv: grouped, strided, d
 vilrt_shader(dwconv          f32 f16s f16a)  # depthwise k x k stride 1/2, epilogue
 vilrt_shader(conv4           f32 f16s)       # conv (groups 1, incl. 1x1) over NC4HW4 texels, FP32 accumulation
 vilrt_shader(dw4             f32 f16s)       # depthwise over NC4HW4 texels, FP32 accumulation
+vilrt_shader(pool4           f32 f16s)       # mean over H / W / both of NC4HW4 texels (GAP, CA, SE, ECA pooling)
+vilrt_shader(scale4          f32 f16s)       # y = x * s (ECA / SE / CA apply) over NC4HW4 texels
 vilrt_shader(eltwise         f32 f16s f16a)  # unary / binary (broadcast) / gate blend / threshold
 vilrt_shader(convert         f32)            # dtype conversion f32 <-> f16 (reorders across islands)
 vilrt_shader(reduce          f32 f16s)       # mean over W / H / H*W (GAP, ReduceMean, CA pooling)

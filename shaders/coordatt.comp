@@ -8,6 +8,7 @@
 #include "common.glsl"
 layout(constant_id = 1) const int ACT = 2;
 layout(constant_id = 14) const int MODE = 0;
+layout(constant_id = 15) const int PACKED_MAPS = 0;  // mode 1: write maps as [N][C4][P][4] (scale4's texels)
 BUF_F32_RW(1, Ob)
 BUF_F32_RO(2, Ib)
 BUF_RO(3, Wa)
@@ -32,6 +33,7 @@ void main() {
       const float wv = hp ? float(Wa[VOFF(2) + r * M + m]) : float(Wc[VOFF(4) + r * M + m]);
       acc += wv * Ib[VOFF(1) + (n * M + m) * P + p];
     }
-    Ob[VOFF(0) + (n * C + r) * P + p] = sigmoid_f(acc);
+    const int C4 = (C + 3) / 4;
+    Ob[VOFF(0) + (PACKED_MAPS != 0 ? ((n * C4 + r / 4) * P + p) * 4 + r % 4 : (n * C + r) * P + p)] = sigmoid_f(acc);
   }
 }

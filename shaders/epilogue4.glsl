@@ -4,8 +4,8 @@
 // Slots (as in epilogue.glsl): 0 Y (storage, NC4HW4 texels), 1 X (texel binding 10), 2 W (texel 11,
 // packed per WeightPack), 3 bias (storage, dense), 4 R, 5 A, 6 B. R/A/B are read through texels
 // (binding 13/14/15) when spec 8 / 9 is 2, element by element from storage (binding 5/6/7) when 1.
-// Texel views carry strides in texels (pi[2k]) and a texel offset (pi[2k+1].x).
 #include "conv_params.glsl"
+#include "texel4.glsl"
 
 layout(std430, binding = 1) writeonly buffer Y4_ { sfpvec4 Y4[]; };
 BUF_RO(4, Bb)
@@ -17,13 +17,6 @@ layout(binding = 11) uniform samplerBuffer TW;
 layout(binding = 13) uniform samplerBuffer TR;
 layout(binding = 14) uniform samplerBuffer TA;
 layout(binding = 15) uniform samplerBuffer TB;
-
-#define TST(k) PI(2 * (k))
-#define TOFF(k) PI(2 * (k) + 1).x
-int tat(int k, int n, int c4, int h, int w) {
-  const ivec4 s = TST(k);
-  return TOFF(k) + n * s.x + c4 * s.y + h * s.z + w * s.w;
-}
 
 // The epilogue operand of slot k at (n, channels 4 c4 .. 4 c4 + 3, h, w), in storage mode: lanes
 // past OC read channel OC - 1 (masked later).
@@ -50,7 +43,6 @@ void store4(int n, int c4, int oh, int ow, vec4 acc) {
   if (HAS_BLEND != 0)
     v = v * EPI_LOAD(5, TA, Ab, HAS_BLEND, n, c4, oh, ow) + (vec4(1.0) - v) * EPI_LOAD(6, TB, Gb, HAS_BLEND, n, c4, oh, ow);
   if (HAS_RES != 0) v += EPI_LOAD(4, TR, Rb, HAS_RES, n, c4, oh, ow);
-  v = mix(vec4(0.0), v, lessThan(ivec4(4 * c4) + ivec4(0, 1, 2, 3), ivec4(P_OC)));  // padding lanes = 0
-  const ivec4 ys = VST(0);
-  Y4[(VOFF(0) + n * ys.x + c4 * ys.y + oh * ys.z + ow * ys.w) >> 2] = sfpvec4(v);
+  v = mix(vec4(0.0), v, quad_lanes(c4, P_OC));  // padding lanes = 0
+  Y4[vat4(0, n, c4, oh, ow)] = sfpvec4(v);
 }

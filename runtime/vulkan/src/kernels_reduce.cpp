@@ -42,9 +42,34 @@ DTensor nchw(DTensor t) {
   return t;
 }
 
+// x can be read as RGBA texels by the texel families (pool4, scale4) in variant p on this device.
+bool texel_input(const DTensor& x, shaders::Precision p, const Capabilities& caps) {
+  const bool f16 = storage_of(p) == plan::DType::F16;
+  return (f16 ? caps.texel_f16 : caps.texel_f32) && x.rank == 4 && x.packed && texel_compatible(x) && caps.max_texel_elements >= (1u << 24);
+}
+// The texel families accumulate in FP32: an f16a request runs their f16 storage build.
+shaders::Precision texel_precision(shaders::Precision p) {
+  return p == shaders::Precision::F16Arith ? shaders::Precision::F16Storage : p;
+}
+uint32_t flat_local(const EncodeEnv& env) { return env.caps.is_cpu() ? 8 : 64; }
+
 // mean over h and/or w of x into a view (scratch f32 when f32_out).
 Dispatch reduce_dispatch(const DTensor& x, const DTensor& y, bool rh, bool rw, bool f32_out, shaders::Precision p, EncodeEnv& env,
                          const std::string& label) {
+  if (texel_input(x, p, env.caps)) {  // pool4: 4 channels per fetch, one invocation per output line
+    Dispatch d = new_dispatch("pool4", texel_precision(p), label);
+    d.bind(f32_out ? 2 : 0, y, env.align(), true);
+    d.bind_texel(1, x);
+    d.set_spec(14, rh);
+    d.set_spec(15, rw);
+    d.set_spec(16, f32_out);
+    for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(x.dims[size_t(i)]);
+    const int64_t lines = rh ? (rw ? 1 : x.dims[3]) : x.dims[2];
+    const uint32_t l = flat_local(env);
+    d.set_local(l, 1, 1);
+    d.groups = {div_up(x.dims[0] * ((x.dims[1] + 3) / 4) * lines, l), 1, 1};
+    return d;
+  }
   Dispatch d = new_dispatch("reduce", p, label);
   const auto al = env.align();
   d.bind(f32_out ? 2 : 0, y, al, true);
@@ -60,8 +85,25 @@ Dispatch reduce_dispatch(const DTensor& x, const DTensor& y, bool rh, bool rw, b
 
 DTensor f32_scratch(EncodeEnv& env, const Shape& s) { return env.scratch(s, plan::DType::F32); }
 
+// y = x * s; mode 0: s per channel (f32 [N, C]); 1: CA maps (f32 [N, C, H + W], or with maps_packed
+// the [N][C4][H + W][4] texel layout scale4 reads).
 Dispatch chanscale(const DTensor& x, const DTensor& y, const DTensor& s, int mode, shaders::Precision p, EncodeEnv& env,
-                   const std::string& label) {
+                   const std::string& label, bool maps_packed = false) {
+  if (texel_input(x, p, env.caps) && y.packed && texel_compatible(y) && (y.dims[1] % 4 == 0 || y.owns_padding) &&
+      (mode == 0 || (maps_packed && texel_compatible(s)))) {
+    Dispatch d = new_dispatch("scale4", texel_precision(p), label);
+    d.bind(0, y, env.align(), true);
+    d.bind_texel(1, x);
+    if (mode == 0) d.bind(2, s, env.align()); else d.bind_texel(2, s);
+    const int npx = 8;
+    d.set_spec(13, npx);
+    d.set_spec(14, mode);
+    for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(x.dims[size_t(i)]);
+    const uint32_t l = flat_local(env);
+    d.set_local(l, 1, 1);
+    d.groups = {div_up(x.dims[0] * ((x.dims[1] + 3) / 4) * x.dims[2] * ((x.dims[3] + npx - 1) / npx), l), 1, 1};
+    return d;
+  }
   Dispatch d = new_dispatch("chanscale", p, label);
   const auto al = env.align();
   d.bind(0, y, al, true);
@@ -226,7 +268,11 @@ void encode_coordatt(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>&
     auto it = k.attrs.find("activation");
     return int32_t(plan::activation_from_name(it == k.attrs.end() ? "hardswish" : std::get<std::string>(it->second)));
   }();
-  const DTensor hid = f32_scratch(env, {B, M, P}), maps = f32_scratch(env, {B, C, P});
+  // Maps in scale4's texel layout when the apply can read texels (the layout is internal to this kernel).
+  DTensor probe = a.out;
+  const bool packed_maps = texel_input(x, a.precision, env.caps) && probe.packed && texel_compatible(probe) &&
+                           (C % 4 == 0 || probe.owns_padding);
+  const DTensor hid = f32_scratch(env, {B, M, P}), maps = f32_scratch(env, {B, packed_maps ? (C + 3) / 4 * 4 : C, P});
   for (int mode = 0; mode < 2; ++mode) {
     Dispatch d = new_dispatch("coordatt", a.precision, k.name + (mode ? ".maps" : ".hidden"));
     d.bind(0, mode ? maps : hid, al, true);
@@ -239,6 +285,7 @@ void encode_coordatt(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>&
     }
     d.set_spec(1, act);
     d.set_spec(14, mode);
+    if (mode) d.set_spec(15, packed_maps ? 1 : 0);
     d.params.i[kFirstExtra][0] = int32_t(B);
     d.params.i[kFirstExtra][1] = int32_t(C);
     d.params.i[kFirstExtra][2] = int32_t(M);
@@ -249,7 +296,8 @@ void encode_coordatt(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>&
     d.groups = {div_up(P, 64), uint32_t(mode ? C : M), uint32_t(B)};
     out.push_back(std::move(d));
   }
-  out.push_back(chanscale(x, a.out, maps, 1, a.precision, env, k.name + ".apply"));
+  if (packed_maps && !texel_compatible(maps)) unsupported(k, "CoordAttention maps scratch is not texel-aligned");
+  out.push_back(chanscale(x, a.out, maps, 1, a.precision, env, k.name + ".apply", packed_maps));
 }
 
 // A tensor of logical shape [B, D, rest...] as (B, D, h, w): rank 4 as is, rank 3 [B, D, N] as
