@@ -29,6 +29,18 @@ Tensor rnd(const Shape& s, uint64_t seed, float lo, float hi) {
   return t;
 }
 
+std::shared_ptr<vk::Device> device_without_texels() {
+  static std::shared_ptr<vk::Device> dev = []() -> std::shared_ptr<vk::Device> {
+    if (!device()) return nullptr;
+    vk::DeviceOptions o;
+    o.validation = true;
+    o.require_validation = true;
+    o.texel_buffers = false;
+    return vk::Device::create(o);
+  }();
+  return dev;
+}
+
 double rel_error(const Tensor& got, const Tensor& ref) {
   if (got.shape != ref.shape) return INFINITY;
   double num = 0, den = 1e-6;
@@ -41,12 +53,13 @@ double rel_error(const Tensor& got, const Tensor& ref) {
 }
 
 void expect_validation_clean() {
-  auto dev = device();
-  if (!dev) return;
-  const auto v = dev->validation();
-  EXPECT_EQ(v.errors, 0u);
-  EXPECT_EQ(v.warnings, 0u);
-  for (const auto& m : v.messages) ADD_FAILURE() << m;
+  for (const auto& dev : {device(), device_without_texels()}) {
+    if (!dev) continue;
+    const auto v = dev->validation();
+    EXPECT_EQ(v.errors, 0u);
+    EXPECT_EQ(v.warnings, 0u);
+    for (const auto& m : v.messages) ADD_FAILURE() << m;
+  }
 }
 
 void check_node(const Case& c, const std::string& what, Tolerance tol) {
@@ -62,12 +75,15 @@ void check_node(const Case& c, const std::string& what, Tolerance tol) {
   for (const V& v : variants) {
     if (!v.ok) continue;
     // FP16 variants are compared with the FP32 reference; their bound covers the input rounding too.
-    for (plan::Layout lay : {plan::Layout::Plain, plan::Layout::NC4HW4}) {
-      vk::NodeRunner r(dev, c.node, in, v.p, false, lay);
+    struct Run { std::shared_ptr<vk::Device> d; plan::Layout lay; const char* dev; };
+    std::vector<Run> runs = {{dev, plan::Layout::Plain, "texels"}, {dev, plan::Layout::NC4HW4, "texels"}};
+    if (dev->caps().texel_f32) runs.push_back({device_without_texels(), plan::Layout::NC4HW4, "storage buffers only"});
+    for (const Run& run : runs) {
+      vk::NodeRunner r(run.d, c.node, in, v.p, false, run.lay);
       const Tensor got = r.run();
       const double e = rel_error(got, ref);
-      EXPECT_LE(e, v.tol) << what << " variant " << shaders::to_string(v.p) << " layout " << plan::to_string(lay)
-                          << ": normwise relative error " << e;
+      EXPECT_LE(e, v.tol) << what << " variant " << shaders::to_string(v.p) << " layout " << plan::to_string(run.lay)
+                          << " (" << run.dev << "): normwise relative error " << e;
     }
   }
   expect_validation_clean();

@@ -18,6 +18,9 @@ namespace vilrt::vktest {
 
 // The suite's device (validation on), or nullptr when this machine has no Vulkan device.
 std::shared_ptr<vk::Device> device();
+// The same device with the texel families turned off (DeviceOptions::texel_buffers = false), so
+// the storage-buffer shaders of NC4HW4 kernels stay covered; nullptr without a device.
+std::shared_ptr<vk::Device> device_without_texels();
 
 struct Tolerance {
   double f32 = 1e-4;   // max |a - b| / max(|ref|_inf, 1e-6): normwise relative
@@ -34,7 +37,8 @@ struct Case {
 // Normwise relative error max|a-b| / max|ref| (shapes must agree).
 double rel_error(const Tensor& got, const Tensor& ref);
 
-// Runs `c` in every precision variant the device supports and checks each against the reference;
+// Runs `c` in every precision variant the device supports, plain and NC4HW4 (the latter on both
+// devices when they differ) and checks each against the reference;
 // returns the worst error per variant via EXPECT failures. `what` names the case in messages.
 void check_node(const Case& c, const std::string& what, Tolerance tol = {});
 

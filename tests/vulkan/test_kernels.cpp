@@ -59,6 +59,7 @@ TEST(VulkanConv, Pointwise) {
 
 TEST(VulkanConv, General) {
   run_conv({3, 16, 17, 23, 3, 2, 1, 1, 1, "relu", true, false, false}, 10);    // stem: 3 -> 16, s2
+  run_conv({17, 12, 5, 39, 3, 1, 1, 1, 1, "hardsigmoid", true, false, false}, 14);  // padding lanes after an act(0) != 0
   run_conv({13, 24, 9, 11, 3, 1, 2, 2, 1, "hardswish", true, true, false}, 11);  // dilated + residual
   run_conv({24, 24, 7, 9, 3, 1, 1, 1, 4, "none", false, false, false}, 12);      // grouped (4 groups)
   run_conv({16, 13, 10, 13, 5, 1, 2, 1, 1, "gelu", true, false, true}, 13);      // 5x5 + blend
