@@ -5,16 +5,59 @@
 // blend, plain copies between layouts/strides (reorder, concat slices, slice, transpose) and the
 // sigmoid / threshold output. Views: 0 Y, 1 A, 2 B, 3 C. Spec 14: op (below). pi[16] = (N, C, H, W);
 // pf[0] = (alpha, beta, threshold, -). Global id: x = w, y = h, z = n * C + c.
+// Spec 17 = 1 (texel path: Y and every operand NC4HW4 on texel boundaries, channels not broadcast):
+// operands read as RGBA texels (bindings 10..12), Y written as 4-vectors, one channel quad per
+// invocation; global id x = flattened (n, quad, h, w).
 #include "common.glsl"
+#include "texel4.glsl"
 layout(constant_id = 14) const int OP = 0;
+layout(constant_id = 17) const int TEX = 0;
 // 0..6 activations (plan::Activation; 0 = copy), 7 erf, 8 sqrt, 10 threshold (A >= t ? 1 : 0),
 // 20 add, 21 sub, 22 mul, 23 div, 24 pow, 30 gate blend A * B + (1 - A) * C.
 BUF_WO(1, Yb)
 BUF_RO(2, Ab)
 BUF_RO(3, Bb)
 BUF_RO(4, Cb)
+layout(std430, binding = 1) writeonly buffer Y4_ { sfpvec4 Y4[]; };
+layout(binding = 10) uniform samplerBuffer TA;
+layout(binding = 11) uniform samplerBuffer TB;
+layout(binding = 12) uniform samplerBuffer TC;
+
+float unary(float a) {
+  if (OP == 0) return a;
+  if (OP == 7) return erf_approx(a);
+  if (OP == 8) return sqrt(a);
+  if (OP == 10) return a >= PF(0).z ? 1.0 : 0.0;
+  return activate(OP, a, PF(0).x, PF(0).y);
+}
+float binary(float a, float b) {
+  if (OP == 20) return a + b;
+  if (OP == 21) return a - b;
+  if (OP == 22) return a * b;
+  if (OP == 23) return a / b;
+  return pow(a, b);
+}
+
+void main_texel() {
+  const int N = PI(16).x, C = PI(16).y, H = PI(16).z, W = PI(16).w, C4 = (C + 3) / 4;
+  const int t = int(gl_GlobalInvocationID.x);
+  if (t >= N * C4 * H * W) return;
+  const int w = t % W, r = t / W, h = r % H, nq = r / H, n = nq / C4, c4 = nq - n * C4;
+  const vec4 a = texelFetch(TA, tat(1, n, c4, h, w));
+  vec4 v;
+  if (OP < 20) {
+    v = vec4(unary(a.x), unary(a.y), unary(a.z), unary(a.w));
+  } else if (OP < 30) {
+    const vec4 b = texelFetch(TB, tat(2, n, c4, h, w));
+    v = vec4(binary(a.x, b.x), binary(a.y, b.y), binary(a.z, b.z), binary(a.w, b.w));
+  } else {
+    v = a * texelFetch(TB, tat(2, n, c4, h, w)) + (vec4(1.0) - a) * texelFetch(TC, tat(3, n, c4, h, w));
+  }
+  Y4[vat4(0, n, c4, h, w)] = sfpvec4(mix(vec4(0), v, quad_lanes(c4, C)));
+}
 
 void main() {
+  if (TEX != 0) { main_texel(); return; }
   const int C = PI(16).y, H = PI(16).z, W = PI(16).w;
   const int w = int(gl_GlobalInvocationID.x), h = int(gl_WorkGroupID.y);  // local y = z = 1
   const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;

@@ -5,12 +5,18 @@
 // 2 align_corners, 3 asymmetric), 16 nearest rounding (0 round_prefer_floor, 1 round_prefer_ceil,
 // 2 floor, 3 ceil). Views: 0 Y, 1 X. pi[16] = input (N, C, H, W), pi[17] = (OH, OW, -, -),
 // pf[0] = (scale_h, scale_w). Global id: x = ow, y = oh, z = n * C + c.
+// Spec 17 = 1 (texel path, NC4HW4 X and Y): X read as RGBA texels (binding 10), Y written as
+// 4-vectors, one channel quad per invocation; global id x = flattened (n, quad, oh, ow).
 #include "common.glsl"
+#include "texel4.glsl"
 layout(constant_id = 14) const int MODE = 0;
 layout(constant_id = 15) const int COORD = 0;
 layout(constant_id = 16) const int NEAREST = 0;
+layout(constant_id = 17) const int TEX = 0;
 BUF_WO(1, Yb)
 BUF_RO(2, Xb)
+layout(std430, binding = 1) writeonly buffer Y4_ { sfpvec4 Y4[]; };
+layout(binding = 10) uniform samplerBuffer TX;
 
 float src_coord(int o, int in_len, int out_len, float scale) {
   if (COORD == 2) return out_len == 1 ? 0.0 : float(o) * float(in_len - 1) / float(out_len - 1);
@@ -27,7 +33,29 @@ int nearest_index(float x, int in_len) {
   return clamp(i, 0, in_len - 1);
 }
 
+void main_texel() {
+  const int N = PI(16).x, C = PI(16).y, H = PI(16).z, W = PI(16).w, OH = PI(17).x, OW = PI(17).y, C4 = (C + 3) / 4;
+  const int t = int(gl_GlobalInvocationID.x);
+  if (t >= N * C4 * OH * OW) return;
+  const int ox = t % OW, r = t / OW, oy = r % OH, nq = r / OH, n = nq / C4, c4 = nq - n * C4;
+  const float fy = src_coord(oy, H, OH, PF(0).x), fx = src_coord(ox, W, OW, PF(0).y);
+  vec4 v;
+  if (MODE == 1) {
+    v = texelFetch(TX, tat(1, n, c4, nearest_index(fy, H), nearest_index(fx, W)));
+  } else {
+    const float cy = clamp(fy, 0.0, float(H - 1)), cx = clamp(fx, 0.0, float(W - 1));
+    const int y0 = int(floor(cy)), x0 = int(floor(cx));
+    const int y1 = min(y0 + 1, H - 1), x1 = min(x0 + 1, W - 1);
+    const float ly = cy - float(y0), lx = cx - float(x0);
+    const vec4 v00 = texelFetch(TX, tat(1, n, c4, y0, x0)), v01 = texelFetch(TX, tat(1, n, c4, y0, x1));
+    const vec4 v10 = texelFetch(TX, tat(1, n, c4, y1, x0)), v11 = texelFetch(TX, tat(1, n, c4, y1, x1));
+    v = (1.0 - ly) * ((1.0 - lx) * v00 + lx * v01) + ly * ((1.0 - lx) * v10 + lx * v11);
+  }
+  Y4[vat4(0, n, c4, oy, ox)] = sfpvec4(mix(vec4(0), v, quad_lanes(c4, C)));
+}
+
 void main() {
+  if (TEX != 0) { main_texel(); return; }
   const int C = PI(16).y, H = PI(16).z, W = PI(16).w, OH = PI(17).x, OW = PI(17).y;
   const int ox = int(gl_GlobalInvocationID.x), oy = int(gl_WorkGroupID.y);  // local y = z = 1
   const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;

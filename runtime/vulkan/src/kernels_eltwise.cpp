@@ -105,12 +105,28 @@ void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   Dispatch d = new_dispatch("eltwise", a.precision, k.name);
   d.set_spec(14, op);
   const auto al = env.align();
-  d.bind(0, a.out, al, true);
   const size_t nin = op < 20 ? 1 : op < 30 ? 2 : 3;
-  for (size_t i = 0; i < nin; ++i) {
+  for (size_t i = 0; i < nin; ++i)
     if (i >= a.in.size() || !a.in[i]) unsupported(k, fmt::format("input {} missing", i));
-    d.bind(uint32_t(1 + i), a.in[i]->broadcast_to(a.out.dims), al);
+  // Texel path: every tensor NC4HW4 on texel boundaries with the output's channels (no channel
+  // broadcast), the output's padding lanes its own unless C % 4 == 0.
+  bool tex = texel_output(a.out, a.precision, env.caps);
+  for (size_t i = 0; i < nin && tex; ++i) tex = texel_operand(*a.in[i], a.out);
+  if (tex) {
+    d.set_spec(17, 1);
+    d.bind(0, a.out, al, true);
+    for (size_t i = 0; i < nin; ++i) d.bind_texel(uint32_t(1 + i), a.in[i]->broadcast_to(a.out.dims));
+    d.params.f[0][0] = attr_f(k, "alpha", 0.2f);
+    d.params.f[0][1] = attr_f(k, "beta", 0.5f);
+    set_dims(d, a.out.dims);
+    const uint32_t l = env.caps.is_cpu() ? 8 : 64;
+    d.set_local(l, 1, 1);
+    d.groups = {div_up(a.out.dims[0] * ((a.out.dims[1] + 3) / 4) * a.out.dims[2] * a.out.dims[3], l), 1, 1};
+    out.push_back(std::move(d));
+    return;
   }
+  d.bind(0, a.out, al, true);
+  for (size_t i = 0; i < nin; ++i) d.bind(uint32_t(1 + i), a.in[i]->broadcast_to(a.out.dims), al);
   d.params.f[0][0] = attr_f(k, "alpha", 0.2f);
   d.params.f[0][1] = attr_f(k, "beta", 0.5f);
   set_dims(d, a.out.dims);

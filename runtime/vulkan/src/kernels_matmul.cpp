@@ -71,8 +71,10 @@ void encode_resize(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& o
   const int64_t H = x.dims[2], W = x.dims[3], OH = a.out.dims[2], OW = a.out.dims[3];
   Dispatch d = new_dispatch("resize", a.precision, k.name);
   const auto al = env.align();
+  const bool tex = texel_output(a.out, a.precision, env.caps) && texel_operand(x, a.out);
   d.bind(0, a.out, al, true);
-  d.bind(1, x, al);
+  if (tex) d.bind_texel(1, x); else d.bind(1, x, al);
+  d.set_spec(17, tex ? 1 : 0);
   d.set_spec(14, m);
   d.set_spec(15, c);
   d.set_spec(16, r);
@@ -81,8 +83,14 @@ void encode_resize(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& o
   d.params.i[kFirstExtra + 1][1] = int32_t(OW);
   d.params.f[0][0] = sc.size() == 4 ? sc[2] : float(double(OH) / double(H));
   d.params.f[0][1] = sc.size() == 4 ? sc[3] : float(double(OW) / double(W));
-  d.set_local(64, 1, 1);
-  d.groups = {div_up(OW, 64), uint32_t(OH), uint32_t(x.dims[0] * x.dims[1])};
+  if (tex) {
+    const uint32_t l = env.caps.is_cpu() ? 8 : 64;
+    d.set_local(l, 1, 1);
+    d.groups = {div_up(x.dims[0] * ((x.dims[1] + 3) / 4) * OH * OW, l), 1, 1};
+  } else {
+    d.set_local(64, 1, 1);
+    d.groups = {div_up(OW, 64), uint32_t(OH), uint32_t(x.dims[0] * x.dims[1])};
+  }
   out.push_back(std::move(d));
 }
 

@@ -90,6 +90,12 @@ void encode_matmul(const KernelArgs&, EncodeEnv&, std::vector<Dispatch>&);
 // A copy/convert dispatch from src to dst (same logical dims; layouts and dtypes may differ).
 Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const std::string& label);
 
+// Texel paths (kernels_texel.cpp): y can be written as whole NC4HW4 texels by a family in variant p
+// on this device (and its padding lanes are its own unless C % 4 == 0); t can be read as texels
+// alongside y (NC4HW4 on texel boundaries with y's channel count: no channel broadcast).
+bool texel_output(const DTensor& y, shaders::Precision p, const Capabilities& caps);
+bool texel_operand(const DTensor& t, const DTensor& y);
+
 // Common helpers for encoders.
 Dispatch new_dispatch(const std::string& family, shaders::Precision p, const std::string& label);
 [[noreturn]] void unsupported(const plan::Kernel& k, const std::string& why);

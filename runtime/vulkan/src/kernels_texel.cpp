@@ -1,0 +1,16 @@
+// Eligibility of the texel paths shared by the encoders (see kernels.h).
+#include "vilrt/vulkan/kernels.h"
+
+namespace vilrt::vk {
+
+bool texel_output(const DTensor& y, shaders::Precision p, const Capabilities& caps) {
+  const bool f16 = storage_of(p) == plan::DType::F16;
+  if (!(f16 ? caps.texel_f16 : caps.texel_f32) || caps.max_texel_elements < (1u << 24)) return false;
+  return y.rank == 4 && y.packed && texel_compatible(y) && (y.dims[1] % 4 == 0 || y.owns_padding);
+}
+
+bool texel_operand(const DTensor& t, const DTensor& y) {
+  return t.rank == 4 && t.packed && t.dtype == y.dtype && texel_compatible(t) && t.dims[1] == y.dims[1];
+}
+
+}  // namespace vilrt::vk
