@@ -7,7 +7,8 @@
 // pf[0] = (alpha, beta, threshold, -). Global id: x = w, y = h, z = n * C + c.
 // Spec 17 = 1 (texel path: Y and every operand NC4HW4 on texel boundaries, channels not broadcast):
 // operands read as RGBA texels (bindings 10..12), Y written as 4-vectors, one channel quad per
-// invocation; global id x = flattened (n, quad, h, w).
+// invocation; global id x = flattened (n, quad, h, w). Spec 17 = 2: Y as in 1, operands of any layout
+// (broadcast included) read as single-channel texels, element by element (e.g. NCHW -> NC4HW4).
 #include "common.glsl"
 #include "texel4.glsl"
 layout(constant_id = 14) const int OP = 0;
@@ -38,20 +39,28 @@ float binary(float a, float b) {
   return pow(a, b);
 }
 
+// Operand k at (n, quad c4, h, w): one RGBA texel (spec 17 = 1) or four single-channel texels of
+// any layout (2; lanes past C read channel C - 1, masked at the store).
+vec4 load4(samplerBuffer T, int k, int n, int c4, int h, int w, int C) {
+  if (TEX == 1) return texelFetch(T, tat(k, n, c4, h, w));
+  return vec4(texelFetch(T, vat(k, n, min(4 * c4, C - 1), h, w)).x, texelFetch(T, vat(k, n, min(4 * c4 + 1, C - 1), h, w)).x,
+              texelFetch(T, vat(k, n, min(4 * c4 + 2, C - 1), h, w)).x, texelFetch(T, vat(k, n, min(4 * c4 + 3, C - 1), h, w)).x);
+}
+
 void main_texel() {
   const int N = PI(16).x, C = PI(16).y, H = PI(16).z, W = PI(16).w, C4 = (C + 3) / 4;
   const int t = int(gl_GlobalInvocationID.x);
   if (t >= N * C4 * H * W) return;
   const int w = t % W, r = t / W, h = r % H, nq = r / H, n = nq / C4, c4 = nq - n * C4;
-  const vec4 a = texelFetch(TA, tat(1, n, c4, h, w));
+  const vec4 a = load4(TA, 1, n, c4, h, w, C);
   vec4 v;
   if (OP < 20) {
     v = vec4(unary(a.x), unary(a.y), unary(a.z), unary(a.w));
   } else if (OP < 30) {
-    const vec4 b = texelFetch(TB, tat(2, n, c4, h, w));
+    const vec4 b = load4(TB, 2, n, c4, h, w, C);
     v = vec4(binary(a.x, b.x), binary(a.y, b.y), binary(a.z, b.z), binary(a.w, b.w));
   } else {
-    v = a * texelFetch(TB, tat(2, n, c4, h, w)) + (vec4(1.0) - a) * texelFetch(TC, tat(3, n, c4, h, w));
+    v = a * load4(TB, 2, n, c4, h, w, C) + (vec4(1.0) - a) * load4(TC, 3, n, c4, h, w, C);
   }
   Y4[vat4(0, n, c4, h, w)] = sfpvec4(mix(vec4(0), v, quad_lanes(c4, C)));
 }

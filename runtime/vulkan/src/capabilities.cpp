@@ -96,6 +96,8 @@ Capabilities probe(VkPhysicalDevice pd) {
   };
   c.texel_f32 = texel_ok(VK_FORMAT_R32G32B32A32_SFLOAT);
   c.texel_f16 = texel_ok(VK_FORMAT_R16G16B16A16_SFLOAT);
+  c.texel_r32 = texel_ok(VK_FORMAT_R32_SFLOAT);
+  c.texel_r16 = texel_ok(VK_FORMAT_R16_SFLOAT);
 
   uint32_t nq = 0;
   vkGetPhysicalDeviceQueueFamilyProperties(pd, &nq, nullptr);

@@ -169,7 +169,7 @@ std::shared_ptr<Device> Device::create(const DeviceOptions& opts) {
   d->index_ = pick;
   d->pd_ = pds[size_t(pick)];
   d->caps_ = caps[size_t(pick)];
-  if (!opts.texel_buffers) d->caps_.texel_f32 = d->caps_.texel_f16 = false;
+  if (!opts.texel_buffers) d->caps_.texel_f32 = d->caps_.texel_f16 = d->caps_.texel_r32 = d->caps_.texel_r16 = false;
   if (d->caps_.max_workgroup_invocations == 0) fail(ErrorCategory::Device, "Vulkan device '{}' has no compute queue", d->caps_.name);
 
   // Logical device: one compute queue; 16-bit storage and float16 arithmetic when present.

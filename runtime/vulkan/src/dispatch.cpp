@@ -99,6 +99,20 @@ void Dispatch::bind_texel(uint32_t slot, const DTensor& t) {
   params.i[2 * slot + 1][1] = 0;
 }
 
+void Dispatch::bind_texel_scalar(uint32_t slot, const DTensor& t) {
+  if (slot >= kMaxViews) fail(ErrorCategory::Internal, "dispatch '{}': texel slot {} out of range", label, slot);
+  const VkDeviceSize es = t.elem_size();
+  if (t.byte_offset % es || t.byte_offset / es > VkDeviceSize(INT32_MAX))
+    fail(ErrorCategory::Internal, "dispatch '{}': element offset of view {} unusable", label, slot);
+  texels[slot] = {t.buffer, t.byte_offset, std::max<VkDeviceSize>(t.extent, es), t.dtype, true};
+  for (int d = 0; d < 4; ++d) {
+    if (t.st[size_t(d)] > INT32_MAX) fail(ErrorCategory::Unsupported, "dispatch '{}': stride beyond int32", label);
+    params.i[2 * slot][d] = int32_t(t.st[size_t(d)]);
+  }
+  params.i[2 * slot + 1][0] = int32_t(t.byte_offset / es);
+  params.i[2 * slot + 1][1] = t.packed ? 2 : 0;
+}
+
 void Dispatch::bind_raw(uint32_t slot, const BufferRange& r, bool written) {
   buffers.at(slot) = r;
   writes.at(slot) = written;

@@ -101,7 +101,7 @@ void encode_conv_texel(const KernelArgs& a, TexelForm form, EncodeEnv& env, std:
     }
   }
   const int npx = 8;
-  const int noc4 = dw ? 1 : ((OC + 3) / 4 >= 2 ? 2 : 1);
+  const int noc4 = dw ? 1 : (OC + 3) / 4 >= 4 && (C + 3) / 4 >= 16 ? 4 : ((OC + 3) / 4 >= 2 ? 2 : 1);
   d.set_spec(1, int32_t(k.epilogue.activation));
   d.set_spec(2, cp.kernel_h);
   d.set_spec(3, cp.kernel_w);

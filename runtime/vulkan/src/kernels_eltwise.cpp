@@ -79,6 +79,20 @@ shaders::Precision copy_precision(plan::DType dt) {
 
 Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const std::string& label) {
   const auto al = env.align();
+  if (src.dtype == dst.dtype && texel_output(dst, copy_precision(dst.dtype), env.caps) &&
+      (texel_operand(src, dst) || scalar_texels_ok(src, env.caps))) {  // into NC4HW4: whole texels
+    Dispatch d = new_dispatch("eltwise", copy_precision(dst.dtype), label);
+    const bool tex = texel_operand(src, dst);
+    d.set_spec(14, 0);
+    d.set_spec(17, tex ? 1 : 2);
+    d.bind(0, dst, al, true);
+    if (tex) d.bind_texel(1, src); else d.bind_texel_scalar(1, src);
+    set_dims(d, dst.dims);
+    const uint32_t l = env.caps.is_cpu() ? 8 : 64;
+    d.set_local(l, 1, 1);
+    d.groups = {div_up(dst.dims[0] * ((dst.dims[1] + 3) / 4) * dst.dims[2] * dst.dims[3], l), 1, 1};
+    return d;
+  }
   if (src.dtype == dst.dtype) {
     Dispatch d = new_dispatch("eltwise", copy_precision(dst.dtype), label);
     d.set_spec(14, 0);
@@ -110,12 +124,19 @@ void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
     if (i >= a.in.size() || !a.in[i]) unsupported(k, fmt::format("input {} missing", i));
   // Texel path: every tensor NC4HW4 on texel boundaries with the output's channels (no channel
   // broadcast), the output's padding lanes its own unless C % 4 == 0.
-  bool tex = texel_output(a.out, a.precision, env.caps);
+  // Otherwise, with such an output, operands of any layout read as single-channel texels.
+  const bool tex_out = texel_output(a.out, a.precision, env.caps);
+  bool tex = tex_out;
   for (size_t i = 0; i < nin && tex; ++i) tex = texel_operand(*a.in[i], a.out);
-  if (tex) {
-    d.set_spec(17, 1);
+  bool scalar = tex_out && !tex;
+  for (size_t i = 0; i < nin && scalar; ++i) scalar = a.in[i]->dtype == a.out.dtype && scalar_texels_ok(*a.in[i], env.caps);
+  if (tex || scalar) {
+    d.set_spec(17, tex ? 1 : 2);
     d.bind(0, a.out, al, true);
-    for (size_t i = 0; i < nin; ++i) d.bind_texel(uint32_t(1 + i), a.in[i]->broadcast_to(a.out.dims));
+    for (size_t i = 0; i < nin; ++i) {
+      const DTensor bt = a.in[i]->broadcast_to(a.out.dims);
+      if (tex) d.bind_texel(uint32_t(1 + i), bt); else d.bind_texel_scalar(uint32_t(1 + i), bt);
+    }
     d.params.f[0][0] = attr_f(k, "alpha", 0.2f);
     d.params.f[0][1] = attr_f(k, "beta", 0.5f);
     set_dims(d, a.out.dims);
@@ -192,6 +213,8 @@ void encode_concat(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& o
       dst.byte_offset += VkDeviceSize(off * dst.st[ax]) * dst.elem_size();
     }
     dst.extent = a.out.extent - (dst.byte_offset - a.out.byte_offset);
+    // A channel slice's padding lanes belong to the next slice, except for the last one.
+    if (ax == 1) dst.owns_padding = a.out.owns_padding && off + a.in[i]->dims[1] == a.out.dims[1];
     out.push_back(make_copy(*a.in[i], dst, env, fmt::format("{}[{}]", k.name, i)));
     off += a.in[i]->dims[ax];
   }

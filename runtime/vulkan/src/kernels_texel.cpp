@@ -13,4 +13,9 @@ bool texel_operand(const DTensor& t, const DTensor& y) {
   return t.rank == 4 && t.packed && t.dtype == y.dtype && texel_compatible(t) && t.dims[1] == y.dims[1];
 }
 
+bool scalar_texels_ok(const DTensor& t, const Capabilities& caps) {
+  const bool f16 = t.dtype == plan::DType::F16;
+  return (f16 ? caps.texel_r16 : caps.texel_r32) && caps.max_texel_elements >= (1u << 24) && t.byte_offset % t.elem_size() == 0;
+}
+
 }  // namespace vilrt::vk

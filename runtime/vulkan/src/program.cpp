@@ -79,27 +79,48 @@ void Program::record() {
   std::vector<VkWriteDescriptorSet> writes;
   std::vector<VkDescriptorBufferInfo> infos((kMaxBuffers + 1) * nd);
   std::vector<VkBufferView> tviews(kMaxBuffers * nd, VK_NULL_HANDLE);
-  auto texel_view = [&](const TexelRange& t) -> VkBufferView {  // the whole buffer in t's format
-    const auto key = std::make_pair(t.buffer, t.dtype);
-    if (auto it = views_.find(key); it != views_.end()) return it->second;
+  // Texel views: the whole buffer in t's format (one view per buffer and format; every view a
+  // pipeline sees then has the same size, which CPU implementations specialise on), or, where the
+  // buffer holds more texels than maxTexelBufferElements, a window around the bytes t reads. Returns
+  // the view and the texel index of its first texel (subtracted from the dispatch's offsets).
+  struct View { VkBufferView view; VkDeviceSize first; };
+  auto texel_view = [&](const TexelRange& t) -> View {
+    const VkDeviceSize texel = texel_bytes(t);
+    const VkDeviceSize bytes = dev_->allocator().buffer_size(t.buffer);
+    VkDeviceSize base = 0, range = VK_WHOLE_SIZE;
+    if (bytes == 0 || bytes / texel > caps.max_texel_elements) {
+      const VkDeviceSize al = std::max<VkDeviceSize>(caps.min_texel_offset_alignment, texel);
+      base = t.offset / al * al;
+      range = (t.offset + t.range - base + texel - 1) / texel * texel;
+      if (range / texel > caps.max_texel_elements)
+        fail(ErrorCategory::Unsupported, "a texel view of {} texels exceeds maxTexelBufferElements {}", range / texel,
+             caps.max_texel_elements);
+    }
+    const auto key = std::make_tuple(t.buffer, t.dtype, t.scalar, base, range);
+    if (auto it = views_.find(key); it != views_.end()) return {it->second, base / texel};
     VkBufferViewCreateInfo vi{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
     vi.buffer = t.buffer;
-    vi.format = t.dtype == plan::DType::F16 ? VK_FORMAT_R16G16B16A16_SFLOAT : VK_FORMAT_R32G32B32A32_SFLOAT;
-    vi.offset = 0;
-    vi.range = VK_WHOLE_SIZE;
-    const VkDeviceSize texel = t.dtype == plan::DType::F16 ? 8 : 16;
-    if (const VkDeviceSize bytes = dev_->allocator().buffer_size(t.buffer); bytes / texel > caps.max_texel_elements)
-      fail(ErrorCategory::Device, "a texel view of {} texels exceeds maxTexelBufferElements {}", bytes / texel, caps.max_texel_elements);
+    vi.format = t.dtype == plan::DType::F16 ? (t.scalar ? VK_FORMAT_R16_SFLOAT : VK_FORMAT_R16G16B16A16_SFLOAT)
+                                            : (t.scalar ? VK_FORMAT_R32_SFLOAT : VK_FORMAT_R32G32B32A32_SFLOAT);
+    vi.offset = base;
+    vi.range = range;
     VkBufferView v = VK_NULL_HANDLE;
     check(vkCreateBufferView(d, &vi, nullptr, &v), "vkCreateBufferView");
     views_.emplace(key, v);
-    return v;
+    return {v, base / texel};
   };
   size_t di = 0;
   for (const Step& s : steps_) {
     const Dispatch* disp = std::get_if<Dispatch>(&s);
     if (!disp) continue;
-    std::memcpy(params_.mapped + di * ub_stride, &disp->params, sizeof(ParamBlock));
+    ParamBlock params = disp->params;
+    for (uint32_t b = 0; b < kMaxBuffers; ++b) {
+      const TexelRange& t = disp->texels[b];
+      const View v = texel_view(t.buffer ? t : TexelRange{dummy_.buffer, dummy_.offset, 256, plan::DType::F32});
+      tviews[di * kMaxBuffers + b] = v.view;
+      if (t.buffer) params.i[2 * b + 1][0] -= int32_t(v.first);
+    }
+    std::memcpy(params_.mapped + di * ub_stride, &params, sizeof(ParamBlock));
     VkDescriptorBufferInfo* inf = &infos[di * (kMaxBuffers + 1)];
     inf[0] = {params_.buffer, params_.offset + di * ub_stride, sizeof(ParamBlock)};
     for (uint32_t b = 0; b < kMaxBuffers; ++b) {
@@ -116,9 +137,7 @@ void Program::record() {
       writes.push_back(w);
     }
     for (uint32_t b = 0; b < kMaxBuffers; ++b) {
-      const TexelRange& t = disp->texels[b];
       VkBufferView& v = tviews[di * kMaxBuffers + b];
-      v = texel_view(t.buffer ? t : TexelRange{dummy_.buffer, dummy_.offset, 256, plan::DType::F32});
       VkWriteDescriptorSet w{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
       w.dstSet = sets_[di];
       w.dstBinding = kFirstTexel + b;

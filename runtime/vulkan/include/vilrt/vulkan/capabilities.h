@@ -38,7 +38,8 @@ struct Capabilities {
   // Uniform texel buffers of RGBA32F / RGBA16F (one texel = the 4 channels of an NC4HW4 pixel): the
   // conv families read activations and weights through them (one vector fetch per texel; on CPU
   // implementations a storage-buffer load is a per-invocation loop). DeviceOptions can turn them off.
-  bool texel_f32 = false, texel_f16 = false;
+  bool texel_f32 = false, texel_f16 = false;  // RGBA32F / RGBA16F
+  bool texel_r32 = false, texel_r16 = false;  // R32F / R16F (single-channel reads of any layout)
   uint64_t min_texel_offset_alignment = 1;
   uint64_t max_texel_elements = 0;
   uint64_t device_local_bytes = 0;

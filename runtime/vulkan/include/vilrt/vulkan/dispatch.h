@@ -66,14 +66,14 @@ struct BufferRange {
 // the whole VkBuffer (one view per buffer and format; the shader adds the absolute texel offset), so
 // every view a pipeline sees has the same size: CPU implementations specialise their code on view
 // properties such as power-of-two sizes. offset/range are the bytes read (barriers only).
+// scalar = single-channel texels (R32F / R16F: one element each) for views of any layout.
 struct TexelRange {
   VkBuffer buffer = VK_NULL_HANDLE;
   VkDeviceSize offset = 0, range = 0;
   plan::DType dtype = plan::DType::F32;
-  bool operator<(const TexelRange& o) const {
-    return std::tie(buffer, offset, range, dtype) < std::tie(o.buffer, o.offset, o.range, o.dtype);
-  }
+  bool scalar = false;
 };
+inline VkDeviceSize texel_bytes(const TexelRange& t) { return (t.scalar ? 1 : 4) * plan::dtype_size(t.dtype); }
 
 struct Dispatch {
   PipelineKey key;                                 // family, precision, spec constants (local size: 10..12)
@@ -91,6 +91,9 @@ struct Dispatch {
   // strides / 4 and the texel offset of element 0 in its VkBuffer. t must start on a texel and (if
   // NC4HW4) have strides that are multiples of 4 elements: texel_compatible() says so.
   void bind_texel(uint32_t slot, const DTensor& t);
+  // Binds t as single-channel texels (one element each) to texel binding kFirstTexel + slot and
+  // fills view `slot` in elements (strides as they are, element offset in its buffer): any layout.
+  void bind_texel_scalar(uint32_t slot, const DTensor& t);
   // Binds a raw range (no view) to storage binding slot + 1.
   void bind_raw(uint32_t slot, const BufferRange& r, bool written = false);
   void set_spec(uint32_t id, int32_t value);  // keeps key.spec sorted

@@ -95,6 +95,8 @@ Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const
 // alongside y (NC4HW4 on texel boundaries with y's channel count: no channel broadcast).
 bool texel_output(const DTensor& y, shaders::Precision p, const Capabilities& caps);
 bool texel_operand(const DTensor& t, const DTensor& y);
+// t (any layout) can be read as single-channel texels (R32F / R16F) on this device.
+bool scalar_texels_ok(const DTensor& t, const Capabilities& caps);
 
 // Common helpers for encoders.
 Dispatch new_dispatch(const std::string& family, shaders::Precision p, const std::string& label);

@@ -15,6 +15,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <tuple>
 #include <variant>
 #include <vector>
 
@@ -59,7 +60,7 @@ class Program {
   VkQueryPool queries_ = VK_NULL_HANDLE;
   Allocation params_, dummy_;
   std::vector<VkDescriptorSet> sets_;
-  std::map<std::pair<VkBuffer, plan::DType>, VkBufferView> views_;  // one whole-buffer view per format
+  std::map<std::tuple<VkBuffer, plan::DType, bool, VkDeviceSize, VkDeviceSize>, VkBufferView> views_;  // see record()
 };
 
 }  // namespace vilrt::vk
