@@ -2,7 +2,7 @@
 add_executable(vilrt src/main.cpp src/model_io.cpp src/cmd_inspect.cpp src/cmd_run.cpp src/cmd_export.cpp
   src/cmd_import.cpp src/cmd_compile.cpp)
 target_link_libraries(vilrt PRIVATE vilrt_ir vilrt_reference vilrt_models vilrt_compiler vilrt_plan vilrt_plan_exec
-  CLI11::CLI11 fmt::fmt)
+  vilrt_runtime CLI11::CLI11 fmt::fmt)
 target_compile_definitions(vilrt PRIVATE VILRT_VERSION="${PROJECT_VERSION}")
 target_compile_options(vilrt PRIVATE -Wall -Wextra)
 if(TARGET vilrt_onnx)

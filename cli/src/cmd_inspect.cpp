@@ -1,21 +1,49 @@
-// vilrt inspect MODEL — inputs, outputs, op histogram, parameters per part, GMACs.
+// vilrt inspect MODEL — inputs, outputs, op histogram, parameters per part, GMACs. On a plan: its
+// kernels and buffers, then for each device backend which kernels it would send to the CPU and why.
 #include <fmt/core.h>
 
 #include "commands.h"
 #include "model_io.h"
 #include "vilrt/compiler/plan.h"
+#include "vilrt/error.h"
 #include "vilrt/ir/stats.h"
+#include "vilrt/runtime/fallback.h"
+#include "vilrt/runtime/registry.h"
 
 namespace vilrt::cli {
 
 namespace {
-struct InspectArgs { std::string model, shapes; bool nodes = false; };
+struct InspectArgs { std::string model, shapes, backend; bool nodes = false; };
+
+// The backends to report: every device backend of the table, or the one --backend names.
+std::vector<std::string> report_backends(const std::string& only) {
+  std::vector<std::string> names;
+  std::string known;
+  for (const auto& b : rt::backend_table()) {
+    known += (known.empty() ? "" : ", ") + b.name;
+    if (only.empty() ? b.name != "cpu" : b.name == only) names.push_back(b.name);
+  }
+  if (names.empty()) fail(ErrorCategory::InvalidArgument, "--backend '{}' is not a backend of this build's table ({})", only, known);
+  return names;
+}
+
+// Per backend: unavailable, or the kernels it would send to the CPU with the reasons and a summary
+// line (runtime/core fallback.h).
+void print_fallback(const plan::Plan& p, const std::vector<std::string>& names) {
+  fmt::print("\nbackends (kernels each would send to the CPU)\n");
+  for (const auto& n : names) fmt::print("{}", rt::format_fallback_report(rt::fallback_report(p, n)));
+}
 
 void inspect(const InspectArgs& a) {
   if (is_plan_file(a.model)) {
-    fmt::print("{}", plan::describe_plan(plan::load_plan(a.model)));
+    const auto names = report_backends(a.backend);
+    const plan::Plan p = plan::load_plan(a.model);
+    fmt::print("{}", plan::describe_plan(p));
+    print_fallback(p, names);
     return;
   }
+  if (!a.backend.empty())
+    fail(ErrorCategory::InvalidArgument, "--backend applies to plan files; '{}' is a model (compile it first)", a.model);
   ir::Graph g = load_model(a.model, a.shapes);
   fmt::print("model     {}\n", a.model);
   fmt::print("name      {} (producer: {}, ir_version {})\n", g.name.empty() ? "-" : g.name,
@@ -55,6 +83,7 @@ void add_inspect(CLI::App& app) {
   auto* c = app.add_subcommand("inspect", "Describe a model (.vgraph or .onnx: I/O, ops, parameters, GMACs) or a plan (kernels, buffers)");
   c->add_option("model", a->model, "model file")->required();
   c->add_flag("--nodes", a->nodes, "also list every node with its output shape");
+  c->add_option("--backend", a->backend, "plan: report only this backend (cpu | vulkan); default every device backend");
   add_shapes_option(c, a->shapes);
   c->callback([a] { inspect(*a); });
 }

@@ -6,7 +6,7 @@ target_include_directories(vilrt_runtime_api INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(vilrt_runtime_api INTERFACE vilrt_plan vilrt_ir)
 
-add_library(vilrt_runtime STATIC src/engine.cpp src/context.cpp src/registry.cpp)
+add_library(vilrt_runtime STATIC src/engine.cpp src/context.cpp src/registry.cpp src/fallback.cpp)
 target_link_libraries(vilrt_runtime PUBLIC vilrt_runtime_api
   PRIVATE vilrt_cpu spdlog::spdlog vilrt_xxhash)
 # runtime/vulkan (added after this folder) links itself into vilrt_runtime and defines

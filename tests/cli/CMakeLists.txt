@@ -35,6 +35,19 @@ vilrt_cli_test(inspect_plan "plan format 1 .*kernels: [0-9]+ .*ConvPointwise" ${
 vilrt_cli_test(run_plan "plan executor: .*output logits +1x1x64x96" ${VILRT_BIN} run ${T}/lv64.plan --dump-outputs ${T}/plan_out)
 vilrt_cli_test(compile_plan_input "is a compiled plan" ${VILRT_BIN} compile ${T}/lv64.plan -o ${T}/x.plan)
 set_tests_properties(cli.inspect_plan cli.run_plan cli.compile_plan_input PROPERTIES FIXTURES_REQUIRED "cli_model;cli_plan")
+# inspect on a plan: per device backend, the kernels it would send to the CPU (or why it is unavailable).
+vilrt_cli_test(inspect_plan_backends
+  "backends \\(kernels each would send to the CPU\\)\n(vulkan \\(.+\\): (all [0-9]+ kernels run on vulkan|[0-9]+ of [0-9]+ kernels on CPU)|vulkan: unavailable \\(.+\\)|vulkan: not in this build)\n"
+  ${VILRT_BIN} inspect ${T}/lv64.plan)
+# No Vulkan driver (the loader finds no ICD): one line saying so, exit 0.
+vilrt_cli_test(inspect_plan_no_vulkan "\nvulkan: (unavailable \\(.+\\)|not in this build)\n"
+  ${CMAKE_COMMAND} -E env VK_ICD_FILENAMES=/nonexistent/vilrt-no-icd.json VK_DRIVER_FILES=/nonexistent/vilrt-no-icd.json
+  ${VILRT_BIN} inspect ${T}/lv64.plan --backend vulkan)
+vilrt_cli_test(inspect_plan_cpu "\ncpu \\(.+\\): all [0-9]+ kernels run on cpu\n" ${VILRT_BIN} inspect ${T}/lv64.plan --backend cpu)
+vilrt_cli_test(inspect_plan_bad_backend "--backend 'tpu' is not a backend of this build's table \\(cpu, vulkan\\)"
+  ${VILRT_BIN} inspect ${T}/lv64.plan --backend tpu)
+set_tests_properties(cli.inspect_plan_backends cli.inspect_plan_no_vulkan cli.inspect_plan_cpu cli.inspect_plan_bad_backend
+  PROPERTIES FIXTURES_REQUIRED "cli_model;cli_plan")
 
 # ONNX straight into inspect / import / compile (PyTorch export at 64x96, opset 17).
 find_program(VILRT_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)

@@ -1,12 +1,16 @@
 // Engine / ExecutionContext behaviour on a compiled LiteViLNet (64x96): life cycle and ownership,
 // the three ways to give inputs, zero-copy outputs, two contexts in two threads, clear errors for
 // wrong names / shapes / dtypes / unset inputs, backend choice with fallback or strict refusal,
-// plan files, and profile records that add up.
+// plan files, profile records that add up, the per-backend CPU-fallback report (`vilrt inspect`) and
+// the plan hash.
 #include <gtest/gtest.h>
 #ifdef VILRT_TEST_HAVE_VULKAN
 #include "vilrt/vulkan/backend.h"
 #endif
 
+#include <fmt/format.h>
+
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -15,6 +19,7 @@
 #include "vilrt/error.h"
 #include "vilrt/models/litevilnet.h"
 #include "vilrt/runtime/engine.h"
+#include "vilrt/runtime/fallback.h"
 #include "vilrt/runtime/registry.h"
 
 namespace vilrt {
@@ -265,6 +270,120 @@ TEST(Engine, ProfileRecordsEveryKernelAndAddsUp) {
   EXPECT_LE(sum, pr.run_total_ns);
   EXPECT_GT(pr.run_total_ns, 0);
 }
+
+TEST(Engine, PlanHashIsTheContentHashAndSeesEveryChange) {
+  const plan::Plan& p = small_plan();
+  auto e = rt::Engine::create(p, cpu_opts());
+  EXPECT_EQ(e->plan_hash(), plan::content_hash(p));
+  EXPECT_EQ(plan::content_hash(plan::deserialize(plan::serialize(p))), plan::content_hash(p));
+  plan::Plan w = p;
+  w.weights[w.weights.size() / 2] ^= 1;  // one weight bit
+  EXPECT_NE(plan::content_hash(w), plan::content_hash(p));
+  plan::Plan k = p;
+  k.kernels.back().name += "x";  // structure
+  EXPECT_NE(plan::content_hash(k), plan::content_hash(p));
+  plan::Plan b = p;
+  b.backend = plan::Backend::Vulkan;
+  EXPECT_NE(plan::content_hash(b), plan::content_hash(p));
+}
+
+TEST(Engine, CorruptPlanBytesAreStillRefusedByTheChecksumCheck) {
+  auto bytes = plan::serialize(small_plan());
+  bytes[bytes.size() - 100] ^= 0x40;
+  ErrorCategory cat{};
+  const std::string m = error_of([&] { (void)plan::deserialize(bytes, "flipped.plan"); }, &cat);
+  EXPECT_EQ(cat, ErrorCategory::InvalidModel);
+  EXPECT_NE(m.find("(checksum check)"), std::string::npos) << m;
+}
+
+TEST(FallbackReport, CpuRunsEveryKernelAndUnknownNamesAreNotBuilt) {
+  const plan::Plan& p = small_plan();
+  const auto r = rt::fallback_report(p, "cpu");
+  EXPECT_TRUE(r.built);
+  ASSERT_TRUE(r.available) << r.unavailable_reason;
+  EXPECT_TRUE(r.on_cpu.empty());
+  EXPECT_EQ(r.kernels, p.kernels.size());
+  const std::string text = rt::format_fallback_report(r);
+  EXPECT_NE(text.find(fmt::format("): all {} kernels run on cpu\n", p.kernels.size())), std::string::npos) << text;
+  const auto t = rt::fallback_report(p, "tpu");
+  EXPECT_FALSE(t.built);
+  EXPECT_EQ(rt::format_fallback_report(t), "tpu: not in this build\n");
+}
+
+TEST(FallbackReport, AbsentVulkanLoaderIsReportedNotThrown) {
+  const plan::Plan& p = small_plan();
+#ifdef VILRT_TEST_HAVE_VULKAN
+  const auto saved = vk::backend_options();
+  auto cfg = saved;
+  cfg.device.loader_library = "libvilrt-test-no-such-vulkan.so.1";
+  vk::set_backend_options(cfg);
+  const auto r = rt::fallback_report(p, "vulkan");
+  vk::set_backend_options(saved);
+  EXPECT_TRUE(r.built);
+  EXPECT_FALSE(r.available);
+  EXPECT_TRUE(r.on_cpu.empty());
+  EXPECT_NE(r.unavailable_reason.find("libvilrt-test-no-such-vulkan.so.1"), std::string::npos) << r.unavailable_reason;
+  EXPECT_EQ(rt::format_fallback_report(r), "vulkan: unavailable (" + r.unavailable_reason + ")\n");
+#else
+  const auto r = rt::fallback_report(p, "vulkan");
+  EXPECT_FALSE(r.built);
+  EXPECT_EQ(rt::format_fallback_report(r), "vulkan: not in this build\n");
+#endif
+}
+
+#ifdef VILRT_TEST_HAVE_VULKAN
+TEST(FallbackReport, ForcedKindsAreExactlyTheKernelsTheEngineSendsToTheCpu) {
+  const plan::Plan& p = small_plan();
+  vk::BackendConfig cfg;  // the default loader and device (an earlier test in this process may have changed them)
+  cfg.pipeline_cache_dir = "-";
+  vk::set_backend_options(cfg);
+  const auto base = rt::fallback_report(p, "vulkan");
+  if (!base.available) GTEST_SKIP() << "no Vulkan device here: " << base.unavailable_reason;
+  const std::vector<plan::KernelKind> forced = {plan::KernelKind::GlobalQueryAttention, plan::KernelKind::Resize};
+  cfg.cpu_kinds = forced;
+  vk::set_backend_options(cfg);
+  const auto r = rt::fallback_report(p, "vulkan");
+  ASSERT_TRUE(r.available) << r.unavailable_reason;
+  // Exactly the kernels of the forced kinds, plus whatever the device already declined.
+  std::vector<uint32_t> want, got;
+  size_t n_forced = 0;
+  for (uint32_t k = 0; k < p.kernels.size(); ++k) {
+    const bool f = std::find(forced.begin(), forced.end(), p.kernels[k].kind) != forced.end();
+    n_forced += f;
+    bool declined = false;
+    for (const auto& b : base.on_cpu) declined |= b.index == k;
+    if (f || declined) want.push_back(k);
+  }
+  ASSERT_GT(n_forced, 0u) << "the plan has no GlobalQueryAttention / Resize kernel";
+  std::string text = rt::format_fallback_report(r);
+  for (const auto& f : r.on_cpu) {
+    got.push_back(f.index);
+    EXPECT_EQ(f.name, p.kernels[f.index].name);
+    EXPECT_EQ(f.kind, p.kernels[f.index].kind);
+    EXPECT_FALSE(f.reason.empty()) << f.name;
+    if (std::find(forced.begin(), forced.end(), f.kind) != forced.end())
+      EXPECT_NE(f.reason.find("cpu_kinds"), std::string::npos) << f.reason;
+    const std::string line = fmt::format("  kernel {} {} ({}): {}\n", f.index, f.name, plan::kernel_kind_name(f.kind), f.reason);
+    EXPECT_NE(text.find(line), std::string::npos) << line << "\nnot in:\n" << text;
+  }
+  EXPECT_EQ(got, want);
+  EXPECT_NE(text.find(fmt::format("vulkan ({}): {} of {} kernels on CPU\n", r.device, want.size(), p.kernels.size())), std::string::npos)
+      << text;
+  // The engine assigns from the same list and names those kernels in its note.
+  auto o = cpu_opts();
+  o.backend = "vulkan";
+  auto e = rt::Engine::create(p, o);
+  std::vector<uint32_t> engine_cpu, engine_listed;
+  for (uint32_t k = 0; k < e->kernel_backend().size(); ++k)
+    if (e->kernel_backend()[k] != 0) engine_cpu.push_back(k);
+  for (const auto& f : e->fallback_kernels()) engine_listed.push_back(f.index);
+  EXPECT_EQ(engine_cpu, want);
+  EXPECT_EQ(engine_listed, want);
+  EXPECT_NE(e->fallback_note().find(fmt::format("{} '{}' (", want[0], p.kernels[want[0]].name)), std::string::npos) << e->fallback_note();
+  cfg.cpu_kinds.clear();
+  vk::set_backend_options(cfg);
+}
+#endif
 
 }  // namespace
 }  // namespace vilrt

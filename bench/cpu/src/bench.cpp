@@ -153,7 +153,9 @@ BenchResult run_bench(const BenchOptions& o) {
   // Device backends record timestamp queries into their command buffers only when the engine is
   // created with profiling on; --profile asks for that (timed runs then carry the queries too).
   eo.profile = o.profile;
+  const auto t_create = Clock::now();
   auto engine = rt::Engine::create(std::move(p), eo);
+  r.engine_create_ms = ms_since(t_create);
   const plan::Plan& pl = engine->plan();
   auto ctx = engine->create_context();
   r.backend = engine->primary_backend();
@@ -316,6 +318,7 @@ std::string format_results(const BenchResult& r) {
   line(fmt::format("plan       : {} kernels, {:.3f} GMAC/inference, hash {}", r.kernels, r.gmac, hex(r.plan_hash)));
   line(fmt::format("backend    : {} on {}, isa {}, {} thread(s), precision {}", r.backend, r.device, r.isa, r.threads, r.precision));
   if (!r.fallback_note.empty()) line("fallback   : " + r.fallback_note);
+  line(fmt::format("engine     : created in {:.1f} ms (verify, hash, backend prepare; plan file read not included)", r.engine_create_ms));
   line(fmt::format("shape      : {}x{}  inputs: {}  timing: {}", r.shape.size() == 2 ? r.shape[0] : 0, r.shape.size() == 2 ? r.shape[1] : 0,
                    r.input_source, r.end_to_end ? "end to end (input/output copies included)" : "model only (transfers excluded)"));
   std::string per;
@@ -370,6 +373,7 @@ std::string results_json(const BenchResult& r) {
   j["model"] = r.model;
   j["plan_file"] = r.plan_file;
   j["plan_hash"] = hex(r.plan_hash);
+  j["engine_create_ms"] = r.engine_create_ms;
   j["kernels"] = r.kernels;
   j["gmac"] = r.gmac;
   j["end_to_end"] = r.end_to_end;

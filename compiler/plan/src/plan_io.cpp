@@ -153,10 +153,9 @@ Kernel read_kernel(const fbp::Kernel* k) {
   return r;
 }
 
-}  // namespace
-
-std::vector<uint8_t> serialize(const Plan& p) {
-  FlatBufferBuilder b(1 << 20);
+// The flatbuffers payload of a plan. with_weights = false leaves the weight blob out (content_hash()
+// streams it from the Plan itself, so it is never copied).
+void build_payload(FlatBufferBuilder& b, const Plan& p, bool with_weights) {
   std::vector<Offset<fbp::IoTensor>> ins, outs;
   for (const auto& t : p.inputs) ins.push_back(write_io(b, t));
   for (const auto& t : p.outputs) outs.push_back(write_io(b, t));
@@ -173,8 +172,11 @@ std::vector<uint8_t> serialize(const Plan& p) {
   std::vector<Offset<fbp::WeightRef>> wrefs;
   for (const auto& w : p.weight_refs)
     wrefs.push_back(fbp::CreateWeightRef(b, b.CreateString(w.name), fbp::DType(w.dtype), b.CreateVector(w.shape), w.offset, w.size));
-  b.ForceVectorAlignment(p.weights.size(), sizeof(uint8_t), kWeightAlignment);
-  auto blob = b.CreateVector(p.weights);
+  Offset<flatbuffers::Vector<uint8_t>> blob;
+  if (with_weights) {
+    b.ForceVectorAlignment(p.weights.size(), sizeof(uint8_t), kWeightAlignment);
+    blob = b.CreateVector(p.weights);
+  }
   std::vector<Offset<fbp::KeyValue>> meta;
   for (const auto& [k, v] : p.metadata) meta.push_back(fbp::CreateKeyValue(b, b.CreateString(k), b.CreateString(v)));
   auto feat = fbp::CreateDeviceFeatures(b, p.features.fp16_storage, p.features.fp16_arithmetic, p.features.subgroup_size);
@@ -183,6 +185,13 @@ std::vector<uint8_t> serialize(const Plan& p) {
                               b.CreateVector(binds), b.CreateVector(kernels), mem, b.CreateVector(wrefs), blob,
                               b.CreateVector(meta));
   fbp::FinishPlanBuffer(b, root);
+}
+
+}  // namespace
+
+std::vector<uint8_t> serialize(const Plan& p) {
+  FlatBufferBuilder b(1 << 20);
+  build_payload(b, p, true);
   std::vector<uint8_t> out(kHeaderBytes + b.GetSize(), 0);
   std::memcpy(out.data(), kMagic, 8);
   put_u32(out.data() + 8, p.format_version);
@@ -191,6 +200,21 @@ std::vector<uint8_t> serialize(const Plan& p) {
   std::memcpy(out.data() + kHeaderBytes, b.GetBufferPointer(), b.GetSize());
   reseal(out);
   return out;
+}
+
+uint64_t content_hash(const Plan& p) {
+  FlatBufferBuilder b(1 << 16);
+  build_payload(b, p, false);
+  XXH3_state_t* st = XXH3_createState();
+  if (!st) fail(ErrorCategory::Internal, "content_hash: XXH3_createState failed");
+  XXH3_64bits_reset(st);
+  XXH3_64bits_update(st, b.GetBufferPointer(), b.GetSize());
+  const uint64_t n = p.weights.size();
+  XXH3_64bits_update(st, &n, sizeof n);
+  XXH3_64bits_update(st, p.weights.data(), p.weights.size());
+  const uint64_t h = XXH3_64bits_digest(st);
+  XXH3_freeState(st);
+  return h;
 }
 
 void reseal(std::vector<uint8_t>& bytes) {

@@ -2,12 +2,12 @@
 #include "vilrt/runtime/engine.h"
 
 #include <spdlog/spdlog.h>
-#include <xxhash.h>
 
 #include <fstream>
 #include <thread>
 
 #include "vilrt/error.h"
+#include "vilrt/runtime/fallback.h"
 #include "vilrt/runtime/registry.h"
 
 namespace vilrt::rt {
@@ -48,8 +48,8 @@ std::shared_ptr<const Engine> Engine::load(const std::filesystem::path& file, co
   if (!f) fail(ErrorCategory::Io, "cannot open plan file '{}'", file.string());
   std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   if (f.bad()) fail(ErrorCategory::Io, "cannot read plan file '{}'", file.string());
-  plan::Plan p = plan::deserialize(bytes, file.string());
-  const uint64_t h = XXH64(bytes.data(), bytes.size(), 0);
+  plan::Plan p = plan::deserialize(bytes, file.string());  // every check, the file checksum included
+  const uint64_t h = plan::content_hash(p);                  // the same value Engine::create computes
   std::shared_ptr<Engine> e(new Engine(std::move(p), opts, h));
   e->build();
   return e;
@@ -57,8 +57,8 @@ std::shared_ptr<const Engine> Engine::load(const std::filesystem::path& file, co
 
 std::shared_ptr<const Engine> Engine::create(plan::Plan p, const EngineOptions& opts) {
   plan::verify(p);
-  const auto bytes = plan::serialize(p);
-  const uint64_t h = XXH64(bytes.data(), bytes.size(), 0);
+  // Hashes the structure and the weight blob in place: no serialized copy of the weights.
+  const uint64_t h = plan::content_hash(p);
   std::shared_ptr<Engine> e(new Engine(std::move(p), opts, h));
   e->build();
   return e;
@@ -109,23 +109,21 @@ void Engine::build() {
   // Per-kernel assignment.
   const uint32_t nk = uint32_t(plan_.kernels.size());
   kernel_backend_.assign(nk, 0);
+  fallback_kernels_ = unsupported_kernels(*primary, plan_);  // the list `vilrt inspect` prints (fallback.h)
   std::string unsupported, on_cpu;
-  size_t n_unsupported = 0;
-  for (uint32_t k = 0; k < nk; ++k) {
-    std::string why;
-    if (primary->supports(plan_, k, &why)) continue;
-    ++n_unsupported;
-    if (n_unsupported <= 8)
-      on_cpu += fmt::format("{}{} '{}' ({})", n_unsupported > 1 ? "; " : "", k, plan_.kernels[k].name, why.empty() ? "unsupported" : why);
+  const size_t n_unsupported = fallback_kernels_.size();
+  for (size_t i = 0; i < n_unsupported; ++i) {
+    const KernelFallback& f = fallback_kernels_[i];
+    if (i < 8) on_cpu += fmt::format("{}{} '{}' ({})", i ? "; " : "", f.index, f.name, f.reason);
     if (opts_.fallback == FallbackPolicy::Strict || !cpu || cpu == primary) {
-      unsupported += fmt::format("\n  kernel {} '{}' ({}): {}", k, plan_.kernels[k].name, plan::kernel_kind_name(plan_.kernels[k].kind), why);
+      unsupported += fmt::format("\n  kernel {} '{}' ({}): {}", f.index, f.name, plan::kernel_kind_name(f.kind), f.reason);
       continue;
     }
     std::string why_cpu;
-    if (!cpu->supports(plan_, k, &why_cpu))
-      unsupported += fmt::format("\n  kernel {} '{}' ({}): {}; cpu: {}", k, plan_.kernels[k].name, plan::kernel_kind_name(plan_.kernels[k].kind), why, why_cpu);
+    if (!cpu->supports(plan_, f.index, &why_cpu))
+      unsupported += fmt::format("\n  kernel {} '{}' ({}): {}; cpu: {}", f.index, f.name, plan::kernel_kind_name(f.kind), f.reason, why_cpu);
     if (backends_.size() == 1) { backends_.push_back(cpu); backend_names_.push_back(cpu->name()); }
-    kernel_backend_[k] = 1;
+    kernel_backend_[f.index] = 1;
   }
   if (!unsupported.empty())
     fail(ErrorCategory::Unsupported, "backend '{}' cannot run {} kernel(s) of the plan{}:{}", primary->name(), n_unsupported,

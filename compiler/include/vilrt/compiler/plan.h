@@ -180,6 +180,12 @@ void verify(const Plan& p);
 
 // File bytes: header + flatbuffers payload; identical Plans give identical bytes.
 std::vector<uint8_t> serialize(const Plan& p);
+// Identity of a plan's contents: xxh3-64 over its serialized structure (everything serialize() writes
+// except the weight blob) and then the weight blob, streamed from p.weights without a copy. Equal for
+// a plan and deserialize(serialize(plan)); any changed field or weight byte changes it. Cheap
+// (≈ memory bandwidth over the weights); the Engine's plan_hash(). Not the file checksum (that one
+// covers the header bytes too and needs the serialized file).
+uint64_t content_hash(const Plan& p);
 // Checks, in order: size and magic, header fields, checksum, flatbuffers verifier, then verify().
 Plan deserialize(std::span<const uint8_t> bytes, const std::string& origin = "<memory>");
 

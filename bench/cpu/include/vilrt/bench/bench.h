@@ -63,6 +63,7 @@ struct BenchResult {
   int threads = 0;
   std::vector<int64_t> shape;  // H, W of the first input
   uint64_t plan_hash = 0;
+  double engine_create_ms = 0;  // rt::Engine::create (verify, hash, backend prepare)
   size_t kernels = 0;
   double gmac = 0;             // per inference (plan kernels' MACs)
   bool end_to_end = false;

@@ -36,6 +36,7 @@
 
 #include "vilrt/compiler/plan.h"
 #include "vilrt/runtime/backend.h"
+#include "vilrt/runtime/fallback.h"
 #include "vilrt/runtime/profile.h"
 #include "vilrt/runtime/tensor_view.h"
 
@@ -109,9 +110,14 @@ class Engine : public std::enable_shared_from_this<Engine> {
   uint64_t weight_bytes() const;        // as held by the backends (repacked)
   uint64_t plan_weight_bytes() const { return plan_.weights.size(); }
   uint64_t context_bytes() const;       // arena + scratch + I/O buffers per context
-  uint64_t plan_hash() const { return plan_hash_; }  // xxh64 of the plan's serialized bytes
+  // plan::content_hash(): xxh3 of the plan's structure and weights; the same for a plan file and the
+  // in-memory plan it was saved from.
+  uint64_t plan_hash() const { return plan_hash_; }
   double total_macs() const;
   const std::string& fallback_note() const { return fallback_note_; }  // why CPU fallback happened, or ""
+  // Kernels the primary backend cannot run (each with the reason), which went to the CPU backend;
+  // the same list rt::fallback_report() gives `vilrt inspect`.
+  const std::vector<KernelFallback>& fallback_kernels() const { return fallback_kernels_; }
 
  private:
   Engine(plan::Plan p, const EngineOptions& opts, uint64_t hash);
@@ -128,6 +134,7 @@ class Engine : public std::enable_shared_from_this<Engine> {
   std::vector<uint8_t> kernel_backend_;
   std::vector<std::unique_ptr<PreparedSegment>> prepared_;
   std::string fallback_note_;
+  std::vector<KernelFallback> fallback_kernels_;
 };
 
 class ExecutionContext {
