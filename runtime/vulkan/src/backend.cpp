@@ -334,9 +334,11 @@ class VulkanSegment final : public rt::PreparedSegment {
       const auto pr = kernel_precision(p_, k, dev_->caps());
       (pr == shaders::Precision::F32 ? f32 : pr == shaders::Precision::F16Storage ? f16s : f16a)++;
     }
-    return fmt::format("vulkan: {} ({}), kernels {}..{} (f32 {}, f16s {}, f16a {}), {} pipelines in {:.2f} s, pipeline cache {}",
+    return fmt::format("vulkan: {} ({}), kernels {}..{} (f32 {}, f16s {}, f16a {}), {} pipelines in {:.2f} s, pipeline cache {}, "
+                       "texel buffers {}{}",
                        dev_->caps().name, device_type_name(dev_->caps().type), first_, last_, f32, f16s, f16a, stats_.pipelines,
-                       stats_.pipeline_seconds, to_string(stats_.cache));
+                       stats_.pipeline_seconds, to_string(stats_.cache), dev_->caps().texel_f32 ? "on" : "off",
+                       dev_->host_allocator_tuned() ? ", host malloc thresholds fixed for the CPU driver" : "");
   }
 
   DTensor weight(uint32_t index, plan::DType dt, WeightPack pack) const {

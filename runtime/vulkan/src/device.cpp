@@ -4,6 +4,10 @@
 #include <cctype>
 #include <cstring>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <fmt/format.h>
 
 #include "vilrt/error.h"
@@ -44,6 +48,18 @@ bool has_instance_ext(const char* name, const char* layer = nullptr) {
 std::string lower(std::string s) {
   for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
   return s;
+}
+
+// See DeviceOptions::tune_host_allocator. Process-wide and idempotent; false where not glibc.
+bool tune_host_allocator() {
+#if defined(__GLIBC__)
+  static const bool done = [] {
+    return mallopt(M_MMAP_THRESHOLD, 32 << 20) == 1 && mallopt(M_TRIM_THRESHOLD, 64 << 20) == 1;
+  }();
+  return done;
+#else
+  return false;
+#endif
 }
 
 VkInstance make_instance(bool validation, bool debug_utils, void* user, VkDebugUtilsMessengerCreateInfoEXT* mci) {
@@ -169,6 +185,7 @@ std::shared_ptr<Device> Device::create(const DeviceOptions& opts) {
   d->index_ = pick;
   d->pd_ = pds[size_t(pick)];
   d->caps_ = caps[size_t(pick)];
+  if (opts.tune_host_allocator && d->caps_.is_cpu()) d->host_allocator_tuned_ = tune_host_allocator();
   if (!opts.texel_buffers) d->caps_.texel_f32 = d->caps_.texel_f16 = d->caps_.texel_r32 = d->caps_.texel_r16 = false;
   if (d->caps_.max_workgroup_invocations == 0) fail(ErrorCategory::Device, "Vulkan device '{}' has no compute queue", d->caps_.name);
 

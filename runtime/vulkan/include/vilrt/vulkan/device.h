@@ -38,6 +38,11 @@ struct DeviceOptions {
   uint32_t descriptor_sets = 4096;   // capacity of the device's descriptor pool
   uint64_t submit_timeout_ns = 120'000'000'000ull;  // a submission that takes longer is an error
   bool texel_buffers = true;         // false: the conv families use their storage-buffer shaders only
+  // CPU implementations (lavapipe) allocate and free large host blocks around every dispatch; with
+  // glibc's default dynamic thresholds those may be mmap'd and zero-filled each time (measured: 10x
+  // slower inference, depending on the process's earlier allocations). true: on a CPU device, fix
+  // glibc's mmap threshold at 32 MiB and trim threshold at 64 MiB for the process (mallopt), once.
+  bool tune_host_allocator = true;
 };
 
 struct PhysicalDeviceInfo {
@@ -71,6 +76,7 @@ class Device {
   PipelineCache& pipeline_cache() { return *cache_; }
   PipelineLibrary& pipelines() { return *pipelines_; }
   bool validation_enabled() const { return messenger_ != VK_NULL_HANDLE; }
+  bool host_allocator_tuned() const { return host_allocator_tuned_; }  // DeviceOptions::tune_host_allocator applied
   ValidationStats validation() const;
 
   // Descriptor sets of the shared layout, from the device's pool (grown by another pool if full).
@@ -105,6 +111,7 @@ class Device {
   mutable std::mutex val_mutex_;
   ValidationStats val_;
   std::atomic<bool> lost_{false};
+  bool host_allocator_tuned_ = false;
 };
 
 }  // namespace vilrt::vk
