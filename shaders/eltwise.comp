@@ -19,7 +19,6 @@ BUF_WO(1, Yb)
 BUF_RO(2, Ab)
 BUF_RO(3, Bb)
 BUF_RO(4, Cb)
-layout(std430, binding = 1) writeonly buffer Y4_ { sfpvec4 Y4[]; };
 layout(binding = 10) uniform samplerBuffer TA;
 layout(binding = 11) uniform samplerBuffer TB;
 layout(binding = 12) uniform samplerBuffer TC;
@@ -62,7 +61,7 @@ void main_texel() {
   } else {
     v = a * load4(TB, 2, n, c4, h, w, C) + (vec4(1.0) - a) * load4(TC, 3, n, c4, h, w, C);
   }
-  Y4[vat4(0, n, c4, h, w)] = sfpvec4(mix(vec4(0), v, quad_lanes(c4, C)));
+  STORE4(vat4(0, n, c4, h, w), mix(vec4(0), v, quad_lanes(c4, C)));
 }
 
 void main() {

@@ -7,7 +7,6 @@
 #include "conv_params.glsl"
 #include "texel4.glsl"
 
-layout(std430, binding = 1) writeonly buffer Y4_ { sfpvec4 Y4[]; };
 BUF_RO(4, Bb)
 BUF_RO(5, Rb)
 BUF_RO(6, Ab)
@@ -44,5 +43,5 @@ void store4(int n, int c4, int oh, int ow, vec4 acc) {
     v = v * EPI_LOAD(5, TA, Ab, HAS_BLEND, n, c4, oh, ow) + (vec4(1.0) - v) * EPI_LOAD(6, TB, Gb, HAS_BLEND, n, c4, oh, ow);
   if (HAS_RES != 0) v += EPI_LOAD(4, TR, Rb, HAS_RES, n, c4, oh, ow);
   v = mix(vec4(0.0), v, quad_lanes(c4, P_OC));  // padding lanes = 0
-  Y4[vat4(0, n, c4, oh, ow)] = sfpvec4(v);
+  STORE4(vat4(0, n, c4, oh, ow), v);
 }

@@ -15,7 +15,6 @@ layout(constant_id = 16) const int NEAREST = 0;
 layout(constant_id = 17) const int TEX = 0;
 BUF_WO(1, Yb)
 BUF_RO(2, Xb)
-layout(std430, binding = 1) writeonly buffer Y4_ { sfpvec4 Y4[]; };
 layout(binding = 10) uniform samplerBuffer TX;
 
 float src_coord(int o, int in_len, int out_len, float scale) {
@@ -51,7 +50,7 @@ void main_texel() {
     const vec4 v10 = texelFetch(TX, tat(1, n, c4, y1, x0)), v11 = texelFetch(TX, tat(1, n, c4, y1, x1));
     v = (1.0 - ly) * ((1.0 - lx) * v00 + lx * v01) + ly * ((1.0 - lx) * v10 + lx * v11);
   }
-  Y4[vat4(0, n, c4, oy, ox)] = sfpvec4(mix(vec4(0), v, quad_lanes(c4, C)));
+  STORE4(vat4(0, n, c4, oy, ox), mix(vec4(0), v, quad_lanes(c4, C)));
 }
 
 void main() {

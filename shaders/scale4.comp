@@ -9,7 +9,6 @@
 #include "texel4.glsl"
 layout(constant_id = 13) const int NPX = 8;
 layout(constant_id = 14) const int MODE = 0;
-layout(std430, binding = 1) writeonly buffer Y4_ { sfpvec4 Y4[]; };
 BUF_F32_RO(3, Sb)
 layout(binding = 10) uniform samplerBuffer TX;
 layout(binding = 11) uniform samplerBuffer TA;
@@ -37,6 +36,6 @@ void main() {
     if (w >= W) break;
     vec4 v = texelFetch(TX, tat(1, n, c4, h, w)) * s;
     if (MODE != 0) v *= texelFetch(TA, abase + H + w);
-    Y4[vat4(0, n, c4, h, w)] = sfpvec4(mix(vec4(0), v, lanes));
+    STORE4(vat4(0, n, c4, h, w), mix(vec4(0), v, lanes));
   }
 }

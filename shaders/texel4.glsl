@@ -13,5 +13,10 @@ int vat4(int k, int n, int c4, int h, int w) {
   const ivec4 s = VST(k);
   return (VOFF(k) + n * s.x + c4 * s.y + h * s.z + w * s.w) >> 2;
 }
+// Y (storage binding 1) written one 4-vector per texel, in the storage type. (Packing FP16 pairs
+// into uints with packHalf2x16 was measured on lavapipe: no faster than f16vec4 writes.)
+layout(std430, binding = 1) writeonly buffer Y4_ { sfpvec4 Y4[]; };
+#define STORE4(i, v) Y4[i] = sfpvec4(v)
+
 // Lanes of quad c4 that are real channels (c < C).
 bvec4 quad_lanes(int c4, int C) { return lessThan(ivec4(4 * c4) + ivec4(0, 1, 2, 3), ivec4(C)); }
