@@ -53,7 +53,13 @@ void main_texel() {
   const int w = t % W, r = t / W, h = r % H, nq = r / H, n = nq / C4, c4 = nq - n * C4;
   const vec4 a = load4(TA, 1, n, c4, h, w, C);
   vec4 v;
-  if (OP < 20) {
+  if (OP == 0) {
+#if defined(SFP_F16)
+    v = clamp(a, vec4(-65504.0), vec4(65504.0));  // a copy may convert an FP32 source (make_copy)
+#else
+    v = a;
+#endif
+  } else if (OP < 20) {
     v = vec4(unary(a.x), unary(a.y), unary(a.z), unary(a.w));
   } else if (OP < 30) {
     const vec4 b = load4(TB, 2, n, c4, h, w, C);

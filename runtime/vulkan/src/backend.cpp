@@ -134,7 +134,10 @@ KernelArgs plan_kernel_args(const plan::Plan& p, uint32_t k, const Capabilities&
     DTensor t = binding_tensor(p.bindings.at(o.index), arena, arena_offset);
     if (t.dtype != sdt && !is_convert) {  // FP32-island boundary without a reorder: convert at load
       const plan::Binding& b = p.bindings[o.index];
-      DTensor c = env.scratch(b.shape, sdt);
+      // in the binding's layout (NC4HW4 stays NC4HW4, so texel paths still apply)
+      const plan::Layout lay = b.layout == plan::Layout::NC4HW4 && b.shape.size() == 4 ? b.layout : plan::Layout::Plain;
+      DTensor c = env.scratch({plan::dense_elements(lay, b.shape)}, sdt);
+      c = dense_tensor(c.buffer, c.byte_offset, b.shape, sdt, lay);
       pre.push_back(make_copy(t, c, env, fmt::format("{}.in{}.convert", kn.name, i)));
       t = c;
     }

@@ -79,10 +79,13 @@ shaders::Precision copy_precision(plan::DType dt) {
 
 Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const std::string& label) {
   const auto al = env.align();
-  if (src.dtype == dst.dtype && texel_output(dst, copy_precision(dst.dtype), env.caps) &&
-      (texel_operand(src, dst) || scalar_texels_ok(src, env.caps))) {  // into NC4HW4: whole texels
+  // Into NC4HW4: whole texels. A texel fetch returns FP32 whatever the view's format, so an NC4HW4
+  // source of the other dtype converts on the way (f32 -> f16 clamped to +-65504 like convert.comp).
+  const bool tex_src = src.rank == 4 && src.packed && texel_compatible(src) && src.dims[1] == dst.dims[1] &&
+                       (src.dtype == plan::DType::F16 ? env.caps.texel_f16 : env.caps.texel_f32);
+  if (texel_output(dst, copy_precision(dst.dtype), env.caps) && (tex_src || (src.dtype == dst.dtype && scalar_texels_ok(src, env.caps)))) {
     Dispatch d = new_dispatch("eltwise", copy_precision(dst.dtype), label);
-    const bool tex = texel_operand(src, dst);
+    const bool tex = tex_src;
     d.set_spec(14, 0);
     d.set_spec(17, tex ? 1 : 2);
     d.bind(0, dst, al, true);
