@@ -6,7 +6,8 @@
 // 2 floor, 3 ceil). Views: 0 Y, 1 X. pi[16] = input (N, C, H, W), pi[17] = (OH, OW, -, -),
 // pf[0] = (scale_h, scale_w). Global id: x = ow, y = oh, z = n * C + c.
 // Spec 17 = 1 (texel path, NC4HW4 X and Y): X read as RGBA texels (binding 10), Y written as
-// 4-vectors, one channel quad per invocation; global id x = flattened (n, quad, oh, ow).
+// 4-vectors, one channel quad per invocation; global id x = flattened (n, quad, oh, ow). Spec 17 = 2:
+// the same reads, Y of any layout written element by element (e.g. the plain logits output).
 #include "common.glsl"
 #include "texel4.glsl"
 layout(constant_id = 14) const int MODE = 0;
@@ -49,6 +50,11 @@ void main_texel() {
     const vec4 v00 = texelFetch(TX, tat(1, n, c4, y0, x0)), v01 = texelFetch(TX, tat(1, n, c4, y0, x1));
     const vec4 v10 = texelFetch(TX, tat(1, n, c4, y1, x0)), v11 = texelFetch(TX, tat(1, n, c4, y1, x1));
     v = (1.0 - ly) * ((1.0 - lx) * v00 + lx * v01) + ly * ((1.0 - lx) * v10 + lx * v11);
+  }
+  if (TEX == 2) {  // Y of any layout: element stores of the real lanes
+    [[unroll]] for (int l = 0; l < 4; ++l)
+      if (4 * c4 + l < C) Yb[vat(0, n, 4 * c4 + l, oy, ox)] = sfp(v[l]);
+    return;
   }
   STORE4(vat4(0, n, c4, oy, ox), mix(vec4(0), v, quad_lanes(c4, C)));
 }

@@ -71,10 +71,14 @@ void encode_resize(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& o
   const int64_t H = x.dims[2], W = x.dims[3], OH = a.out.dims[2], OW = a.out.dims[3];
   Dispatch d = new_dispatch("resize", a.precision, k.name);
   const auto al = env.align();
-  const bool tex = texel_output(a.out, a.precision, env.caps) && texel_operand(x, a.out);
+  const bool tex_out = texel_output(a.out, a.precision, env.caps) && texel_operand(x, a.out);
+  // X read as texels, Y of any layout (same dtype) written element by element.
+  const bool tex_in = !tex_out && x.rank == 4 && x.packed && texel_compatible(x) && x.dtype == a.out.dtype && x.dims[1] == a.out.dims[1] &&
+                      (x.dtype == plan::DType::F16 ? env.caps.texel_f16 : env.caps.texel_f32) && env.caps.max_texel_elements >= (1u << 24);
+  const bool tex = tex_out || tex_in;
   d.bind(0, a.out, al, true);
   if (tex) d.bind_texel(1, x); else d.bind(1, x, al);
-  d.set_spec(17, tex ? 1 : 0);
+  d.set_spec(17, tex_out ? 1 : tex_in ? 2 : 0);
   d.set_spec(14, m);
   d.set_spec(15, c);
   d.set_spec(16, r);
