@@ -121,6 +121,9 @@ TEST(VulkanData, ConcatSliceTransposeResize) {
 }
 
 TEST(VulkanReduce, PoolsSoftmaxLayerNorm) {
+  // A plane of more pixels than CPU implementations run loop iterations per invocation (65,535):
+  // the texel pooling goes in two passes there (regression: one pass summed only part of the plane).
+  check_node({op(OpType::GlobalAveragePool), {rnd({1, 5, 260, 257}, 90)}}, "GlobalAveragePool over 66,820 pixels");
   check_node({op(OpType::GlobalAveragePool), {rnd({1, 13, 17, 19}, 80)}}, "GAP");
   check_node({op(OpType::ReduceMean, {{"axes", std::vector<int64_t>{3}}, {"keepdims", int64_t(1)}}), {rnd({1, 24, 7, 13}, 81)}},
              "ReduceMean w");

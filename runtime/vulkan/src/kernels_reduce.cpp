@@ -53,23 +53,53 @@ shaders::Precision texel_precision(shaders::Precision p) {
 }
 uint32_t flat_local(const EncodeEnv& env) { return env.caps.is_cpu() ? 8 : 64; }
 
-// mean over h and/or w of x into a view (scratch f32 when f32_out).
+Dispatch reduce_dispatch(const DTensor& x, const DTensor& y, bool rh, bool rw, bool f32_out, shaders::Precision p, EncodeEnv& env,
+                         const std::string& label);
+
+// One pool4 dispatch: mean over h and/or w of the NC4HW4 texels x into y (any layout; f32 scratch when
+// f32_out).
+Dispatch pool4_dispatch(const DTensor& x, const DTensor& y, bool rh, bool rw, bool f32_out, shaders::Precision p, EncodeEnv& env,
+                        const std::string& label) {
+  Dispatch d = new_dispatch("pool4", texel_precision(p), label);
+  d.bind(f32_out ? 2 : 0, y, env.align(), true);
+  d.bind_texel(1, x);
+  d.set_spec(14, rh);
+  d.set_spec(15, rw);
+  d.set_spec(16, f32_out);
+  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(x.dims[size_t(i)]);
+  const int64_t lines = rh ? (rw ? 1 : x.dims[3]) : x.dims[2];
+  const uint32_t l = flat_local(env);
+  d.set_local(l, 1, 1);
+  d.groups = {div_up(x.dims[0] * ((x.dims[1] + 3) / 4) * lines, l), 1, 1};
+  return d;
+}
+
+// Loop iterations one invocation may run: CPU implementations (llvmpipe) end every shader invocation
+// after 65,535 loop iterations in total (a guard against endless loops), silently.
+constexpr int64_t kMaxInvocationLoop = 32768;
+
+// mean over h and/or w of x into a view (scratch f32 when f32_out), appended to out.
+void reduce_into(std::vector<Dispatch>& out, const DTensor& x, const DTensor& y, bool rh, bool rw, bool f32_out, shaders::Precision p,
+                 EncodeEnv& env, const std::string& label) {
+  const int64_t H = x.dims[2], W = x.dims[3];
+  if (texel_input(x, p, env.caps) && (rh ? H : 1) <= kMaxInvocationLoop && (rw ? W : 1) <= kMaxInvocationLoop) {
+    if (rh && rw && H * W > kMaxInvocationLoop) {  // two passes: rows (into packed f32 scratch), then the column
+      const int64_t C4 = (x.dims[1] + 3) / 4;
+      DTensor rows = env.scratch({x.dims[0] * C4 * 4 * H}, plan::DType::F32);
+      rows = dense_tensor(rows.buffer, rows.byte_offset, {x.dims[0], x.dims[1], H, 1}, plan::DType::F32, plan::Layout::NC4HW4);
+      out.push_back(pool4_dispatch(x, rows, false, true, true, p, env, label + ".rows"));
+      out.push_back(pool4_dispatch(rows, y, true, false, f32_out, p, env, label));
+      return;
+    }
+    out.push_back(pool4_dispatch(x, y, rh, rw, f32_out, p, env, label));
+    return;
+  }
+  out.push_back(reduce_dispatch(x, y, rh, rw, f32_out, p, env, label));
+}
+
+// mean over h and/or w of x into a view (scratch f32 when f32_out): the storage-buffer shader.
 Dispatch reduce_dispatch(const DTensor& x, const DTensor& y, bool rh, bool rw, bool f32_out, shaders::Precision p, EncodeEnv& env,
                          const std::string& label) {
-  if (texel_input(x, p, env.caps)) {  // pool4: 4 channels per fetch, one invocation per output line
-    Dispatch d = new_dispatch("pool4", texel_precision(p), label);
-    d.bind(f32_out ? 2 : 0, y, env.align(), true);
-    d.bind_texel(1, x);
-    d.set_spec(14, rh);
-    d.set_spec(15, rw);
-    d.set_spec(16, f32_out);
-    for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(x.dims[size_t(i)]);
-    const int64_t lines = rh ? (rw ? 1 : x.dims[3]) : x.dims[2];
-    const uint32_t l = flat_local(env);
-    d.set_local(l, 1, 1);
-    d.groups = {div_up(x.dims[0] * ((x.dims[1] + 3) / 4) * lines, l), 1, 1};
-    return d;
-  }
   Dispatch d = new_dispatch("reduce", p, label);
   const auto al = env.align();
   d.bind(f32_out ? 2 : 0, y, al, true);
@@ -137,7 +167,7 @@ void encode_reduce(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& o
       else unsupported(k, "ReduceMean over a leading axis");
     }
   }
-  out.push_back(reduce_dispatch(x0, a.out, rh, rw, false, a.precision, env, k.name));
+  reduce_into(out, x0, a.out, rh, rw, false, a.precision, env, k.name);
 }
 
 void encode_softmax(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
@@ -202,7 +232,7 @@ void encode_eca(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out)
   const int64_t B = x.dims[0], C = x.dims[1], K = w.numel();
   const int64_t pad = attr_i(k, "pad", (K - 1) / 2);
   const DTensor pooled = f32_scratch(env, {B, C, 1, 1}), s = f32_scratch(env, {B, C});
-  out.push_back(reduce_dispatch(x, pooled, true, true, true, a.precision, env, k.name + ".pool"));
+  reduce_into(out, x, pooled, true, true, true, a.precision, env, k.name + ".pool");
   Dispatch d = new_dispatch("eca", a.precision, k.name + ".weights");
   const auto al = env.align();
   d.bind(0, s, al, true);
@@ -224,7 +254,7 @@ void encode_se(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) 
   const int64_t B = x.dims[0], C = x.dims[1], S = need(a, 1).numel() / C;
   if (S > 1024) unsupported(k, "SqueezeExcite with more than 1024 squeeze channels");
   const DTensor pooled = f32_scratch(env, {B, C, 1, 1}), s = f32_scratch(env, {B, C});
-  out.push_back(reduce_dispatch(x, pooled, true, true, true, a.precision, env, k.name + ".pool"));
+  reduce_into(out, x, pooled, true, true, true, a.precision, env, k.name + ".pool");
   Dispatch d = new_dispatch("se", a.precision, k.name + ".weights");
   const auto al = env.align();
   d.bind(0, s, al, true);
@@ -262,8 +292,8 @@ void encode_coordatt(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>&
   pw.st = {C * P, P, 0, 1};
   pw.byte_offset += VkDeviceSize(H) * 4;
   pw.extent -= VkDeviceSize(H) * 4;
-  out.push_back(reduce_dispatch(x, ph, false, true, true, a.precision, env, k.name + ".pool_w"));
-  out.push_back(reduce_dispatch(x, pw, true, false, true, a.precision, env, k.name + ".pool_h"));
+  reduce_into(out, x, ph, false, true, true, a.precision, env, k.name + ".pool_w");
+  reduce_into(out, x, pw, true, false, true, a.precision, env, k.name + ".pool_h");
   auto act = [&] {
     auto it = k.attrs.find("activation");
     return int32_t(plan::activation_from_name(it == k.attrs.end() ? "hardswish" : std::get<std::string>(it->second)));
