@@ -28,14 +28,13 @@ trap 'rm -rf "$work"' EXIT
 # The driver's shader cache (Mesa's, for lavapipe) is the only thing that survives between processes
 # besides vilrt's pipeline cache; point both at scratch folders so "cold" is really cold.
 export MESA_SHADER_CACHE_DIR="$work/mesa"
-echo "device: $("$vilrt" inspect litevilnet --shape "$shape" 2>/dev/null | grep -m1 -i vulkan || true)"
 for r in $(seq 1 "$rounds"); do
   echo "== round $r"
   for cfg in "vulkan fp32::--backend vulkan" "vulkan fp16::--backend vulkan --fp16" "cpu fp32::--backend cpu"; do
     name="${cfg%%::*}" args="${cfg#*::}"
-    line=$("$vilrt" bench litevilnet --shape "$shape" $args --warmup 2 --iterations "$iterations" --repeats 3 2>&1 |
-           grep -E "FPS|median" | tr '\n' ' ')
-    echo "$name: $line"
+    "$vilrt" bench litevilnet --shape "$shape" $args --warmup 2 --iterations "$iterations" --repeats 3 > "$work/out.txt" 2>&1
+    [[ $r == 1 && $name == "vulkan fp32" ]] && echo "device: $(grep -m1 -o '\[vulkan: [^,]*' "$work/out.txt" | cut -c10-)"
+    echo "$name: $(grep -E "FPS|median" "$work/out.txt" | tr '\n' ' ')"
   done
   rm -rf "$work/mesa" "$work/vkpc"
   for prec in "" "--fp16"; do
