@@ -100,7 +100,9 @@ void encode_conv_texel(const KernelArgs& a, TexelForm form, EncodeEnv& env, std:
       bmode = ma;
     }
   }
-  const int npx = 8;
+  // 16 columns for stride-1 depthwise (each tap row's segment serves twice the outputs: interleaved A/B
+  // on lavapipe, depthwise kind total 4-9 % lower), 8 otherwise (16 spills in conv4's tile).
+  const int npx = dw && cp.stride_w == 1 ? 16 : 8;
   const int noc4 = dw ? 1 : (OC + 3) / 4 >= 4 && (C + 3) / 4 >= 16 ? 4 : ((OC + 3) / 4 >= 2 ? 2 : 1);
   d.set_spec(1, int32_t(k.epilogue.activation));
   d.set_spec(2, cp.kernel_h);
