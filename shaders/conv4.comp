@@ -17,6 +17,40 @@ layout(constant_id = 15) const int FLAT = 0;
 layout(constant_id = 16) const int DILW = 1;
 const int SEG = (NPX - 1) * SW + (KW - 1) * DILW + 1;  // input columns one tap row touches
 
+// One tap row kh of input quad c4: fetch the row segment once, then every kw x output quad x column.
+void tap_row(int c4, int kh, int xc, bvec4 lanes, int p0, int oh, int ow0, inout vec4 acc[NOC4][NPX]) {
+  const int H = P_H, W = P_W, OH = P_OH, OW = P_OW, C4 = (P_C + 3) / 4, OC4 = (P_OC + 3) / 4, KK = KH * KW;
+  const ivec4 xs = TST(1);
+  const int wb = TOFF(2);
+  const int tiles = (OC4 + NOC4 - 1) / NOC4;
+  const int o0 = (int(gl_WorkGroupID.z) % tiles) * NOC4;
+  vec4 seg[SEG];
+  if (FLAT != 0) {
+    const int HW = OH * OW;
+    [[unroll]] for (int j = 0; j < NPX; ++j) seg[j] = mix(vec4(0), texelFetch(TX, xc + min(p0 + j, HW - 1) * xs.w), lanes);
+  } else {
+    const int ih = oh * SH - P_PT + kh * P_DH;
+    const bool rowok = ih >= 0 && ih < H;
+    const int xr = xc + clamp(ih, 0, H - 1) * xs.z;
+    const int iw0 = ow0 * SW - P_PL;
+    [[unroll]] for (int s = 0; s < SEG; ++s) {
+      const int iw = iw0 + s;
+      const bool ok = rowok && iw >= 0 && iw < W;
+      seg[s] = mix(vec4(0), texelFetch(TX, xr + clamp(iw, 0, W - 1) * xs.w), ok ? lanes : bvec4(false));
+    }
+  }
+  [[unroll]] for (int kw = 0; kw < KW; ++kw) {
+    [[unroll]] for (int i = 0; i < NOC4; ++i) {
+      const int wt = wb + ((min(o0 + i, OC4 - 1) * C4 + c4) * KK + kh * KW + kw) * 4;
+      const vec4 w0 = texelFetch(TW, wt), w1 = texelFetch(TW, wt + 1), w2 = texelFetch(TW, wt + 2), w3 = texelFetch(TW, wt + 3);
+      [[unroll]] for (int j = 0; j < NPX; ++j) {
+        const vec4 x = seg[j * SW + kw * DILW];
+        acc[i][j] += w0 * x.x + w1 * x.y + w2 * x.z + w3 * x.w;
+      }
+    }
+  }
+}
+
 void main() {
   const int C = P_C, H = P_H, W = P_W, OC = P_OC, OH = P_OH, OW = P_OW;
   const int C4 = (C + 3) / 4, OC4 = (OC + 3) / 4;
@@ -46,32 +80,11 @@ void main() {
   for (int c4 = 0; c4 < C4; ++c4) {
     const bvec4 lanes = c4 == C4 - 1 ? tail : bvec4(true);
     const int xc = xb + c4 * xs.y;
-    [[dont_unroll]] for (int kh = 0; kh < KH; ++kh) {  // a runtime loop: JIT time grows with fetch sites
-      vec4 seg[SEG];
-      if (FLAT != 0) {
-        const int HW = OH * OW;
-        [[unroll]] for (int j = 0; j < NPX; ++j) seg[j] = mix(vec4(0), texelFetch(TX, xc + min(p0 + j, HW - 1) * xs.w), lanes);
-      } else {
-        const int ih = oh * SH - P_PT + kh * P_DH;
-        const bool rowok = ih >= 0 && ih < H;
-        const int xr = xc + clamp(ih, 0, H - 1) * xs.z;
-        const int iw0 = ow0 * SW - P_PL;
-        [[unroll]] for (int s = 0; s < SEG; ++s) {
-          const int iw = iw0 + s;
-          const bool ok = rowok && iw >= 0 && iw < W;
-          seg[s] = mix(vec4(0), texelFetch(TX, xr + clamp(iw, 0, W - 1) * xs.w), ok ? lanes : bvec4(false));
-        }
-      }
-      [[unroll]] for (int kw = 0; kw < KW; ++kw) {
-        [[unroll]] for (int i = 0; i < NOC4; ++i) {
-          const int wt = wb + ((min(o0 + i, OC4 - 1) * C4 + c4) * KK + kh * KW + kw) * 4;
-          const vec4 w0 = texelFetch(TW, wt), w1 = texelFetch(TW, wt + 1), w2 = texelFetch(TW, wt + 2), w3 = texelFetch(TW, wt + 3);
-          [[unroll]] for (int j = 0; j < NPX; ++j) {
-            const vec4 x = seg[j * SW + kw * DILW];
-            acc[i][j] += w0 * x.x + w1 * x.y + w2 * x.z + w3 * x.w;
-          }
-        }
-      }
+    if (KH == 1) {
+      tap_row(c4, 0, xc, lanes, p0, oh, ow0, acc);
+    } else {
+      [[dont_unroll]] for (int kh = 0; kh < KH; ++kh)  // a runtime loop: JIT time grows with fetch sites
+        tap_row(c4, kh, xc, lanes, p0, oh, ow0, acc);
     }
   }
   [[unroll]] for (int i = 0; i < NOC4; ++i) {
