@@ -33,8 +33,9 @@ for r in $(seq 1 "$rounds"); do
   for cfg in "vulkan fp32::--backend vulkan" "vulkan fp16::--backend vulkan --fp16" "cpu fp32::--backend cpu"; do
     name="${cfg%%::*}" args="${cfg#*::}"
     "$vilrt" bench litevilnet --shape "$shape" $args --warmup 2 --iterations "$iterations" --repeats 3 > "$work/out.txt" 2>&1
-    [[ $r == 1 && $name == "vulkan fp32" ]] && echo "device: $(grep -m1 -o '\[vulkan: [^,]*' "$work/out.txt" | cut -c10-)"
-    echo "$name: $(grep -E "FPS|median" "$work/out.txt" | tr '\n' ' ')"
+    [[ $r == 1 && $name == "vulkan fp32" ]] && echo "device: $(sed -n 's/.*\[vulkan: \(.*\)), kernels.*/\1)/p' "$work/out.txt" | head -1)"
+    # CPU time per inference is printed too: on a VM whose other tenants steal cycles it moves less than wall time.
+    echo "$name: $(grep -E "FPS|median|CPU time" "$work/out.txt" | tr -s ' ' | tr '\n' ' ')"
   done
   rm -rf "$work/mesa" "$work/vkpc"
   for prec in "" "--fp16"; do
