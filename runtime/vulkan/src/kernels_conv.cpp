@@ -31,29 +31,19 @@ uint64_t texels_of(const DTensor& t) { return (t.extent + 4 * t.elem_size() - 1)
 TexelForm texel_form(const KernelArgs& a, const Capabilities& caps) {
   const plan::Kernel& k = a.k;
   if (!k.has_conv || a.in.empty() || !a.in[0]) return TexelForm::None;
-  const bool f16 = storage_of(a.precision) == plan::DType::F16;
-  if (f16 ? !caps.texel_f16 : !caps.texel_f32) return TexelForm::None;
   const DTensor& x = *a.in[0];
   const DTensor& y = a.out;
-  if (x.rank != 4 || y.rank != 4 || !x.packed || !y.packed || !texel_compatible(x) || !texel_compatible(y)) return TexelForm::None;
+  if (!texel_readable(x, caps) || !texel_output(y, a.precision, caps)) return TexelForm::None;
   const int64_t C = x.dims[1], OC = y.dims[1], G = k.conv.groups;
-  if (OC % 4 && !y.owns_padding) return TexelForm::None;
   const bool dw = G == C && G == OC && G > 1;
   if (G != 1 && !dw) return TexelForm::None;
   const auto& cp = k.conv;
   const uint64_t wtexels = uint64_t((OC + 3) / 4) * (dw ? 1 : (C + 3) / 4) * cp.kernel_h * cp.kernel_w * (dw ? 1 : 4);
-  // Views span whole allocator blocks (64 MiB, or one larger allocation): ask for 2^24 texels.
-  if (caps.max_texel_elements < (1u << 24) || texels_of(x) >= caps.max_texel_elements || wtexels >= caps.max_texel_elements)
-    return TexelForm::None;
+  if (texels_of(x) >= caps.max_texel_elements || wtexels >= caps.max_texel_elements) return TexelForm::None;
   if (dw) return TexelForm::Depthwise;
   const bool flat = cp.kernel_h == 1 && cp.kernel_w == 1 && cp.stride_h == 1 && cp.stride_w == 1 && cp.pad_top == 0 && cp.pad_left == 0 &&
                     y.dims[2] == x.dims[2] && y.dims[3] == x.dims[3] && flat_hw(x);
   return flat ? TexelForm::Flat : TexelForm::Conv;
-}
-
-// Epilogue operand t (already broadcast to y's dims) through texels (2) or element loads (1).
-int epilogue_mode(const DTensor& orig, const DTensor& t, const DTensor& y) {
-  return t.packed && texel_compatible(t) && orig.dims[1] == y.dims[1] ? 2 : 1;
 }
 
 void encode_conv_texel(const KernelArgs& a, TexelForm form, EncodeEnv& env, std::vector<Dispatch>& out) {
@@ -80,7 +70,7 @@ void encode_conv_texel(const KernelArgs& a, TexelForm form, EncodeEnv& env, std:
   if (const DTensor* b = opt(2)) d.bind(3, *b, al);
   auto epi = [&](uint32_t slot, const DTensor& t) {
     const DTensor bt = t.broadcast_to(y.dims);
-    const int mode = epilogue_mode(t, bt, y);
+    const int mode = texel_operand(t, y) ? 2 : 1;  // texels, or element loads (channel broadcast, other layouts)
     if (mode == 2) d.bind_texel(slot, bt); else d.bind(slot, bt, al);
     return mode;
   };

@@ -81,8 +81,7 @@ Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const
   const auto al = env.align();
   // Into NC4HW4: whole texels. A texel fetch returns FP32 whatever the view's format, so an NC4HW4
   // source of the other dtype converts on the way (f32 -> f16 clamped to +-65504 like convert.comp).
-  const bool tex_src = src.rank == 4 && src.packed && texel_compatible(src) && src.dims[1] == dst.dims[1] &&
-                       (src.dtype == plan::DType::F16 ? env.caps.texel_f16 : env.caps.texel_f32);
+  const bool tex_src = texel_readable(src, env.caps) && src.dims[1] == dst.dims[1];
   if (texel_output(dst, copy_precision(dst.dtype), env.caps) && (tex_src || (src.dtype == dst.dtype && scalar_texels_ok(src, env.caps)))) {
     Dispatch d = new_dispatch("eltwise", copy_precision(dst.dtype), label);
     const bool tex = tex_src;

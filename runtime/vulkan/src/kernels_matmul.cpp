@@ -73,8 +73,7 @@ void encode_resize(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& o
   const auto al = env.align();
   const bool tex_out = texel_output(a.out, a.precision, env.caps) && texel_operand(x, a.out);
   // X read as texels, Y of any layout (same dtype) written element by element.
-  const bool tex_in = !tex_out && x.rank == 4 && x.packed && texel_compatible(x) && x.dtype == a.out.dtype && x.dims[1] == a.out.dims[1] &&
-                      (x.dtype == plan::DType::F16 ? env.caps.texel_f16 : env.caps.texel_f32) && env.caps.max_texel_elements >= (1u << 24);
+  const bool tex_in = !tex_out && texel_readable(x, env.caps) && x.dtype == a.out.dtype && x.dims[1] == a.out.dims[1];
   const bool tex = tex_out || tex_in;
   d.bind(0, a.out, al, true);
   if (tex) d.bind_texel(1, x); else d.bind(1, x, al);

@@ -44,8 +44,7 @@ DTensor nchw(DTensor t) {
 
 // x can be read as RGBA texels by the texel families (pool4, scale4) in variant p on this device.
 bool texel_input(const DTensor& x, shaders::Precision p, const Capabilities& caps) {
-  const bool f16 = storage_of(p) == plan::DType::F16;
-  return (f16 ? caps.texel_f16 : caps.texel_f32) && x.rank == 4 && x.packed && texel_compatible(x) && caps.max_texel_elements >= (1u << 24);
+  return x.dtype == storage_of(p) && texel_readable(x, caps);
 }
 // The texel families accumulate in FP32: an f16a request runs their f16 storage build.
 shaders::Precision texel_precision(shaders::Precision p) {

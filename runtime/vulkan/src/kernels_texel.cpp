@@ -3,10 +3,17 @@
 
 namespace vilrt::vk {
 
+bool texel_device(plan::DType dt, const Capabilities& caps) {
+  // Views span whole allocator blocks (64 MiB, or one larger allocation): ask for 2^24 texels.
+  return (dt == plan::DType::F16 ? caps.texel_f16 : caps.texel_f32) && caps.max_texel_elements >= (1u << 24);
+}
+
+bool texel_readable(const DTensor& t, const Capabilities& caps) {
+  return t.rank == 4 && t.packed && texel_compatible(t) && texel_device(t.dtype, caps);
+}
+
 bool texel_output(const DTensor& y, shaders::Precision p, const Capabilities& caps) {
-  const bool f16 = storage_of(p) == plan::DType::F16;
-  if (!(f16 ? caps.texel_f16 : caps.texel_f32) || caps.max_texel_elements < (1u << 24)) return false;
-  return y.rank == 4 && y.packed && texel_compatible(y) && (y.dims[1] % 4 == 0 || y.owns_padding);
+  return texel_device(storage_of(p), caps) && y.rank == 4 && y.packed && texel_compatible(y) && (y.dims[1] % 4 == 0 || y.owns_padding);
 }
 
 bool texel_operand(const DTensor& t, const DTensor& y) {

@@ -94,6 +94,10 @@ Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const
 // on this device (and its padding lanes are its own unless C % 4 == 0); t can be read as texels
 // alongside y (NC4HW4 on texel boundaries with y's channel count: no channel broadcast).
 bool texel_output(const DTensor& y, shaders::Precision p, const Capabilities& caps);
+// The device reads RGBA texels of dt (with views as large as the backend makes them).
+bool texel_device(plan::DType dt, const Capabilities& caps);
+// t can be read as RGBA texels on this device: rank 4, NC4HW4, on texel boundaries.
+bool texel_readable(const DTensor& t, const Capabilities& caps);
 bool texel_operand(const DTensor& t, const DTensor& y);
 // t (any layout) can be read as single-channel texels (R32F / R16F) on this device.
 bool scalar_texels_ok(const DTensor& t, const Capabilities& caps);
