@@ -4,7 +4,7 @@ vilrt_add_gtest(test_compiler_passes SOURCES test_passes.cpp LIBS ${_compiler_te
 vilrt_add_gtest(test_compiler_plan_format SOURCES test_plan_format.cpp LIBS ${_compiler_test_libs})
 vilrt_add_gtest(test_compiler_lowering SOURCES test_lowering.cpp LIBS ${_compiler_test_libs})
 if(TARGET vilrt_models)
-  vilrt_add_gtest(test_compiler_litevilnet SOURCES test_litevilnet.cpp LIBS ${_compiler_test_libs} vilrt_models)
+  vilrt_add_gtest(test_compiler_litevilnet SOURCES test_litevilnet.cpp LIBS ${_compiler_test_libs} vilrt_models vilrt_test_litevilnet)
 endif()
 
 # PyTorch-exported LiteViLNet through the compiler (needs the ONNX frontend and Debian's python3

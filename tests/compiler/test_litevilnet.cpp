@@ -5,6 +5,7 @@
 #include <set>
 
 #include "test_util.h"
+#include "litevilnet_fixture.h"
 #include "vilrt/models/litevilnet.h"
 
 namespace vilrt::testing {
@@ -19,16 +20,7 @@ CompileOptions packed() {
   return o;
 }
 
-const ir::Graph& net() {
-  static const ir::Graph g = [] {
-    models::LiteViLNetOptions o;
-    o.height = 96;
-    o.width = 320;
-    o.seed = 3;
-    return models::build_litevilnet(o);
-  }();
-  return g;
-}
+const ir::Graph& net() { return fixtures::litevilnet_96x320(); }  // tests/common/litevilnet_fixture.h
 
 const CompileResult& compiled() {
   static const CompileResult r = compile(net(), packed());

@@ -7,6 +7,7 @@
 
 #include "vilrt/compiler/compile.h"
 #include "vilrt/cpu/isa.h"
+#include "litevilnet_fixture.h"
 #include "vilrt/models/litevilnet.h"
 #include "vilrt/reference/executor.h"
 #include "vilrt/runtime/engine.h"
@@ -14,35 +15,10 @@
 namespace vilrt {
 namespace {
 
-const ir::Graph& net() {
-  static const ir::Graph g = [] {
-    models::LiteViLNetOptions o;
-    o.height = 96;
-    o.width = 320;
-    o.seed = 3;
-    return models::build_litevilnet(o);
-  }();
-  return g;
-}
-
-const std::map<std::string, Tensor>& inputs() {
-  static const auto in = [] {
-    std::map<std::string, Tensor> m;
-    uint64_t seed = 11;
-    for (const auto& i : net().inputs) {
-      Tensor t(i.shape);
-      fill_uniform(t, seed++, -2.f, 2.f);
-      m[i.name] = std::move(t);
-    }
-    return m;
-  }();
-  return in;
-}
-
-const Tensor& reference() {
-  static const Tensor t = ref::Executor(net()).run(inputs()).at("logits");
-  return t;
-}
+// The shared LiteViLNet case (tests/common/litevilnet_fixture.h).
+const ir::Graph& net() { return fixtures::litevilnet_96x320(); }
+const std::map<std::string, Tensor>& inputs() { return fixtures::litevilnet_inputs(); }
+const Tensor& reference() { return fixtures::litevilnet_reference_logits(); }
 
 double rel_diff(std::span<const float> a, const Tensor& r) {
   double d = 0, m = 1e-30;

@@ -10,6 +10,7 @@
 #include "harness.h"
 #include "vilrt/compiler/compile.h"
 #include "vilrt/error.h"
+#include "litevilnet_fixture.h"
 #include "vilrt/models/litevilnet.h"
 #include "vilrt/plan_exec/plan_executor.h"
 #include "vilrt/reference/kernels.h"
@@ -20,31 +21,10 @@
 namespace vilrt::vktest {
 namespace {
 
-const ir::Graph& net() {
-  static const ir::Graph g = [] {
-    models::LiteViLNetOptions o;
-    o.height = 96;
-    o.width = 320;
-    o.seed = 3;
-    return models::build_litevilnet(o);
-  }();
-  return g;
-}
-
-const std::map<std::string, Tensor>& inputs() {
-  static const auto in = [] {
-    std::map<std::string, Tensor> m;
-    uint64_t seed = 11;
-    for (const auto& i : net().inputs) m[i.name] = rnd(i.shape, seed++, -2.f, 2.f);
-    return m;
-  }();
-  return in;
-}
-
-const Tensor& reference() {
-  static const Tensor t = ref::Executor(net()).run(inputs()).at("logits");
-  return t;
-}
+// The shared LiteViLNet case (tests/common/litevilnet_fixture.h).
+const ir::Graph& net() { return fixtures::litevilnet_96x320(); }
+const std::map<std::string, Tensor>& inputs() { return fixtures::litevilnet_inputs(); }
+const Tensor& reference() { return fixtures::litevilnet_reference_logits(); }
 
 void configure() {
   static bool done = [] {
