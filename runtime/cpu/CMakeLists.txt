@@ -1,4 +1,5 @@
-# runtime/cpu: the CPU backend. Kernels are written once (src/kernels_impl.h) and compiled per ISA
+# runtime/cpu: the CPU backend. Kernels are written once (src/impl/<family>.h, gathered by
+# src/kernels_impl.h) and compiled per ISA
 # level in separate translation units with their own flags; the level is picked at run time.
 add_library(vilrt_cpu STATIC
   src/cpu_backend.cpp src/ops.cpp src/isa.cpp src/thread_pool.cpp src/kernels_common.cpp

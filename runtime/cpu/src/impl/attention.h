@@ -1,0 +1,192 @@
+// The fused attention blocks: squeeze-excite, ECA, coordinate attention, global-query attention.
+// Internal linkage (anonymous namespace); see kernels_impl.h.
+#pragma once
+
+#include "common.h"
+#include "reduce.h"
+
+namespace {
+
+// ------------------------------------------------------------------ fused attention blocks
+
+inline void scale_planes(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t hw, const float* s, const Exec& ex) {
+  ex.pool->parallel_for(n * c, [&](int64_t b, int64_t e, int) {
+    for (int64_t it = b; it < e; ++it) {
+      const int64_t ni = it / c, ci = it % c;
+      const int64_t ox = ni * x.sn + ci * x.sc, oy = ni * y.sn + ci * y.sc;
+      const R vs = V::set1(s[it]);
+      for (int64_t i = 0; i < hw; i += VW) {
+        const int lanes = int(std::min<int64_t>(VW, hw - i));
+        const M m = V::first(lanes);
+        st(y.dt, m, y.p, oy + i, V::mul(ld(x.dt, m, x.p, ox + i), vs));
+      }
+    }
+  }, n * c * hw);
+}
+
+inline void pool_into(const Planes& x, int64_t n, int64_t c, int64_t hw, float* out, const Exec& ex) {
+  ex.pool->parallel_for(n * c, [&](int64_t b, int64_t e, int) {
+    for (int64_t it = b; it < e; ++it)
+      out[it] = float(double(plane_sum(x.dt, x.p, (it / c) * x.sn + (it % c) * x.sc, hw)) / double(hw));
+  }, n * c * hw);
+}
+
+void squeeze_excite(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t hw, int64_t s, const float* w1, const float* b1,
+                    const float* w2, const float* b2, const Act& act, const Act& gate, const Exec& ex) {
+  float* pooled = ex.scratch[0];          // n*c
+  float* hidden = pooled + n * c;         // s
+  float* scale = hidden + s;              // n*c
+  pool_into(x, n, c, hw, pooled, ex);
+  for (int64_t ni = 0; ni < n; ++ni) {
+    for (int64_t j = 0; j < s; ++j) {
+      double acc = b1[j];
+      for (int64_t ci = 0; ci < c; ++ci) acc += double(w1[j * c + ci]) * pooled[ni * c + ci];
+      hidden[j] = act1(float(acc), act);
+    }
+    for (int64_t ci = 0; ci < c; ++ci) {
+      double acc = b2[ci];
+      for (int64_t j = 0; j < s; ++j) acc += double(w2[ci * s + j]) * hidden[j];
+      scale[ni * c + ci] = act1(float(acc), gate);
+    }
+  }
+  scale_planes(x, y, n, c, hw, scale, ex);
+}
+
+void eca(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t hw, const float* w, int64_t k, int64_t pad, const Exec& ex) {
+  float* pooled = ex.scratch[0];
+  float* scale = pooled + n * c;
+  pool_into(x, n, c, hw, pooled, ex);
+  for (int64_t ni = 0; ni < n; ++ni)
+    for (int64_t ci = 0; ci < c; ++ci) {
+      double acc = 0;
+      for (int64_t kk = 0; kk < k; ++kk) {
+        const int64_t ic = ci - pad + kk;
+        if (ic >= 0 && ic < c) acc += double(w[kk]) * pooled[ni * c + ic];
+      }
+      scale[ni * c + ci] = float(1.0 / (1.0 + std::exp(-double(float(acc)))));
+    }
+  scale_planes(x, y, n, c, hw, scale, ex);
+}
+
+void coord_attention(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t h, int64_t w, int64_t m, const float* w1,
+                     const float* b1, const float* wh, const float* bh, const float* ww, const float* bw, const Act& act, const Exec& ex) {
+  const int64_t P = h + w;
+  float* pooled = ex.scratch[0];  // c*P
+  float* hid = pooled + c * P;    // m*P
+  float* att = hid + m * P;       // c*P: a_h then a_w
+  for (int64_t ni = 0; ni < n; ++ni) {
+    // directional means: [c][0..h) mean over w, [c][h..h+w) mean over h
+    ex.pool->parallel_for(c, [&](int64_t b, int64_t e, int) {
+      for (int64_t ci = b; ci < e; ++ci) {
+        const int64_t o = ni * x.sn + ci * x.sc;
+        float* ph = pooled + ci * P;
+        float* pw = ph + h;
+        for (int64_t i = 0; i < w; ++i) pw[i] = 0.f;
+        for (int64_t hh = 0; hh < h; ++hh) {
+          R rs = V::zero();
+          for (int64_t i = 0; i < w; i += VW) {
+            const M mm = V::first(int(std::min<int64_t>(VW, w - i)));
+            const R v = ld(x.dt, mm, x.p, o + hh * w + i);
+            rs = V::add(rs, v);
+            V::store(mm, pw + i, V::add(V::load(mm, pw + i), v));
+          }
+          ph[hh] = V::sum(rs) / float(w);
+        }
+        for (int64_t i = 0; i < w; ++i) pw[i] /= float(h);
+      }
+    }, c * h * w);
+    for (int64_t mi = 0; mi < m; ++mi)
+      for (int64_t p = 0; p < P; ++p) {
+        double acc = b1[mi];
+        for (int64_t ci = 0; ci < c; ++ci) acc += double(w1[mi * c + ci]) * pooled[ci * P + p];
+        hid[mi * P + p] = act1(float(acc), act);
+      }
+    for (int64_t ci = 0; ci < c; ++ci)
+      for (int64_t p = 0; p < P; ++p) {
+        const bool is_h = p < h;
+        const float* wr = (is_h ? wh : ww) + ci * m;
+        double acc = is_h ? bh[ci] : bw[ci];
+        for (int64_t mi = 0; mi < m; ++mi) acc += double(wr[mi]) * hid[mi * P + p];
+        att[ci * P + p] = float(1.0 / (1.0 + std::exp(-double(float(acc)))));
+      }
+    ex.pool->parallel_for(c * h, [&](int64_t b, int64_t e, int) {
+      for (int64_t it = b; it < e; ++it) {
+        const int64_t ci = it / h, hh = it % h;
+        const int64_t ox = ni * x.sn + ci * x.sc + hh * w, oy = ni * y.sn + ci * y.sc + hh * w;
+        const R ah = V::set1(att[ci * P + hh]);
+        const float* aw = att + ci * P + h;
+        for (int64_t i = 0; i < w; i += VW) {
+          const M mm = V::first(int(std::min<int64_t>(VW, w - i)));
+          st(y.dt, mm, y.p, oy + i, V::mul(V::mul(ld(x.dt, mm, x.p, ox + i), V::load(mm, aw + i)), ah));
+        }
+      }
+    }, c * h * w);
+  }
+}
+
+void global_query_attention(const Strided& q, const Planes& k, const Planes& v, const Strided& y, int64_t b, int64_t d, int64_t n,
+                            float scale, const Exec& ex) {
+  const int T = ex.pool->threads();
+  float* score = ex.scratch[0];  // n
+  float* part = score + n;       // 2*T partial max / sum
+  float* qv = part + 2 * T;      // d
+  const int64_t chunk = std::max<int64_t>(VW * 64, (n + T - 1) / T);
+  const int64_t chunks = (n + chunk - 1) / chunk;
+  for (int64_t bi = 0; bi < b; ++bi) {
+    for (int64_t c = 0; c < d; ++c) qv[c] = ld1(q.dt, q.p, bi * q.st[0] + c * q.st[1]) * scale;
+    for (int t = 0; t < 2 * T; ++t) part[t] = t < T ? -INFINITY : 0.f;
+    ex.pool->parallel_for(chunks, [&](int64_t cb, int64_t ce, int tid) {
+      float mx = -INFINITY;
+      for (int64_t ch = cb; ch < ce; ++ch) {
+        const int64_t p0 = ch * chunk, p1 = std::min(n, p0 + chunk);
+        for (int64_t p = p0; p < p1; p += VW) {
+          const int lanes = int(std::min<int64_t>(VW, p1 - p));
+          const M mm = V::first(lanes);
+          R acc = V::zero();
+          for (int64_t c = 0; c < d; ++c) acc = V::fma(V::set1(qv[c]), ld(k.dt, mm, k.p, bi * k.sn + c * k.sc + p), acc);
+          V::store(mm, score + p, acc);
+          for (int l = 0; l < lanes; ++l) mx = std::max(mx, score[p + l]);
+        }
+      }
+      part[tid] = std::max(part[tid], mx);
+    }, n * d);
+    float mx = -INFINITY;
+    for (int t = 0; t < T; ++t) mx = std::max(mx, part[t]);
+    ex.pool->parallel_for(chunks, [&](int64_t cb, int64_t ce, int tid) {
+      R s = V::zero();
+      const R vm = V::set1(mx);
+      for (int64_t ch = cb; ch < ce; ++ch) {
+        const int64_t p0 = ch * chunk, p1 = std::min(n, p0 + chunk);
+        for (int64_t p = p0; p < p1; p += VW) {
+          const int lanes = int(std::min<int64_t>(VW, p1 - p));
+          const M mm = V::first(lanes);
+          R e = vexp(V::sub(V::load(mm, score + p), vm));
+          V::store(mm, score + p, e);
+          if (lanes < VW) {
+            alignas(64) float t[VW];
+            V::store(t, e);
+            for (int l = lanes; l < VW; ++l) t[l] = 0.f;
+            e = V::load(t);
+          }
+          s = V::add(s, e);
+        }
+      }
+      part[T + tid] += V::sum(s);
+    }, n * 8);
+    double sum = 0;
+    for (int t = 0; t < T; ++t) sum += part[T + t];
+    const float inv = float(1.0 / sum);
+    ex.pool->parallel_for(d, [&](int64_t cb, int64_t ce, int) {
+      for (int64_t c = cb; c < ce; ++c) {
+        R acc = V::zero();
+        for (int64_t p = 0; p < n; p += VW) {
+          const M mm = V::first(int(std::min<int64_t>(VW, n - p)));
+          acc = V::fma(ld(v.dt, mm, v.p, bi * v.sn + c * v.sc + p), V::load(mm, score + p), acc);
+        }
+        st1(y.dt, y.p, bi * y.st[0] + c * y.st[1], V::sum(acc) * inv);
+      }
+    }, n * d);
+  }
+}
+
+}  // namespace

@@ -1,0 +1,91 @@
+// Shared by every kernel family: element access (FP32 / FP16 storage), activations and the conv
+// epilogue. Included by the family headers; compiled per ISA with them.
+// Internal linkage (anonymous namespace); see kernels_impl.h.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+
+#include "../simd.h"
+#include "vilrt/cpu/kernels.h"
+
+namespace {
+
+using namespace vilrt::cpu;
+using vilrt::plan::Activation;
+using vilrt::plan::DType;
+using R = V::R;
+using M = V::M;
+constexpr int VW = V::W;
+
+// ------------------------------------------------------------------ element access
+
+inline R ld(DType dt, const void* p, int64_t off) {
+  return dt == DType::F32 ? V::load(static_cast<const float*>(p) + off) : V::load(static_cast<const half_t*>(p) + off);
+}
+inline R ld(DType dt, M m, const void* p, int64_t off) {
+  return dt == DType::F32 ? V::load(m, static_cast<const float*>(p) + off) : V::load(m, static_cast<const half_t*>(p) + off);
+}
+inline void st(DType dt, void* p, int64_t off, R v) {
+  if (dt == DType::F32) V::store(static_cast<float*>(p) + off, v);
+  else V::store(static_cast<half_t*>(p) + off, v);
+}
+inline void st(DType dt, M m, void* p, int64_t off, R v) {
+  if (dt == DType::F32) V::store(m, static_cast<float*>(p) + off, v);
+  else V::store(m, static_cast<half_t*>(p) + off, v);
+}
+inline float ld1(DType dt, const void* p, int64_t off) {
+  return dt == DType::F32 ? static_cast<const float*>(p)[off] : h2f(static_cast<const half_t*>(p)[off]);
+}
+inline void st1(DType dt, void* p, int64_t off, float v) {
+  if (dt == DType::F32) static_cast<float*>(p)[off] = v;
+  else static_cast<half_t*>(p)[off] = f2h(v);
+}
+inline float ldt(const float* p) { return *p; }
+inline float ldt(const half_t* p) { return h2f(*p); }
+
+// ------------------------------------------------------------------ activations
+
+inline R act_apply(R v, const Act& a) {
+  switch (a.kind) {
+    case Activation::None: return v;
+    case Activation::Relu: return V::max(v, V::zero());
+    case Activation::HardSwish:
+      return V::mul(v, V::min(V::max(V::fma(v, V::set1(1.f / 6.f), V::set1(0.5f)), V::zero()), V::set1(1.f)));
+    case Activation::HardSigmoid:
+      return V::min(V::max(V::fma(v, V::set1(a.alpha), V::set1(a.beta)), V::zero()), V::set1(1.f));
+    case Activation::Sigmoid: return vsigmoid(v);
+    case Activation::Gelu:
+      return V::mul(V::mul(V::set1(0.5f), v), V::add(V::set1(1.f), verf(V::mul(v, V::set1(0.70710678118654752f)))));
+    case Activation::GeluTanh: {
+      const R u = V::mul(V::set1(0.7978845608028654f), V::fma(V::mul(V::set1(0.044715f), v), V::mul(v, v), v));
+      return V::mul(V::mul(V::set1(0.5f), v), V::add(V::set1(1.f), vtanh(u)));
+    }
+  }
+  return v;
+}
+inline float act1(float x, const Act& a) {
+  alignas(64) float t[VW];
+  for (int i = 0; i < VW; ++i) t[i] = x;
+  const R r = act_apply(V::load(t), a);
+  V::store(t, r);
+  return t[0];
+}
+
+// Epilogue of conv kernels at element offset `off` of the output planes (same for res / blend).
+struct Epi {
+  const ConvArgs* a;
+  bool res, blend;
+  inline R apply(R v, int64_t off_y, int64_t off_r, int64_t off_a, int64_t off_b, M m, bool full) const {
+    if (blend) {
+      const R ga = full ? ld(a->blend_a.dt, a->blend_a.p, off_a) : ld(a->blend_a.dt, m, a->blend_a.p, off_a);
+      const R gb = full ? ld(a->blend_b.dt, a->blend_b.p, off_b) : ld(a->blend_b.dt, m, a->blend_b.p, off_b);
+      v = V::fma(v, V::sub(ga, gb), gb);
+    }
+    if (res) v = V::add(v, full ? ld(a->res.dt, a->res.p, off_r) : ld(a->res.dt, m, a->res.p, off_r));
+    (void)off_y;
+    return v;
+  }
+};
+
+}  // namespace

@@ -1,0 +1,221 @@
+// Dense / grouped convolution as a blocked GEMM (implicit im2col, row-direct micro-kernel for
+// stride-1 rows, fused epilogue). Also provides MR / NT and the micro-kernels the fused pw->dw and
+// BF16 paths reuse.
+// Internal linkage (anonymous namespace); see kernels_impl.h.
+#pragma once
+
+#include "common.h"
+
+namespace {
+
+// ------------------------------------------------------------------ GEMM convolution
+
+constexpr int MR = VW == 16 ? 8 : 4;
+constexpr int NV = 3;
+constexpr int NT = NV * VW;
+
+template <bool MASK, typename TB>
+inline void ukernel(const float* __restrict a, const TB* __restrict b, int64_t ldb, int64_t K, int np, R (&acc)[MR][NV]) {
+  for (int r = 0; r < MR; ++r)
+    for (int j = 0; j < NV; ++j) acc[r][j] = V::zero();
+  M m[NV];
+  if constexpr (MASK)
+    for (int j = 0; j < NV; ++j) m[j] = V::first(np - j * VW);
+  for (int64_t k = 0; k < K; ++k) {
+    R bv[NV];
+    for (int j = 0; j < NV; ++j) bv[j] = MASK ? V::load(m[j], b + j * VW) : V::load(b + j * VW);
+    for (int r = 0; r < MR; ++r) {
+      const R ar = V::set1(a[r]);
+      for (int j = 0; j < NV; ++j) acc[r][j] = V::fma(ar, bv[j], acc[r][j]);
+    }
+    a += MR;
+    b += ldb;
+  }
+}
+
+// Stride-1 conv on one output-row tile straight from the input rows (no im2col): for every
+// (c, kh, kw) the B vectors are the input row shifted by kw; border columns masked, rows outside
+// the image skipped.
+template <bool MASK, typename TX>
+inline void ukernel_row(const float* __restrict a, const TX* __restrict x, int64_t sc, const ConvDesc& d, int64_t oh, int64_t ow0, int np,
+                        int64_t cin_g, R (&acc)[MR][NV]) {
+  for (int r = 0; r < MR; ++r)
+    for (int j = 0; j < NV; ++j) acc[r][j] = V::zero();
+  M mk[8][NV];
+  if constexpr (MASK)
+    for (int kw = 0; kw < d.kw; ++kw)
+      for (int j = 0; j < NV; ++j) {
+        const int64_t c0 = ow0 + j * VW - d.pl + int64_t(kw) * d.dw;  // input column of lane 0
+        const int lo = int(std::clamp<int64_t>(-c0, 0, VW));
+        const int hi = int(std::clamp<int64_t>(d.w - c0, 0, std::clamp<int64_t>(np - j * VW, 0, VW)));
+        mk[kw][j] = V::range(lo, std::max(lo, hi));
+      }
+  for (int64_t c = 0; c < cin_g; ++c) {
+    const TX* xc = x + c * sc;
+    for (int kh = 0; kh < d.kh; ++kh) {
+      const int64_t ih = oh - d.pt + int64_t(kh) * d.dh;
+      if (ih < 0 || ih >= d.h) {
+        a += d.kw * MR;
+        continue;
+      }
+      const TX* row = xc + ih * d.w + ow0 - d.pl;
+      for (int kw = 0; kw < d.kw; ++kw) {
+        const TX* b = row + kw * d.dw;
+        R bv[NV];
+        for (int j = 0; j < NV; ++j) bv[j] = MASK ? V::load(mk[kw][j], b + j * VW) : V::load(b + j * VW);
+        for (int r = 0; r < MR; ++r) {
+          const R ar = V::set1(a[r]);
+          for (int j = 0; j < NV; ++j) acc[r][j] = V::fma(ar, bv[j], acc[r][j]);
+        }
+        a += MR;
+      }
+    }
+  }
+}
+
+// im2col of one tile of output pixels [p0, p0 + np) into panel[K][NT] (zero padded).
+template <typename TX>
+void pack_tile(float* __restrict panel, const ConvDesc& d, const TX* __restrict x, int64_t sc, int64_t p0, int np) {
+  struct Seg { int64_t oh, ow0; int len, off; };
+  Seg segs[NT];
+  int ns = 0;
+  for (int off = 0; off < np;) {
+    const int64_t p = p0 + off, oh = p / d.ow, ow0 = p % d.ow;
+    const int len = int(std::min<int64_t>(np - off, d.ow - ow0));
+    segs[ns++] = {oh, ow0, len, off};
+    off += len;
+  }
+  const int64_t cin_g = d.cin / d.groups;
+  float* dst = panel;
+  for (int64_t c = 0; c < cin_g; ++c)
+    for (int kh = 0; kh < d.kh; ++kh)
+      for (int kw = 0; kw < d.kw; ++kw, dst += NT) {
+        for (int s = 0; s < ns; ++s) {
+          const Seg& g = segs[s];
+          float* o = dst + g.off;
+          const int64_t ih = g.oh * d.sh - d.pt + int64_t(kh) * d.dh;
+          if (ih < 0 || ih >= d.h) {
+            for (int i = 0; i < g.len; ++i) o[i] = 0.f;
+            continue;
+          }
+          const TX* row = x + c * sc + ih * d.w;
+          const int64_t iw0 = g.ow0 * d.sw - d.pl + int64_t(kw) * d.dw;
+          if (d.sw == 1) {
+            const int lo = int(std::clamp<int64_t>(-iw0, 0, g.len)), hi = int(std::clamp<int64_t>(d.w - iw0, lo, g.len));
+            for (int i = 0; i < lo; ++i) o[i] = 0.f;
+            int i = lo;
+            for (; i + VW <= hi; i += VW) V::store(o + i, V::load(row + iw0 + i));
+            for (; i < hi; ++i) o[i] = ldt(row + iw0 + i);
+            for (i = hi; i < g.len; ++i) o[i] = 0.f;
+          } else if (d.sw == 2) {  // even lanes of pairs: masked loads + permute
+            const int lo = int(std::clamp<int64_t>((-iw0 + 1) / 2, 0, g.len));
+            const int hi = int(std::clamp<int64_t>(iw0 >= d.w ? 0 : (d.w - 1 - iw0) / 2 + 1, lo, g.len));
+            for (int i = 0; i < lo; ++i) o[i] = 0.f;
+            int i = lo;
+            for (; i + VW <= hi; i += VW) V::store(o + i, V::load_s2(V::first(VW), row + iw0 + 2 * i));
+            for (; i < hi; ++i) o[i] = ldt(row + iw0 + 2 * i);
+            for (i = hi; i < g.len; ++i) o[i] = 0.f;
+          } else {
+            for (int i = 0; i < g.len; ++i) {
+              const int64_t iw = iw0 + int64_t(i) * d.sw;
+              o[i] = (iw >= 0 && iw < d.w) ? ldt(row + iw) : 0.f;
+            }
+          }
+        }
+        for (int i = np; i < NT; ++i) dst[i] = 0.f;
+      }
+}
+
+template <typename TX, typename TY>
+void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, const Exec& ex) {
+  const int64_t P = d.oh * d.ow, tiles = (P + NT - 1) / NT, G = d.groups, cb = pk.cblocks, K = pk.k;
+  const int64_t cin_g = d.cin / G, cout_g = d.cout / G;
+  const bool direct = d.kh == 1 && d.kw == 1 && d.sh == 1 && d.sw == 1 && d.pt == 0 && d.pl == 0 &&
+                      d.oh == d.h && d.ow == d.w;
+  const int T = ex.pool->threads();
+  // Row mode: stride-1 convs over wide rows read the input rows directly (tiles never span rows).
+  const bool rowmode = !direct && d.sh == 1 && d.sw == 1 && d.kw <= 8 && d.ow >= 2 * NT;
+  const int64_t row_tiles = (d.ow + NT - 1) / NT;
+  const int64_t ntiles = rowmode ? d.oh * row_tiles : tiles;
+  const int64_t base_items = d.n * G * ntiles;
+  int64_t chunks = 1;
+  if (base_items < 8 * T) chunks = std::min<int64_t>(cb, (8 * T + base_items - 1) / base_items);
+  const int64_t per_chunk = (cb + chunks - 1) / chunks;
+  chunks = (cb + per_chunk - 1) / per_chunk;
+  const Epi epi{&args, d.has_res, d.has_blend};
+  const TX* x = static_cast<const TX*>(args.x.p);
+  TY* y = static_cast<TY*>(args.y.p);
+  ex.pool->parallel_for(base_items * chunks, [&](int64_t b, int64_t e, int tid) {
+    float* panel = ex.scratch[tid];
+    int64_t packed_key = -1;
+    for (int64_t it = b; it < e; ++it) {
+      const int64_t ch = it % chunks, key = it / chunks;
+      const int64_t t = key % ntiles, g = (key / ntiles) % G, n = key / (ntiles * G);
+      const int64_t orow = rowmode ? t / row_tiles : 0, ow0 = rowmode ? (t % row_tiles) * NT : 0;
+      const int64_t p0 = rowmode ? orow * d.ow + ow0 : t * NT;
+      const int np = int(rowmode ? std::min<int64_t>(NT, d.ow - ow0) : std::min<int64_t>(NT, P - p0));
+      const TX* xg = x + n * args.x.sn + g * cin_g * args.x.sc;
+      const bool interior = rowmode && np == NT && ow0 - d.pl >= 0 && ow0 + NT - 1 - d.pl + int64_t(d.kw - 1) * d.dw <= d.w - 1;
+      const float* bptr = nullptr;
+      const TX* bx = nullptr;
+      int64_t ldb = 0;
+      if (rowmode) {
+      } else if (direct) {
+        bx = xg + p0;
+        ldb = args.x.sc;
+      } else {
+        if (key != packed_key) {
+          pack_tile<TX>(panel, d, xg, args.x.sc, p0, np);
+          packed_key = key;
+        }
+        bptr = panel;
+        ldb = NT;
+      }
+      const int64_t cb0 = ch * per_chunk, cb1 = std::min(cb, cb0 + per_chunk);
+      for (int64_t c = cb0; c < cb1; ++c) {
+        R acc[MR][NV];
+        const float* a = pk.a + (g * cb + c) * K * MR;
+        if (rowmode) {
+          if (interior) ukernel_row<false, TX>(a, xg, args.x.sc, d, orow, ow0, np, cin_g, acc);
+          else ukernel_row<true, TX>(a, xg, args.x.sc, d, orow, ow0, np, cin_g, acc);
+        } else if (direct) {
+          if (np < NT) ukernel<true>(a, bx, ldb, K, np, acc);
+          else ukernel<false>(a, bx, ldb, K, np, acc);
+        } else {
+          ukernel<false>(a, bptr, ldb, K, np, acc);
+        }
+        const float* bias = pk.bias + (g * cb + c) * MR;
+        for (int r = 0; r < MR; ++r) {
+          const int64_t co = c * MR + r;
+          if (co >= cout_g) break;
+          const int64_t coa = g * cout_g + co;
+          const R bv = V::set1(bias[r]);
+          const int64_t oy = n * args.y.sn + coa * args.y.sc + p0;
+          const int64_t orr = n * args.res.sn + coa * args.res.sc + p0;
+          const int64_t oa = n * args.blend_a.sn + coa * args.blend_a.sc + p0;
+          const int64_t ob = n * args.blend_b.sn + coa * args.blend_b.sc + p0;
+          for (int j = 0; j < NV; ++j) {
+            const int lanes = np - j * VW;
+            if (lanes <= 0) break;
+            const bool full = lanes >= VW;
+            const M m = V::first(lanes);
+            R v = act_apply(V::add(acc[r][j], bv), d.act);
+            v = epi.apply(v, oy + j * VW, orr + j * VW, oa + j * VW, ob + j * VW, m, full);
+            if (full) V::store(y + oy + j * VW, v);
+            else V::store(m, y + oy + j * VW, v);
+          }
+        }
+      }
+    }
+  });
+}
+
+void conv_gemm(const ConvDesc& d, const PackedConv& pk, const ConvArgs& a, const Exec& ex) {
+  const bool xh = a.x.dt == DType::F16, yh = a.y.dt == DType::F16;
+  if (!xh && !yh) conv_gemm_t<float, float>(d, pk, a, ex);
+  else if (!xh && yh) conv_gemm_t<float, half_t>(d, pk, a, ex);
+  else if (xh && !yh) conv_gemm_t<half_t, float>(d, pk, a, ex);
+  else conv_gemm_t<half_t, half_t>(d, pk, a, ex);
+}
+
+}  // namespace

@@ -1,0 +1,103 @@
+// BF16 dot-product GEMM conv
+// Weights as BF16 pairs [g][cblock][K/2][MR][2]; each tile's im2col panel is packed in FP32, then
+// converted to BF16 pairs [K/2][NT][2]; vdpbf16ps accumulates pair products in FP32 (32 MACs per
+// instruction). Same epilogue as the FP32 path.
+// Compiled only by kernels_avx512bf16.cpp (VILRT_CPU_BF16).
+#pragma once
+
+#include "conv_gemm.h"
+
+#if defined(VILRT_CPU_BF16)
+namespace {
+
+inline __m512i bf16_pairs(const float* r0, const float* r1) {
+  const __m512i idx = _mm512_set_epi16(31, 15, 30, 14, 29, 13, 28, 12, 27, 11, 26, 10, 25, 9, 24, 8, 23, 7, 22, 6, 21, 5, 20, 4, 19, 3, 18, 2,
+                                       17, 1, 16, 0);
+  const __m512bh v = _mm512_cvtne2ps_pbh(_mm512_loadu_ps(r1), _mm512_loadu_ps(r0));  // low 16 = r0, high 16 = r1
+  return _mm512_permutexvar_epi16(idx, (__m512i)v);
+}
+
+template <typename TX, typename TY>
+void conv_gemm_bf16_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, const Exec& ex) {
+  const int64_t P = d.oh * d.ow, tiles = (P + NT - 1) / NT, G = d.groups, cb = pk.cblocks, K = pk.k, K2 = (K + 1) / 2;
+  const int64_t cin_g = d.cin / G, cout_g = d.cout / G;
+  const int T = ex.pool->threads();
+  const int64_t base_items = d.n * G * tiles;
+  int64_t chunks = 1;
+  if (base_items < 8 * T) chunks = std::min<int64_t>(cb, (8 * T + base_items - 1) / base_items);
+  const int64_t per_chunk = (cb + chunks - 1) / chunks;
+  chunks = (cb + per_chunk - 1) / per_chunk;
+  const Epi epi{&args, d.has_res, d.has_blend};
+  const TX* x = static_cast<const TX*>(args.x.p);
+  TY* y = static_cast<TY*>(args.y.p);
+  const uint16_t* abf = reinterpret_cast<const uint16_t*>(pk.a);
+  ex.pool->parallel_for(base_items * chunks, [&](int64_t b, int64_t e, int tid) {
+    float* panel = ex.scratch[tid];                                       // K x NT floats (+1 zero row)
+    uint16_t* bp = reinterpret_cast<uint16_t*>(panel + (K + 1) * NT);     // K2 x NT x 2 bf16
+    int64_t packed_key = -1;
+    for (int64_t it = b; it < e; ++it) {
+      const int64_t ch = it % chunks, key = it / chunks;
+      const int64_t t = key % tiles, g = (key / tiles) % G, n = key / (tiles * G);
+      const int64_t p0 = t * NT;
+      const int np = int(std::min<int64_t>(NT, P - p0));
+      if (key != packed_key) {
+        pack_tile<TX>(panel, d, x + n * args.x.sn + g * cin_g * args.x.sc, args.x.sc, p0, np);
+        for (int i = 0; i < NT; ++i) panel[K * NT + i] = 0.f;  // odd K: the pair's second row
+        for (int64_t k2 = 0; k2 < K2; ++k2)
+          for (int j = 0; j < NV; ++j)
+            _mm512_storeu_si512(bp + (k2 * NT + j * VW) * 2, bf16_pairs(panel + 2 * k2 * NT + j * VW, panel + (2 * k2 + 1) * NT + j * VW));
+        packed_key = key;
+      }
+      const int64_t cb0 = ch * per_chunk, cb1 = std::min(cb, cb0 + per_chunk);
+      for (int64_t c = cb0; c < cb1; ++c) {
+        R acc[MR][NV];
+        for (int r = 0; r < MR; ++r)
+          for (int j = 0; j < NV; ++j) acc[r][j] = V::zero();
+        const int32_t* a = reinterpret_cast<const int32_t*>(abf + (g * cb + c) * K2 * MR * 2);
+        const uint16_t* bb = bp;
+        for (int64_t k2 = 0; k2 < K2; ++k2) {
+          __m512bh bv[NV];
+          for (int j = 0; j < NV; ++j) bv[j] = (__m512bh)_mm512_loadu_si512(bb + j * VW * 2);
+          for (int r = 0; r < MR; ++r) {
+            const __m512bh ar = (__m512bh)_mm512_set1_epi32(a[r]);
+            for (int j = 0; j < NV; ++j) acc[r][j] = _mm512_dpbf16_ps(acc[r][j], ar, bv[j]);
+          }
+          a += MR;
+          bb += NT * 2;
+        }
+        const float* bias = pk.bias + (g * cb + c) * MR;
+        for (int r = 0; r < MR; ++r) {
+          const int64_t co = c * MR + r;
+          if (co >= cout_g) break;
+          const int64_t coa = g * cout_g + co;
+          const R bv = V::set1(bias[r]);
+          const int64_t oy = n * args.y.sn + coa * args.y.sc + p0;
+          const int64_t orr = n * args.res.sn + coa * args.res.sc + p0;
+          const int64_t oa = n * args.blend_a.sn + coa * args.blend_a.sc + p0;
+          const int64_t ob = n * args.blend_b.sn + coa * args.blend_b.sc + p0;
+          for (int j = 0; j < NV; ++j) {
+            const int lanes = np - j * VW;
+            if (lanes <= 0) break;
+            const bool full = lanes >= VW;
+            const M m = V::first(lanes);
+            R v = act_apply(V::add(acc[r][j], bv), d.act);
+            v = epi.apply(v, oy + j * VW, orr + j * VW, oa + j * VW, ob + j * VW, m, full);
+            if (full) V::store(y + oy + j * VW, v);
+            else V::store(m, y + oy + j * VW, v);
+          }
+        }
+      }
+    }
+  });
+}
+
+void conv_gemm_bf16(const ConvDesc& d, const PackedConv& pk, const ConvArgs& a, const Exec& ex) {
+  const bool xh = a.x.dt == DType::F16, yh = a.y.dt == DType::F16;
+  if (!xh && !yh) conv_gemm_bf16_t<float, float>(d, pk, a, ex);
+  else if (!xh && yh) conv_gemm_bf16_t<float, half_t>(d, pk, a, ex);
+  else if (xh && !yh) conv_gemm_bf16_t<half_t, float>(d, pk, a, ex);
+  else conv_gemm_bf16_t<half_t, half_t>(d, pk, a, ex);
+}
+
+}  // namespace
+#endif

@@ -1,0 +1,199 @@
+// Depthwise convolution (groups == Cin == Cout): compile-time kernel size and stride for the
+// interior, masked vectors at borders and tails.
+// Internal linkage (anonymous namespace); see kernels_impl.h.
+#pragma once
+
+#include "common.h"
+
+namespace {
+
+// ------------------------------------------------------------------ depthwise convolution
+
+constexpr int DWV = 4;  // vectors per output row chunk (independent accumulators)
+
+template <typename TX>
+inline R dw_load(const TX* row, int64_t iw0, int sw, int64_t w, int lanes_out, bool interior) {
+  if (sw == 1) {
+    if (interior) return V::load(row + iw0);
+    const int lo = int(std::clamp<int64_t>(-iw0, 0, VW)), hi = int(std::clamp<int64_t>(w - iw0, 0, std::min(VW, lanes_out)));
+    return lo >= hi ? V::zero() : V::load(V::range(lo, hi), row + iw0);
+  }
+  if (sw == 2) {
+    if (interior) return V::load_s2(V::first(VW), row + iw0);
+    const int lo = int(std::clamp<int64_t>((-iw0 + 1) / 2, 0, VW));
+    const int hi = int(std::clamp<int64_t>(iw0 >= w ? 0 : (w - 1 - iw0) / 2 + 1, 0, std::min(VW, lanes_out)));
+    return lo >= hi ? V::zero() : V::load_s2(V::range(lo, hi), row + iw0);
+  }
+  alignas(64) float t[VW];
+  for (int l = 0; l < VW; ++l) {
+    const int64_t iw = iw0 + int64_t(l) * sw;
+    t[l] = (l < lanes_out && iw >= 0 && iw < w) ? ldt(row + iw) : 0.f;
+  }
+  return V::load(t);
+}
+
+// One output vector of a depthwise conv, any geometry (borders, tails, unusual strides).
+template <typename TX>
+inline R dw_vec_generic(const ConvDesc& d, const TX* xc, const float* wc, R bias, int64_t oh, int64_t ow) {
+  R acc = bias;
+  const int lanes = int(std::min<int64_t>(VW, d.ow - ow));
+  for (int kh = 0; kh < d.kh; ++kh) {
+    const int64_t ih = oh * d.sh - d.pt + int64_t(kh) * d.dh;
+    if (ih < 0 || ih >= d.h) continue;
+    const TX* row = xc + ih * d.w;
+    for (int kw = 0; kw < d.kw; ++kw)
+      acc = V::fma(V::set1(wc[kh * d.kw + kw]), dw_load<TX>(row, ow * d.sw - d.pl + int64_t(kw) * d.dw, d.sw, d.w, lanes, false), acc);
+  }
+  return acc;
+}
+
+// One border (or narrow-row) output vector with compile-time K and S: the column masks depend on
+// the tap column only, so they are computed once per vector, not per (row, tap).
+template <int K, int S, typename TX>
+inline R dw_vec_masked(const ConvDesc& d, const TX* xc, const float* wc, R bias, int64_t oh, int64_t ow) {
+  const int lanes = int(std::min<int64_t>(VW, d.ow - ow));
+  M m[K];
+  for (int kw = 0; kw < K; ++kw) {
+    const int64_t iw0 = ow * S - d.pl + kw;
+    int lo, hi;
+    if constexpr (S == 1) {
+      lo = int(std::clamp<int64_t>(-iw0, 0, VW));
+      hi = int(std::clamp<int64_t>(d.w - iw0, 0, lanes));
+    } else {
+      lo = int(std::clamp<int64_t>((-iw0 + 1) / 2, 0, VW));
+      hi = int(std::clamp<int64_t>(iw0 >= d.w ? 0 : (d.w - 1 - iw0) / 2 + 1, 0, lanes));
+    }
+    m[kw] = V::range(lo, std::max(lo, hi));
+  }
+  R acc = bias;
+  for (int kh = 0; kh < K; ++kh) {
+    const int64_t ih = oh * d.sh - d.pt + kh;
+    if (ih < 0 || ih >= d.h) continue;
+    const TX* row = xc + ih * d.w + ow * S - d.pl;
+    const float* w = wc + kh * K;
+    for (int kw = 0; kw < K; ++kw) {
+      if constexpr (S == 1) acc = V::fma(V::set1(w[kw]), V::load(m[kw], row + kw), acc);
+      else acc = V::fma(V::set1(w[kw]), V::load_s2(m[kw], row + kw), acc);
+    }
+  }
+  return acc;
+}
+
+template <int S, typename TX>
+inline R load_s(const TX* p) {
+  if constexpr (S == 1) return V::load(p);
+  else return V::load_s2(V::first(VW), p);
+}
+
+// Interior of a row: 4 vectors, compile-time kernel size and stride, all taps in bounds.
+template <int K, int S, typename TX>
+inline void dw_interior4(const TX* const* rows, int nrows, const float* wc, int kh0, R bias, int64_t iw0, R (&acc)[DWV]) {
+  for (int j = 0; j < DWV; ++j) acc[j] = bias;
+  for (int r = 0; r < nrows; ++r) {
+    const TX* row = rows[r] + iw0;
+    const float* w = wc + (kh0 + r) * K;
+    for (int kw = 0; kw < K; ++kw) {
+      const R wv = V::set1(w[kw]);
+      for (int j = 0; j < DWV; ++j) acc[j] = V::fma(wv, load_s<S>(row + j * VW * S + kw), acc[j]);
+    }
+  }
+}
+template <int K, int S, typename TX>
+inline R dw_interior1(const TX* const* rows, int nrows, const float* wc, int kh0, R bias, int64_t iw0) {
+  R acc = bias;
+  for (int r = 0; r < nrows; ++r) {
+    const TX* row = rows[r] + iw0;
+    const float* w = wc + (kh0 + r) * K;
+    for (int kw = 0; kw < K; ++kw) acc = V::fma(V::set1(w[kw]), load_s<S>(row + kw), acc);
+  }
+  return acc;
+}
+
+template <int K, int S, typename TX, typename TY>
+void dw_plane(const ConvDesc& d, const ConvArgs& args, const Epi& epi, const float* wt, const float* bias, int64_t n, int64_t c, int64_t oh0,
+              int64_t oh1) {
+  const TX* xc = static_cast<const TX*>(args.x.p) + n * args.x.sn + c * args.x.sc;
+  TY* yc = static_cast<TY*>(args.y.p) + n * args.y.sn + c * args.y.sc;
+  const float* wc = wt + c * d.kh * d.kw;
+  const R bv = V::set1(bias[c]);
+  const int64_t ro = n * args.res.sn + c * args.res.sc, ao = n * args.blend_a.sn + c * args.blend_a.sc,
+                bo = n * args.blend_b.sn + c * args.blend_b.sc;
+  auto emit = [&](R v, int64_t pix, int lanes) {
+    const bool full = lanes >= VW;
+    const M m = V::first(lanes);
+    v = epi.apply(act_apply(v, d.act), 0, ro + pix, ao + pix, bo + pix, m, full);
+    if (full) V::store(yc + pix, v);
+    else V::store(m, yc + pix, v);
+  };
+  const bool fast = K > 0 && d.dw == 1 && d.dh == 1;
+  // interior vector starts: ow*S - pl >= 0 and (ow + VW - 1)*S - pl + K - 1 <= w - 1
+  int64_t lo = fast ? (d.pl + S - 1) / S : d.ow, hi = lo;
+  if (fast) {
+    const int64_t last = (d.w - K + d.pl) / S - (VW - 1);  // largest interior vector start
+    hi = std::min<int64_t>(d.ow - VW + 1, last + 1);
+    if (hi < lo) hi = lo;
+  }
+  auto border = [&](int64_t oh, int64_t ow) {
+    if constexpr (K > 0) {
+      if (fast) return dw_vec_masked<K, S, TX>(d, xc, wc, bv, oh, ow);
+    }
+    return dw_vec_generic<TX>(d, xc, wc, bv, oh, ow);
+  };
+  for (int64_t oh = oh0; oh < oh1; ++oh) {
+    int64_t ow = 0;
+    for (; ow < std::min(lo, d.ow); ow += VW) emit(border(oh, ow), oh * d.ow + ow, int(std::min<int64_t>(VW, d.ow - ow)));
+    if (fast && ow < hi) {
+      const TX* rows[16];
+      int kh0 = -1, nrows = 0;
+      for (int kh = 0; kh < K; ++kh) {
+        const int64_t ih = oh * d.sh - d.pt + kh;
+        if (ih < 0 || ih >= d.h) continue;
+        if (kh0 < 0) kh0 = kh;
+        rows[nrows++] = xc + ih * d.w;
+      }
+      for (; ow + DWV * VW <= hi + VW - 1 && nrows > 0; ow += DWV * VW) {
+        R acc[DWV];
+        dw_interior4<K, S, TX>(rows, nrows, wc, kh0, bv, ow * S - d.pl, acc);
+        for (int j = 0; j < DWV; ++j) emit(acc[j], oh * d.ow + ow + j * VW, VW);
+      }
+      for (; ow < hi && nrows > 0; ow += VW) emit(dw_interior1<K, S, TX>(rows, nrows, wc, kh0, bv, ow * S - d.pl), oh * d.ow + ow, VW);
+      if (nrows == 0)
+        for (; ow < hi; ow += VW) emit(bv, oh * d.ow + ow, VW);
+    }
+    for (; ow < d.ow; ow += VW) emit(border(oh, ow), oh * d.ow + ow, int(std::min<int64_t>(VW, d.ow - ow)));
+  }
+}
+
+template <typename TX, typename TY>
+void conv_dw_t(const ConvDesc& d, const float* wt, const float* bias, const ConvArgs& args, const Exec& ex) {
+  const int T = ex.pool->threads();
+  const int64_t planes = d.n * d.cout;
+  int64_t rb = d.oh;  // output rows per work item
+  if (planes < 8 * T) rb = std::max<int64_t>(1, d.oh * planes / (8 * T));
+  const int64_t row_blocks = (d.oh + rb - 1) / rb;
+  const Epi epi{&args, d.has_res, d.has_blend};
+  using PlaneFn = void (*)(const ConvDesc&, const ConvArgs&, const Epi&, const float*, const float*, int64_t, int64_t, int64_t, int64_t);
+  PlaneFn fn = dw_plane<0, 1, TX, TY>;
+  if (d.kh == d.kw && (d.sw == 1 || d.sw == 2) && d.sh == d.sw) {
+    const bool s1 = d.sw == 1;
+    if (d.kw == 3) fn = s1 ? dw_plane<3, 1, TX, TY> : dw_plane<3, 2, TX, TY>;
+    else if (d.kw == 5) fn = s1 ? dw_plane<5, 1, TX, TY> : dw_plane<5, 2, TX, TY>;
+    else if (d.kw == 7) fn = s1 ? dw_plane<7, 1, TX, TY> : dw_plane<7, 2, TX, TY>;
+  }
+  ex.pool->parallel_for(planes * row_blocks, [&](int64_t b, int64_t e, int) {
+    for (int64_t it = b; it < e; ++it) {
+      const int64_t pl = it / row_blocks, rbi = it % row_blocks;
+      fn(d, args, epi, wt, bias, pl / d.cout, pl % d.cout, rbi * rb, std::min(d.oh, (rbi + 1) * rb));
+    }
+  }, planes * d.oh * d.ow * d.kh * d.kw);
+}
+
+void conv_dw(const ConvDesc& d, const float* w, const float* b, const ConvArgs& a, const Exec& ex) {
+  const bool xh = a.x.dt == DType::F16, yh = a.y.dt == DType::F16;
+  if (!xh && !yh) conv_dw_t<float, float>(d, w, b, a, ex);
+  else if (!xh && yh) conv_dw_t<float, half_t>(d, w, b, a, ex);
+  else if (xh && !yh) conv_dw_t<half_t, float>(d, w, b, a, ex);
+  else conv_dw_t<half_t, half_t>(d, w, b, a, ex);
+}
+
+}  // namespace

@@ -1,0 +1,85 @@
+// The fused 1x1 conv -> depthwise conv by row bands (intermediate in per-thread scratch).
+// Internal linkage (anonymous namespace); see kernels_impl.h.
+#pragma once
+
+#include "conv_gemm.h"
+#include "depthwise.h"
+
+namespace {
+
+// ------------------------------------------------------------------ fused pointwise -> depthwise
+// The 1x1 expand conv's output for a band of rows and a group of channel blocks goes to per-thread
+// scratch (FP32, L2-sized) and the depthwise conv reads it from there: the expanded tensor never
+// touches memory. Bands overlap by the depthwise halo (recomputed).
+template <typename TX, typename TY>
+void pw_dw_t(const ConvDesc& pw, const PackedConv& pk, const ConvDesc& dw, const float* dww, const float* dwb, const ConvArgs& pa,
+             const ConvArgs& da, const Exec& ex) {
+  const int64_t W = pw.w, H = pw.h, P = H * W, cb = pk.cblocks, C = pw.cout;
+  const int K = dw.kh, S = dw.sh;
+  const int64_t RB = S == 1 ? 4 : 2;                          // output rows per band
+  const int64_t rows_max = (RB - 1) * S + K;
+  const int64_t budget = 384 * 1024 / 4;                        // floats of scratch per thread
+  const int64_t G = std::clamp<int64_t>(budget / (MR * rows_max * W), 1, cb);
+  const int64_t groups = (cb + G - 1) / G, bands = (dw.oh + RB - 1) / RB;
+  using PlaneFn = void (*)(const ConvDesc&, const ConvArgs&, const Epi&, const float*, const float*, int64_t, int64_t, int64_t, int64_t);
+  PlaneFn fn = dw_plane<0, 1, float, TY>;
+  if (dw.kh == dw.kw && (dw.sw == 1 || dw.sw == 2) && dw.sh == dw.sw) {
+    const bool s1 = dw.sw == 1;
+    if (dw.kw == 3) fn = s1 ? dw_plane<3, 1, float, TY> : dw_plane<3, 2, float, TY>;
+    else if (dw.kw == 5) fn = s1 ? dw_plane<5, 1, float, TY> : dw_plane<5, 2, float, TY>;
+    else if (dw.kw == 7) fn = s1 ? dw_plane<7, 1, float, TY> : dw_plane<7, 2, float, TY>;
+  }
+  const Epi depi{&da, dw.has_res, dw.has_blend};
+  const TX* x = static_cast<const TX*>(pa.x.p);
+  ex.pool->parallel_for(pw.n * groups * bands, [&](int64_t b, int64_t e, int tid) {
+    float* scr = ex.scratch[tid];
+    for (int64_t it = b; it < e; ++it) {
+      const int64_t band = it % bands, grp = (it / bands) % groups, n = it / (bands * groups);
+      const int64_t oh0 = band * RB, oh1 = std::min(dw.oh, oh0 + RB);
+      const int64_t ih0 = std::max<int64_t>(0, oh0 * S - dw.pt), ih1 = std::min<int64_t>(H, (oh1 - 1) * S - dw.pt + K);
+      const int64_t rows = ih1 - ih0, plane = rows * W;
+      const int64_t c0 = grp * G, c1 = std::min(cb, c0 + G);
+      const TX* xn = x + n * pa.x.sn;
+      // (a) expand rows [ih0, ih1) of channel blocks [c0, c1) into scratch [(c - c0)*MR + r][rows][W]
+      for (int64_t p0 = ih0 * W; p0 < ih1 * W; p0 += NT) {
+        const int np = int(std::min<int64_t>(NT, ih1 * W - p0));
+        for (int64_t c = c0; c < c1; ++c) {
+          R acc[MR][NV];
+          const float* a = pk.a + c * pk.k * MR;
+          if (np < NT) ukernel<true>(a, xn + p0, pa.x.sc, pk.k, np, acc);
+          else ukernel<false>(a, xn + p0, pa.x.sc, pk.k, np, acc);
+          const float* bias = pk.bias + c * MR;
+          for (int r = 0; r < MR; ++r) {
+            if (c * MR + r >= C) break;
+            float* o = scr + ((c - c0) * MR + r) * plane + (p0 - ih0 * W);
+            const R bv = V::set1(bias[r]);
+            for (int j = 0; j < NV; ++j) {
+              const int lanes = np - j * VW;
+              if (lanes <= 0) break;
+              const R v = act_apply(V::add(acc[r][j], bv), pw.act);
+              if (lanes >= VW) V::store(o + j * VW, v);
+              else V::store(V::first(lanes), o + j * VW, v);
+            }
+          }
+        }
+      }
+      // (b) depthwise over the band, reading the scratch planes (row ih at (ih - ih0) * W)
+      ConvArgs a2 = da;
+      const int64_t cfirst = c0 * MR;
+      a2.x = Planes{nullptr, DType::F32, 0, plane};
+      a2.x.p = reinterpret_cast<void*>(reinterpret_cast<uintptr_t>(scr) - uintptr_t((ih0 * W + cfirst * plane) * int64_t(sizeof(float))));
+      for (int64_t c = cfirst; c < std::min(C, c1 * MR); ++c) fn(dw, a2, depi, dww, dwb, n, c, oh0, oh1);
+    }
+  }, pw.n * P * pk.k * C);
+}
+
+void pw_dw(const ConvDesc& pw, const PackedConv& pk, const ConvDesc& dw, const float* dww, const float* dwb, const ConvArgs& pa,
+           const ConvArgs& da, const Exec& ex) {
+  const bool xh = pa.x.dt == DType::F16, yh = da.y.dt == DType::F16;
+  if (!xh && !yh) pw_dw_t<float, float>(pw, pk, dw, dww, dwb, pa, da, ex);
+  else if (!xh && yh) pw_dw_t<float, half_t>(pw, pk, dw, dww, dwb, pa, da, ex);
+  else if (xh && !yh) pw_dw_t<half_t, float>(pw, pk, dw, dww, dwb, pa, da, ex);
+  else pw_dw_t<half_t, half_t>(pw, pk, dw, dww, dwb, pa, da, ex);
+}
+
+}  // namespace
