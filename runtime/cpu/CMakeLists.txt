@@ -1,9 +1,12 @@
 # runtime/cpu: the CPU backend. Kernels are written once (src/impl/<family>.h, gathered by
-# src/kernels_impl.h) and compiled per ISA
-# level in separate translation units with their own flags; the level is picked at run time.
+# src/kernels_impl.h) and compiled per ISA level in separate translation units with their own flags;
+# the level is picked at run time. src/ops/: plan kernels bound to those kernels (one file per op
+# family, binding helpers, the kind -> factory dispatch table).
 add_library(vilrt_cpu STATIC
-  src/cpu_backend.cpp src/ops.cpp src/isa.cpp src/thread_pool.cpp src/kernels_common.cpp
-  src/kernels_scalar.cpp src/kernels_avx2.cpp src/kernels_avx512.cpp src/kernels_avx512bf16.cpp)
+  src/cpu_backend.cpp src/isa.cpp src/thread_pool.cpp src/kernels_common.cpp
+  src/kernels_scalar.cpp src/kernels_avx2.cpp src/kernels_avx512.cpp src/kernels_avx512bf16.cpp
+  src/ops/binding.cpp src/ops/table.cpp src/ops/conv.cpp src/ops/fusion.cpp src/ops/eltwise.cpp src/ops/reduce.cpp
+  src/ops/dense.cpp src/ops/resize.cpp src/ops/attention.cpp src/ops/generic.cpp src/ops/relayout.cpp)
 target_include_directories(vilrt_cpu PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(vilrt_cpu PUBLIC vilrt_runtime_api vilrt_plan PRIVATE vilrt_plan_exec vilrt_reference fmt::fmt Threads::Threads)

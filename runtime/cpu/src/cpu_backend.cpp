@@ -137,6 +137,14 @@ class CpuBackend final : public rt::Backend {
 
 std::unique_ptr<rt::Backend> make_backend() { return std::make_unique<CpuBackend>(); }
 
+std::vector<KernelImpl> kernel_impls(const rt::PreparedSegment& seg) {
+  const auto* s = dynamic_cast<const CpuSegment*>(&seg);
+  if (!s) fail(ErrorCategory::InvalidArgument, "kernel_impls: the segment '{}' is not a CPU segment", seg.describe());
+  std::vector<KernelImpl> v;
+  for (size_t i = 0; i < s->ops_.size(); ++i) v.push_back({s->first_ + uint32_t(i), s->ops_[i]->impl(), s->ops_[i]->fallback_reason()});
+  return v;
+}
+
 }  // namespace vilrt::cpu
 
 namespace vilrt::rt {

@@ -1,5 +1,7 @@
 // Plan kernels bound to CPU kernel functions: one Op per plan kernel, built at engine load
-// (descriptors resolved, weights repacked), run with the context's binding pointers.
+// (descriptors resolved, weights repacked), run with the context's binding pointers. Implemented in
+// ops/: binding helpers, one file per op family, the kind -> factory dispatch table (ops/table.cpp).
+// Thread-safety: an Op is immutable after construction; run() may be called from many contexts.
 #pragma once
 
 #include <memory>
@@ -25,6 +27,11 @@ class Op {
   virtual int64_t scratch_floats(int threads) const { (void)threads; return 0; }
   virtual uint64_t weight_bytes() const { return 0; }
   virtual bool generic() const { return false; }  // runs through the reference fallback
+  // What runs: the kernel-table function the op calls ("conv_gemm", "conv_dw", "unary", ...),
+  // "reference" for the reference fallback, "fused" for a slot whose work the next op does.
+  virtual const char* impl() const = 0;
+  // Why the reference fallback runs (the fast path's refusal); empty on a fast path.
+  virtual std::string fallback_reason() const { return {}; }
 };
 
 // Builds the Op for plan kernel k. Never fails for a verified plan: kernels without a fast path get

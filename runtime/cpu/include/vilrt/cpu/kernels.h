@@ -1,9 +1,9 @@
 // vilrt/cpu/kernels.h — the CPU kernels as standalone functions over explicit descriptors.
 //
 // One KernelTable per ISA level (scalar, avx2, avx512), each compiled in its own translation unit
-// with its own -m flags and chosen at run time (isa.h). The plan-executing backend (backend.cpp)
-// turns plan kernels into these descriptors at engine load (weights repacked there); tests call
-// them through single-kernel plans and compare with ref::run_node.
+// with its own -m flags and chosen at run time (isa.h). The plan-executing backend (src/cpu_backend.cpp,
+// through the ops of src/ops/) turns plan kernels into these descriptors at engine load (weights
+// repacked there); tests call them through single-kernel plans and compare with ref::run_node.
 //
 // Conventions: activations are planes — element (n, c, h, w) of a Planes lives at
 // p + n*sn + c*sc + h*W + w elements of dtype dt (rows dense, so a channel slice of a concat buffer

@@ -1,0 +1,92 @@
+// Conv kernels (Conv2d / ConvDepthwise / ConvPointwise / Conv1d): descriptor, weight repacking.
+#include "conv.h"
+
+namespace vilrt::cpu {
+
+
+std::unique_ptr<Op> make_conv(const Plan& p, const Kernel& kn, const KernelTable& t) {
+  const ir::Node n = node_of(kn);
+  auto op = std::make_unique<ConvOp>();
+  op->t = &t;
+  op->x = operand_planes(p, kn, 0);
+  op->y = planes_of(p, kn.outputs.at(0));
+  op->res = operand_planes(p, kn, 3);
+  if (has_operand(kn, 4) != has_operand(kn, 5)) no_fast("blend needs both A and B");
+  op->ga = operand_planes(p, kn, 4);
+  op->gb = operand_planes(p, kn, 5);
+  const Shape ws = weight_shape(p, kn, 1);
+  const std::vector<float> w = weight_of(p, kn, 1);
+  const bool one_d = p.bindings[kn.operands[0].index].shape.size() == 3;
+  const auto& xs = p.bindings[kn.operands[0].index].shape;
+  const auto& ys = p.bindings[kn.outputs[0]].shape;
+  if (xs.size() != 4 && !one_d) no_fast("conv input rank");
+  const int sp = one_d ? 1 : 2;
+  const auto strides = n.attr_ints("strides", std::vector<int64_t>(size_t(sp), 1));
+  const auto dil = n.attr_ints("dilations", std::vector<int64_t>(size_t(sp), 1));
+  const auto pads = n.attr_ints("pads", std::vector<int64_t>(size_t(2 * sp), 0));
+  ConvDesc& d = op->d;
+  d.n = xs[0];
+  d.cin = xs[1];
+  d.h = one_d ? 1 : xs[2];
+  d.w = xs.back();
+  d.cout = ys[1];
+  d.oh = one_d ? 1 : ys[2];
+  d.ow = ys.back();
+  d.kh = one_d ? 1 : int(ws[2]);
+  d.kw = int(ws.back());
+  d.sh = one_d ? 1 : int(strides[0]);
+  d.sw = int(strides.back());
+  d.dh = one_d ? 1 : int(dil[0]);
+  d.dw = int(dil.back());
+  d.pt = one_d ? 0 : int(pads[0]);
+  d.pl = one_d ? int(pads[0]) : int(pads[1]);
+  d.groups = int(n.attr_int("group", 1));
+  d.act = act_of(n);
+  d.has_res = op->res.valid;
+  d.has_blend = op->ga.valid;
+  std::vector<float> b(size_t(d.cout), 0.f);
+  if (has_operand(kn, 2)) b = weight_of(p, kn, 2);
+  if (op->x.n != op->y.n) no_fast("batch mismatch");
+  const int64_t cin_g = d.cin / d.groups, cout_g = d.cout / d.groups, K = cin_g * d.kh * d.kw;
+  if (d.groups == d.cin && d.groups == d.cout && cin_g == 1 && !one_d) {
+    op->depthwise = true;
+    op->a = w;
+    op->bias = b;
+    return op;
+  }
+  const int MR = t.conv_mr;
+  const int64_t cb = (cout_g + MR - 1) / MR;
+  op->a.assign(size_t(d.groups * cb * K * MR), 0.f);
+  op->bias.assign(size_t(d.groups * cb * MR), 0.f);
+  for (int64_t g = 0; g < d.groups; ++g)
+    for (int64_t co = 0; co < cout_g; ++co) {
+      const int64_t c = co / MR, r = co % MR;
+      op->bias[size_t((g * cb + c) * MR + r)] = b[size_t(g * cout_g + co)];
+      const float* src = w.data() + (g * cout_g + co) * K;
+      float* dst = op->a.data() + (g * cb + c) * K * MR + r;
+      for (int64_t k = 0; k < K; ++k) dst[k * MR] = src[k];
+    }
+  op->pk = PackedConv{op->a.data(), op->bias.data(), MR, K, cb};
+  op->scratch = conv_scratch_floats(t, d);
+  return op;
+}
+
+void to_bf16(ConvOp& op, const KernelTable& t) {
+  const ConvDesc& d = op.d;
+  const int64_t cout_g = d.cout / d.groups, K = op.pk.k;
+  if (op.depthwise || t.isa != rt::CpuIsa::Avx512 || cout_g < 32 || K < 64) return;
+  const int MR = t.conv_mr;
+  const int64_t cb = op.pk.cblocks, K2 = (K + 1) / 2;
+  op.bf16w.assign(size_t(d.groups * cb * K2 * MR * 2), 0);
+  for (int64_t gc = 0; gc < d.groups * cb; ++gc)
+    for (int64_t k = 0; k < K; ++k)
+      for (int r = 0; r < MR; ++r)
+        op.bf16w[size_t(((gc * K2 + k / 2) * MR + r) * 2 + k % 2)] = float_to_bf16(op.a[size_t((gc * K + k) * MR + r)]);
+  op.a.clear();
+  op.a.shrink_to_fit();
+  op.pk.a = reinterpret_cast<const float*>(op.bf16w.data());
+  op.bf16 = conv_gemm_bf16_avx512();
+  op.scratch = conv_bf16_scratch_floats(t, d);
+}
+
+}  // namespace vilrt::cpu

@@ -1,0 +1,165 @@
+// Element-wise and data-movement kernels: unary / binary / gate blend, and Slice / Transpose /
+// Reorder / Copy / Concat as strided copies.
+#include "factories.h"
+
+namespace vilrt::cpu {
+namespace {
+
+class EwOp final : public Op {
+ public:
+  enum class Kind { Unary, Binary, Gate, Copy } kind = Kind::Copy;
+  UnaryOp u = UnaryOp::Relu;
+  BinaryOp bop = BinaryOp::Add;
+  Act act;
+  StridedRef in[3], out;
+  int64_t dims[kMaxRank];
+  const KernelTable* t = nullptr;
+  void run(const RunEnv& e) const override {
+    switch (kind) {
+      case Kind::Unary: t->unary(u, act, in[0].at(e), out.at(e), dims, e.ex); break;
+      case Kind::Binary: t->binary(bop, in[0].at(e), in[1].at(e), out.at(e), dims, e.ex); break;
+      case Kind::Gate: t->gate_blend(in[0].at(e), in[1].at(e), in[2].at(e), out.at(e), dims, e.ex); break;
+      case Kind::Copy: t->copy(in[0].at(e), out.at(e), dims, e.ex); break;
+    }
+  }
+  const char* impl() const override {
+    switch (kind) {
+      case Kind::Unary: return "unary";
+      case Kind::Binary: return "binary";
+      case Kind::Gate: return "gate_blend";
+      case Kind::Copy: break;
+    }
+    return "copy";
+  }
+};
+
+class ConcatOp final : public Op {
+ public:
+  std::vector<std::unique_ptr<EwOp>> parts;
+  void run(const RunEnv& e) const override {
+    for (const auto& c : parts) c->run(e);
+  }
+  const char* impl() const override { return "copy"; }  // one strided copy per input
+};
+
+}  // namespace
+
+std::unique_ptr<Op> make_elementwise(const Plan& p, const Kernel& kn, const KernelTable& t) {
+  auto op = std::make_unique<EwOp>();
+  op->t = &t;
+  const Shape& os = p.bindings[kn.outputs.at(0)].shape;
+  dims6(os, op->dims);
+  op->out = strided_of(p, kn.outputs[0], os);
+  const ir::Node n = node_of(kn);
+  int nin = 1;
+  switch (kn.kind) {
+    case KernelKind::Relu: op->kind = EwOp::Kind::Unary; op->u = UnaryOp::Relu; break;
+    case KernelKind::HardSwish: op->kind = EwOp::Kind::Unary; op->u = UnaryOp::HardSwish; break;
+    case KernelKind::HardSigmoid:
+      op->kind = EwOp::Kind::Unary;
+      op->u = UnaryOp::HardSigmoid;
+      op->act.alpha = n.attr_float("alpha", 0.2f);
+      op->act.beta = n.attr_float("beta", 0.5f);
+      break;
+    case KernelKind::Sigmoid: op->kind = EwOp::Kind::Unary; op->u = UnaryOp::Sigmoid; break;
+    case KernelKind::Gelu: {
+      const std::string ap = n.attr_string("approximate", "none");
+      if (ap != "none" && ap != "tanh") no_fast("gelu approximate=" + ap);
+      op->kind = EwOp::Kind::Unary;
+      op->u = ap == "tanh" ? UnaryOp::GeluTanh : UnaryOp::Gelu;
+      break;
+    }
+    case KernelKind::Erf: op->kind = EwOp::Kind::Unary; op->u = UnaryOp::Erf; break;
+    case KernelKind::Sqrt: op->kind = EwOp::Kind::Unary; op->u = UnaryOp::Sqrt; break;
+    case KernelKind::Add: op->kind = EwOp::Kind::Binary; op->bop = BinaryOp::Add; nin = 2; break;
+    case KernelKind::Sub: op->kind = EwOp::Kind::Binary; op->bop = BinaryOp::Sub; nin = 2; break;
+    case KernelKind::Mul: op->kind = EwOp::Kind::Binary; op->bop = BinaryOp::Mul; nin = 2; break;
+    case KernelKind::Div: op->kind = EwOp::Kind::Binary; op->bop = BinaryOp::Div; nin = 2; break;
+    case KernelKind::Pow: op->kind = EwOp::Kind::Binary; op->bop = BinaryOp::Pow; nin = 2; break;
+    case KernelKind::GateBlend: op->kind = EwOp::Kind::Gate; nin = 3; break;
+    default: no_fast("not element-wise");
+  }
+  for (int i = 0; i < nin; ++i) {
+    if (!has_operand(kn, size_t(i)) || kn.operands[size_t(i)].type != Operand::Type::Binding) no_fast("element-wise operand is not a binding");
+    op->in[i] = strided_of(p, kn.operands[size_t(i)].index, os);
+  }
+  std::vector<StridedRef*> all{&op->out};
+  for (int i = 0; i < nin; ++i) all.push_back(&op->in[i]);
+  collapse(op->dims, all);
+  return op;
+}
+
+// Slice / Transpose / Reorder (plain) / Copy (dense) / Identity: one strided copy.
+std::unique_ptr<Op> make_copy(const Plan& p, const Kernel& kn, const KernelTable& t) {
+  auto op = std::make_unique<EwOp>();
+  op->t = &t;
+  op->kind = EwOp::Kind::Copy;
+  const Binding& xb = bind_of(p, kn, 0);
+  const Binding& yb = p.bindings[kn.outputs.at(0)];
+  if (xb.layout != Layout::Plain || yb.layout != Layout::Plain) no_fast("NC4HW4 reorder");
+  const Shape& os = yb.shape;
+  dims6(os, op->dims);
+  op->out = strided_of(p, kn.outputs[0], os);
+  StridedRef& in = op->in[0];
+  in.b = kn.operands[0].index;
+  in.dt = xb.dtype;
+  const size_t off = size_t(kMaxRank) - os.size();
+  if (kn.kind == KernelKind::Slice) {
+    const ir::Node n = node_of(kn);
+    const auto sd = ir::slice_dims(n, xb.shape);
+    for (size_t i = 0; i < os.size(); ++i) {
+      in.elem_off += sd[i].start * xb.strides[i];
+      in.st[off + i] = sd[i].step * xb.strides[i];
+    }
+  } else if (kn.kind == KernelKind::Transpose) {
+    const ir::Node n = node_of(kn);
+    std::vector<int64_t> perm = n.attr_ints("perm");
+    if (perm.empty())
+      for (int64_t i = int64_t(xb.shape.size()) - 1; i >= 0; --i) perm.push_back(i);
+    for (size_t i = 0; i < os.size(); ++i) in.st[off + i] = xb.strides[size_t(perm[i] < 0 ? perm[i] + int64_t(xb.shape.size()) : perm[i])];
+  } else if (xb.shape == os) {  // Reorder / Identity-like
+    for (size_t i = 0; i < os.size(); ++i) in.st[off + i] = xb.shape[i] == 1 ? 0 : xb.strides[i];
+  } else {  // Copy: flat logical copy, both dense
+    if (!xb.is_dense() || !yb.is_dense() || numel(xb.shape) != numel(os)) no_fast("non-dense reshape copy");
+    for (int i = 0; i < kMaxRank; ++i) op->dims[i] = 1;
+    op->dims[kMaxRank - 1] = numel(os);
+    for (int i = 0; i < kMaxRank; ++i) op->out.st[i] = 0;
+    op->out.st[kMaxRank - 1] = 1;
+    in.st[kMaxRank - 1] = 1;
+    return op;
+  }
+  collapse(op->dims, {&op->out, &op->in[0]});
+  return op;
+}
+
+
+std::unique_ptr<Op> make_concat(const Plan& p, const Kernel& kn, const KernelTable& t) {
+  const Binding& yb = p.bindings[kn.outputs.at(0)];
+  if (yb.layout != Layout::Plain) no_fast("NC4HW4 concat");
+  const ir::Node n = node_of(kn);
+  int64_t axis = n.attr_int("axis", 0);
+  if (axis < 0) axis += int64_t(yb.shape.size());
+  auto op = std::make_unique<ConcatOp>();
+  int64_t pos = 0;
+  for (size_t i = 0; i < kn.operands.size(); ++i) {
+    const Binding& xb = bind_of(p, kn, i);
+    if (xb.layout != Layout::Plain) no_fast("NC4HW4 concat input");
+    auto c = std::make_unique<EwOp>();
+    c->t = &t;
+    c->kind = EwOp::Kind::Copy;
+    const Shape& os = xb.shape;
+    dims6(os, c->dims);
+    c->in[0] = strided_of(p, kn.operands[i].index, os);
+    c->out.b = kn.outputs[0];
+    c->out.dt = yb.dtype;
+    c->out.elem_off = pos * yb.strides[size_t(axis)];
+    const size_t off = size_t(kMaxRank) - os.size();
+    for (size_t d = 0; d < os.size(); ++d) c->out.st[off + d] = yb.strides[d];
+    pos += xb.shape[size_t(axis)];
+    collapse(c->dims, {&c->out, &c->in[0]});
+    op->parts.push_back(std::move(c));
+  }
+  return op;
+}
+
+}  // namespace vilrt::cpu

@@ -1,0 +1,73 @@
+// The CPU backend's dispatch table: plan kernel kind -> Op factory; make_op and has_fast_path.
+#include "conv.h"
+#include "factories.h"
+
+namespace vilrt::cpu {
+namespace {
+
+using Maker = std::unique_ptr<Op> (*)(const Plan&, const Kernel&, const KernelTable&);
+
+// The dispatch table, by plan kernel kind (checked complete by tests/cpu).
+struct Row {
+  KernelKind kind;
+  Maker make;
+};
+constexpr Row kTable[] = {
+    {KernelKind::Conv2d, make_conv},          {KernelKind::ConvDepthwise, make_conv},     {KernelKind::ConvPointwise, make_conv},
+    {KernelKind::Conv1d, make_conv},          {KernelKind::Gemm, make_gemm},              {KernelKind::MatMul, make_matmul},
+    {KernelKind::Relu, make_elementwise},     {KernelKind::HardSwish, make_elementwise},  {KernelKind::HardSigmoid, make_elementwise},
+    {KernelKind::Sigmoid, make_elementwise},  {KernelKind::Gelu, make_elementwise},       {KernelKind::Erf, make_elementwise},
+    {KernelKind::Sqrt, make_elementwise},     {KernelKind::Add, make_elementwise},        {KernelKind::Sub, make_elementwise},
+    {KernelKind::Mul, make_elementwise},      {KernelKind::Div, make_elementwise},        {KernelKind::Pow, make_elementwise},
+    {KernelKind::GlobalAveragePool, make_pool}, {KernelKind::ReduceMean, make_reduce_mean}, {KernelKind::Softmax, make_rows},
+    {KernelKind::LayerNorm, make_rows},       {KernelKind::BatchNorm, make_batchnorm},    {KernelKind::Concat, make_concat},
+    {KernelKind::Slice, make_copy},           {KernelKind::Transpose, make_copy},         {KernelKind::Resize, make_resize},
+    {KernelKind::Copy, make_copy},            {KernelKind::Reorder, make_copy},           {KernelKind::SqueezeExcite, make_fused_attention},
+    {KernelKind::Eca, make_fused_attention},  {KernelKind::CoordAttention, make_fused_attention},
+    {KernelKind::GlobalQueryAttention, make_fused_attention}, {KernelKind::GateBlend, make_elementwise},
+};
+static_assert(std::size(kTable) == size_t(KernelKind::kCount), "one row per plan kernel kind");
+
+Maker maker_for(KernelKind k) {
+  for (const auto& r : kTable)
+    if (r.kind == k) return r.make;
+  return nullptr;
+}
+
+}  // namespace
+
+std::unique_ptr<Op> make_op(const Plan& p, uint32_t k, const KernelTable& t, int, bool bf16) {
+  const Kernel& kn = p.kernels[k];
+  Maker m = maker_for(kn.kind);
+  if (m) {
+    try {
+      if (bf16 && plan::is_conv_kind(kn.kind)) {
+        auto op = make_conv(p, kn, t);
+        to_bf16(*static_cast<ConvOp*>(op.get()), t);
+        return op;
+      }
+      return m(p, kn, t);
+    } catch (const NoFast& e) {
+      return make_generic(p, k, e.why);
+    }
+  }
+  return make_generic(p, k, "no CPU kernel for this kind");
+}
+
+bool has_fast_path(const Plan& p, uint32_t k, std::string* why) {
+  const Kernel& kn = p.kernels[k];
+  Maker m = maker_for(kn.kind);
+  if (!m) {
+    if (why) *why = "no CPU kernel for this kind";
+    return false;
+  }
+  try {
+    m(p, kn, kernel_table_scalar());
+    return true;
+  } catch (const NoFast& e) {
+    if (why) *why = e.why;
+    return false;
+  }
+}
+
+}  // namespace vilrt::cpu
