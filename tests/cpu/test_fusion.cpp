@@ -6,6 +6,7 @@
 
 #include <cmath>
 
+#include "passes.h"
 #include "vilrt/compiler/compile.h"
 #include "vilrt/reference/executor.h"
 #include "vilrt/runtime/engine.h"
@@ -55,8 +56,7 @@ TEST_P(PwDwFusion, MatchesReferenceFusedAndUnfused) {
   compiler::CompileOptions co;
   co.fp16 = c.fp16;
   co.layout = compiler::LayoutPolicy::Plain;
-  for (const auto& p : compiler::default_pipeline())
-    if (std::string(p.name) != "eliminate_dead_code") co.disable_passes.push_back(p.name);
+  co.disable_passes = testing_cpu::passes_but_dead_code();
   const plan::Plan plan = compiler::compile(g, co).plan;
   for (bool fuse : {true, false}) {
     rt::EngineOptions eo;

@@ -1,8 +1,11 @@
 // The generic kernel harness: every plan kernel kind the CPU backend runs, on odd shapes (channel
 // counts 3, 13, 24, 960 where cheap; odd spatial sizes; rows wide enough for the direct paths),
-// compiled from a one-node graph to a single-kernel plan (the real compiler, every graph pass off),
-// run by the CPU backend at every ISA level this CPU supports, in FP32 and FP16 storage, and
-// compared with ref::run_node on the same node.
+// compiled from a one-node graph to a single-kernel plan (the real compiler, every graph pass off
+// but dead-code removal: passes.h), run by the CPU backend at every ISA level this CPU supports, in
+// FP32 and FP16 storage, and compared with ref::run_node on the same node.
+// What ran is asserted too (cpu::kernel_impls): a kernel on the reference fallback fails the case
+// unless its Spec lists that fallback with the reason; BF16 runs must pick the BF16 conv exactly for
+// the convs above its thresholds.
 // Bounds: FP32  max|cpu - ref| <= 1e-4 * max|ref|.
 //         FP16 storage (inputs, weights, intermediate and output storage rounded to binary16, FP32
 //         arithmetic): max|cpu - ref| <= 1e-2 * max|ref| (binary16 keeps 11 bits: 4.9e-4 relative per
@@ -17,7 +20,9 @@
 
 #include <fmt/format.h>
 
+#include "passes.h"
 #include "vilrt/compiler/compile.h"
+#include "vilrt/cpu/cpu_backend.h"
 #include "vilrt/cpu/isa.h"
 #include "vilrt/ir/graph.h"
 #include "vilrt/reference/kernels.h"
@@ -40,9 +45,29 @@ struct OneNode {
   std::map<std::string, Tensor> feeds;
 };
 
+struct Param {
+  size_t spec;
+  bool fp16;
+  bool bf16 = false;
+  rt::CpuIsa isa;
+  compiler::LayoutPolicy layout;
+};
+
+// A reference fallback a case expects (the fast path refuses the kernel by design): on which runs,
+// and the reason the backend must report (a substring of cpu::KernelImpl::fallback).
+struct ExpectedFallback {
+  std::function<bool(const Param&)> when;
+  std::string reason;
+};
+
 struct Spec {
   std::string name;
   std::function<OneNode()> build;
+  // Every other reference fallback fails the case: the fast path must run what the case names.
+  std::vector<ExpectedFallback> fallbacks = {};
+  // Under EngineOptions::cpu_bf16 the conv must run the BF16 dot-product kernel (GEMM convs with
+  // Cout/groups >= 32 and K = Cin/groups*kh*kw >= 64), else the FP32 one.
+  bool bf16 = false;
 };
 
 class Builder {
@@ -75,6 +100,8 @@ ir::Attrs conv_attrs(int64_t k, int64_t s, int64_t groups, const std::string& ac
 
 Spec conv(std::string name, int64_t cin, int64_t cout, int64_t h, int64_t w, int64_t k, int64_t s, int64_t groups, std::string act,
           bool res = false, bool blend = false, int64_t dil = 1, bool bias = true) {
+  const bool depthwise = groups == cin && groups == cout;
+  const bool bf16 = !depthwise && cout / groups >= 32 && cin / groups * k * k >= 64;
   return {name, [=] {
             Builder b;
             std::vector<std::string> ins{b.in({1, cin, h, w}), b.w({cout, cin / groups, k, k}), bias ? b.w({cout}) : ""};
@@ -86,7 +113,7 @@ Spec conv(std::string name, int64_t cin, int64_t cout, int64_t h, int64_t w, int
               ins.push_back(b.in({1, cout, oh, ow}));
             }
             return b.done(OpType::FusedConv, ins, conv_attrs(k, s, groups, act, dil));
-          }};
+          }, {}, bf16};
 }
 
 Spec unary(OpType op, ir::Attrs a = {}, float lo = -3.f, float hi = 3.f, std::string tag = "") {
@@ -246,16 +273,13 @@ std::vector<Spec> specs() {
                  return b.done(OpType::GlobalQueryAttention, {b.in({1, 13}), b.in({1, 13, 7, 143}, -3.f, 3.f), b.in({1, 13, 7, 143})},
                                {{"scale", 0.3f}});
                }});
+  // The one case that runs the reference fallback on purpose (the CPU softmax takes the last axis only):
+  // the fallback itself (read_binding -> ref::run_node -> write_binding) against the reference.
+  v.push_back({"Softmax_axis1_reference_fallback",
+               [] { Builder b; return b.done(OpType::Softmax, {b.in({1, 13, 7}, -4.f, 4.f)}, {{"axis", int64_t(1)}}); },
+               {{[](const Param&) { return true; }, "softmax over a non-last axis"}}});
   return v;
 }
-
-struct Param {
-  size_t spec;
-  bool fp16;
-  bool bf16 = false;
-  rt::CpuIsa isa;
-  compiler::LayoutPolicy layout;
-};
 
 std::string param_name(const ::testing::TestParamInfo<Param>& i) {
   static const auto all = specs();
@@ -302,8 +326,7 @@ TEST_P(CpuKernel, MatchesReference) {
   co.fp16 = prm.fp16;
   co.layout = prm.layout;
   co.concat_elimination = false;
-  for (const auto& p : compiler::default_pipeline())
-    if (std::string(p.name) != "eliminate_dead_code") co.disable_passes.push_back(p.name);
+  co.disable_passes = testing_cpu::passes_but_dead_code();
   auto plan = compiler::compile(one.g, co).plan;
   rt::EngineOptions eo;
   eo.backend = "cpu";
@@ -316,6 +339,37 @@ TEST_P(CpuKernel, MatchesReference) {
   for (const auto& [name, t] : one.feeds) ctx->set_input(name, rt::ConstTensorView(t));
   ctx->run();
   const auto got = ctx->output(one.g.outputs[0]);
+  // What ran: the CPU segment for the engine's plan under the engine's backend options.
+  rt::BackendOptions bo;
+  bo.threads = eo.threads;
+  bo.cpu_isa = eo.cpu_isa;
+  bo.cpu_bf16 = eo.cpu_bf16;
+  bo.cpu_fuse = eo.cpu_fuse;
+  const plan::Plan& pl = engine->plan();
+  const auto seg = cpu::make_backend()->prepare(pl, 0, uint32_t(pl.kernels.size()), {}, bo);
+  const std::vector<cpu::KernelImpl> impls = cpu::kernel_impls(*seg);
+  ASSERT_EQ(impls.size(), pl.kernels.size());
+  int fallbacks = 0;
+  std::vector<bool> seen(all[prm.spec].fallbacks.size(), false);
+  for (const auto& ki : impls) {
+    const plan::Kernel& kn = pl.kernels[ki.kernel];
+    const std::string what = fmt::format("kernel {} '{}' ({})", ki.kernel, kn.name, plan::kernel_kind_name(kn.kind));
+    if (prm.bf16 && plan::is_conv_kind(kn.kind))
+      EXPECT_EQ(ki.impl == "conv_gemm_bf16", all[prm.spec].bf16) << what << " ran " << ki.impl;
+    if (ki.impl != "reference") continue;
+    ++fallbacks;
+    bool expected = false;
+    for (size_t f = 0; f < seen.size(); ++f) {
+      const auto& ef = all[prm.spec].fallbacks[f];
+      if (ef.when(prm) && ki.fallback.find(ef.reason) != std::string::npos) expected = seen[f] = true;
+    }
+    EXPECT_TRUE(expected) << what << " ran the reference fallback instead of a fast path: " << ki.fallback;
+  }
+  for (size_t f = 0; f < seen.size(); ++f)
+    if (all[prm.spec].fallbacks[f].when(prm))
+      EXPECT_TRUE(seen[f]) << "expected a reference fallback (" << all[prm.spec].fallbacks[f].reason << ") that did not happen";
+  // The engine reports the same count (its segment is the one asked above, prepared the same way).
+  EXPECT_NE(engine->describe().find(fmt::format("({} on the reference fallback", fallbacks)), std::string::npos) << engine->describe();
   ASSERT_EQ(got.size(), want.data.size());
   double d = 0, m = 1e-30;
   size_t worst = 0;
@@ -333,16 +387,15 @@ TEST_P(CpuKernel, MatchesReference) {
 INSTANTIATE_TEST_SUITE_P(All, CpuKernel, ::testing::ValuesIn(params()), param_name);
 
 TEST(CpuKernelTable, EveryKindHasARow) {
-  // ops.cpp static_asserts one row per kind; this checks the harness covers every kind that a
-  // one-node graph can produce (Copy/Reorder come from layout and precision changes).
+  // runtime/cpu/src/ops/table.cpp static_asserts one row per kind; this checks the harness covers
+  // every kind that a one-node graph can produce (Copy/Reorder come from layout and precision changes).
   std::set<plan::KernelKind> seen;
   for (const auto& s : specs()) {
     OneNode one = s.build();
     compiler::CompileOptions co;
     co.concat_elimination = false;
     co.layout = compiler::LayoutPolicy::Plain;
-    for (const auto& p : compiler::default_pipeline())
-      if (std::string(p.name) != "eliminate_dead_code") co.disable_passes.push_back(p.name);
+    co.disable_passes = testing_cpu::passes_but_dead_code();
     for (auto layout : {compiler::LayoutPolicy::Plain, compiler::LayoutPolicy::Packed})
       for (bool fp16 : {false, true}) {
         co.fp16 = fp16;
