@@ -38,14 +38,18 @@ if(VILRT_BUILD_TESTS)
   include(GoogleTest)
 endif()
 
-# Order follows the data flow. Targets link across stages by name (the plan format library,
-# compiler/plan, is the contract between compiler and runtime and is linked by both).
+# Order follows the data flow: model file -> ir/ graph -> compiler/ passes -> plan/ file ->
+# runtime/ (reference | cpu | vulkan, with shaders/) -> outputs; pipeline/ (sensor pre- and
+# postprocessing) and api/ (the embedding API) sit on the runtime; cli/ is the one command.
+# plan/ is the contract between compiler and runtime: both link it, neither sees the other.
 vilrt_add_stage(ir)
-vilrt_add_stage(runtime)     # reference executor, cpu, vulkan, engine
 vilrt_add_stage(compiler)    # onnx frontend, passes, plan writer
-vilrt_add_stage(shaders)
+vilrt_add_stage(plan)        # plan format: schema, Plan, verifying reader
+vilrt_add_stage(shaders)     # GLSL -> SPIR-V, embedded
+vilrt_add_stage(runtime)     # reference executor, cpu, vulkan, engine, latency harness
 vilrt_add_stage(models)
 vilrt_add_stage(pipeline)    # sensor preprocessing and postprocessing
+vilrt_add_stage(api)         # embedding API (vilrt/vilrt.h)
 vilrt_add_stage(cli)
 if(VILRT_BUILD_BENCH)
   vilrt_add_stage(bench)

@@ -8,7 +8,7 @@ include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
 if(NOT TARGET vilrt_api)
-  message(STATUS "vilrt: install rules skipped (the embedding API, runtime/pipeline_api, is not in this build)")
+  message(STATUS "vilrt: install rules skipped (the embedding API, api/, is not in this build)")
   return()
 endif()
 
@@ -50,11 +50,7 @@ endif()
 # Public headers: those the installed libraries' headers include.
 set(_inc_dst ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY ${CMAKE_SOURCE_DIR}/ir/include/vilrt DESTINATION ${_inc_dst} FILES_MATCHING PATTERN "*.h")
-install(FILES ${CMAKE_SOURCE_DIR}/compiler/include/vilrt/compiler/plan.h
-              ${CMAKE_SOURCE_DIR}/compiler/include/vilrt/compiler/kernel_kind.h
-              ${CMAKE_SOURCE_DIR}/compiler/include/vilrt/compiler/half.h
-        DESTINATION ${_inc_dst}/vilrt/compiler)
-foreach(d runtime/core runtime/cpu runtime/reference runtime/plan_exec pipeline runtime/pipeline_api)
+foreach(d plan runtime/core runtime/cpu runtime/reference runtime/plan_exec pipeline api)
   install(DIRECTORY ${CMAKE_SOURCE_DIR}/${d}/include/vilrt DESTINATION ${_inc_dst} FILES_MATCHING PATTERN "*.h")
 endforeach()
 if(TARGET vilrt_vulkan)

@@ -4,7 +4,7 @@
 
 #include "commands.h"
 #include "model_io.h"
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/error.h"
 #include "vilrt/ir/stats.h"
 #include "vilrt/runtime/fallback.h"

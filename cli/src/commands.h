@@ -12,7 +12,7 @@ void add_export_litevilnet(CLI::App& app);
 void add_import(CLI::App& app);
 void add_compile(CLI::App& app);
 void add_bench(CLI::App& app);
-void add_segment(CLI::App& app);  // needs VILRT_HAVE_API (runtime/pipeline_api)
+void add_segment(CLI::App& app);  // needs VILRT_HAVE_API (api/)
 void add_eval(CLI::App& app);     // needs VILRT_HAVE_API
 
 }  // namespace vilrt::cli

@@ -6,7 +6,7 @@
 #include <optional>
 #include <string>
 
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/ir/graph.h"
 
 namespace CLI { class App; }

@@ -9,6 +9,10 @@ target_link_libraries(vilrt_runtime_api INTERFACE vilrt_plan vilrt_ir)
 add_library(vilrt_runtime STATIC src/engine.cpp src/context.cpp src/registry.cpp src/fallback.cpp)
 target_link_libraries(vilrt_runtime PUBLIC vilrt_runtime_api
   PRIVATE vilrt_cpu spdlog::spdlog vilrt_xxhash)
-# runtime/vulkan (added after this folder) links itself into vilrt_runtime and defines
-# VILRT_HAVE_VULKAN on it, so the installed export names the real target.
+# The backend table gets the Vulkan backend when runtime/vulkan is in the build (added before this
+# folder, runtime/CMakeLists.txt); the installed export then names the real target.
+if(TARGET vilrt_vulkan)
+  target_link_libraries(vilrt_runtime PRIVATE vilrt_vulkan)
+  target_compile_definitions(vilrt_runtime PRIVATE VILRT_HAVE_VULKAN=1)
+endif()
 target_compile_options(vilrt_runtime PRIVATE -Wall -Wextra)

@@ -13,6 +13,3 @@ target_link_libraries(vilrt_vulkan PUBLIC vilrt_runtime_api vilrt_plan vilrt_ir 
   PRIVATE vilrt_xxhash ${CMAKE_DL_LIBS} Threads::Threads)
 target_compile_options(vilrt_vulkan PRIVATE -Wall -Wextra)
 
-# The engine's backend table (runtime/core) gets the Vulkan backend when this folder is built.
-target_link_libraries(vilrt_runtime PRIVATE vilrt_vulkan)
-target_compile_definitions(vilrt_runtime PRIVATE VILRT_HAVE_VULKAN=1)

@@ -4,7 +4,7 @@
 #include <filesystem>
 
 #include "test_util.h"
-#include "vilrt/compiler/half.h"
+#include "vilrt/plan/half.h"
 
 namespace vilrt::testing {
 namespace {

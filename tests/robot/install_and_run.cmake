@@ -11,7 +11,7 @@ endfunction()
 
 file(REMOVE_RECURSE ${WORK})
 step("install" ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${WORK}/prefix)
-foreach(f include/vilrt/vilrt.h include/vilrt/pipeline.h include/vilrt/runtime/engine.h include/vilrt/pipeline/adi.h
+foreach(f include/vilrt/vilrt.h include/vilrt/api/pipeline.h include/vilrt/runtime/engine.h include/vilrt/pipeline/adi.h
           lib/cmake/vilrt/vilrtConfig.cmake lib/cmake/vilrt/vilrtTargets.cmake lib/libvilrt_api.a)
   if(NOT EXISTS ${WORK}/prefix/${f})
     message(FATAL_ERROR "install: ${f} missing under ${WORK}/prefix")

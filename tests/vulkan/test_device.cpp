@@ -10,7 +10,7 @@
 
 #include "harness.h"
 #include "vilrt/error.h"
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/vulkan/device.h"
 
 namespace vilrt::vktest {

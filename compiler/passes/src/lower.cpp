@@ -9,7 +9,7 @@
 #include "graph_util.h"
 #include "memory_plan.h"
 #include "vilrt/compiler/compile.h"
-#include "vilrt/compiler/half.h"
+#include "vilrt/plan/half.h"
 #include "vilrt/error.h"
 
 namespace vilrt::compiler {

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/cpu/kernels.h"
 
 namespace vilrt::cpu {

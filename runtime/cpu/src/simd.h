@@ -12,7 +12,7 @@
 #include <immintrin.h>
 #endif
 
-#include "vilrt/compiler/half.h"
+#include "vilrt/plan/half.h"
 
 namespace {
 

@@ -2,7 +2,7 @@
 
 #include <cstring>
 
-#include "vilrt/compiler/half.h"
+#include "vilrt/plan/half.h"
 #include "vilrt/error.h"
 #include "vilrt/reference/kernels.h"
 

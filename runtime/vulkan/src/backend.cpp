@@ -12,7 +12,7 @@
 #include <fmt/format.h>
 #include <xxhash.h>
 
-#include "vilrt/compiler/half.h"
+#include "vilrt/plan/half.h"
 #include "vilrt/error.h"
 #include "vilrt/runtime/registry.h"
 #include "vilrt/vulkan/kernels.h"

@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "vilrt/compiler/passes.h"
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/ir/graph.h"
 
 namespace vilrt::compiler {

@@ -29,7 +29,7 @@
 #include <string>
 #include <vector>
 
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/runtime/profile.h"
 
 namespace vilrt::rt {

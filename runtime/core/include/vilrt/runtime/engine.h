@@ -34,7 +34,7 @@
 #include <string_view>
 #include <vector>
 
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/runtime/backend.h"
 #include "vilrt/runtime/fallback.h"
 #include "vilrt/runtime/profile.h"

@@ -17,7 +17,7 @@
 #include <string_view>
 #include <vector>
 
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/runtime/backend.h"
 
 namespace vilrt::rt {

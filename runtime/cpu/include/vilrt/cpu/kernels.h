@@ -15,7 +15,7 @@
 
 #include <cstdint>
 
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/cpu/thread_pool.h"
 #include "vilrt/runtime/backend.h"
 

@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/tensor.h"
 
 namespace vilrt::plan_exec {

@@ -23,7 +23,7 @@
 #include <string>
 #include <vector>
 
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/runtime/backend.h"
 #include "vilrt/vulkan/device.h"
 

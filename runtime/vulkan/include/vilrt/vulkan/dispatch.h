@@ -12,7 +12,7 @@
 #include <tuple>
 #include <vector>
 
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/tensor.h"
 #include "vilrt/vulkan/pipelines.h"
 

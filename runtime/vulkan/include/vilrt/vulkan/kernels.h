@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/shaders/spirv.h"
 #include "vilrt/vulkan/capabilities.h"
 #include "vilrt/vulkan/dispatch.h"

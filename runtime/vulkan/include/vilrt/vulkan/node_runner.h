@@ -10,7 +10,7 @@
 #include <memory>
 #include <vector>
 
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/ir/graph.h"
 #include "vilrt/tensor.h"
 #include "vilrt/vulkan/device.h"

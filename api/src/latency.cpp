@@ -1,4 +1,4 @@
-#include "vilrt/latency.h"
+#include "vilrt/api/latency.h"
 
 #include <algorithm>
 #include <vector>

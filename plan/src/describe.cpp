@@ -3,7 +3,7 @@
 
 #include <fmt/format.h>
 
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 
 namespace vilrt::plan {
 namespace {

@@ -1,5 +1,5 @@
 // The kernel-kind table: one row per KernelKind, checked for completeness at first use.
-#include "vilrt/compiler/kernel_kind.h"
+#include "vilrt/plan/kernel_kind.h"
 
 #include <algorithm>
 #include <vector>

@@ -1,5 +1,5 @@
 // The `vilrt eval` dataset driver: dataset scan, metric accumulation over a ProbabilityFn, comparison.
-#include "vilrt/eval.h"
+#include "vilrt/api/eval.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-// vilrt/compiler/plan.h — the compiled plan: an ordered kernel list over one activation arena.
+// vilrt/plan/plan.h — the compiled plan: an ordered kernel list over one activation arena.
 //
 // A Plan is the in-memory form of a .plan file (docs/plan-format.md). Backends (CPU, Vulkan) and the
 // plain plan executor consume it: every kernel names its kind (kernel_kind.h), its operands
@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "vilrt/compiler/kernel_kind.h"
+#include "vilrt/plan/kernel_kind.h"
 #include "vilrt/ir/attr.h"
 #include "vilrt/tensor.h"
 

@@ -1,4 +1,4 @@
-// vilrt/eval.h — the dataset driver of `vilrt eval`: find the frames of a KITTI-road or ORFD style
+// vilrt/api/eval.h — the dataset driver of `vilrt eval`: find the frames of a KITTI-road or ORFD style
 // folder, get a road probability per frame from any source, accumulate the paper's metrics.
 //
 // Layouts (file stems pair the files up):
@@ -27,7 +27,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "vilrt/frame_io.h"
+#include "vilrt/api/frame_io.h"
 #include "vilrt/pipeline/metrics.h"
 
 namespace vilrt {

@@ -1,4 +1,4 @@
-// vilrt/pipeline.h — Pipeline: camera image + LiDAR scan (or depth) -> drivable-area mask,
+// vilrt/api/pipeline.h — Pipeline: camera image + LiDAR scan (or depth) -> drivable-area mask,
 // confidence, centre path, drive command and a latency breakdown, on one compiled plan.
 //
 //   auto pipe = vilrt::Pipeline::open("litevilnet.plan");           // or Pipeline(engine, options)
@@ -43,7 +43,7 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
-#include "vilrt/latency.h"
+#include "vilrt/api/latency.h"
 #include "vilrt/pipeline/adi.h"
 #include "vilrt/pipeline/calib.h"
 #include "vilrt/pipeline/depth3.h"

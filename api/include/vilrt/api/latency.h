@@ -1,4 +1,4 @@
-// vilrt/latency.h — the end-to-end latency breakdown of one Pipeline::process() and its summary
+// vilrt/api/latency.h — the end-to-end latency breakdown of one Pipeline::process() and its summary
 // over many frames (what `vilrt segment --repeat` and `vilrt bench --end-to-end` print).
 //
 // Stages (milliseconds, steady_clock):

@@ -1,6 +1,6 @@
-# runtime/pipeline_api: the embedding API for robot applications — public headers vilrt/vilrt.h,
-# vilrt/pipeline.h, vilrt/frame_io.h, vilrt/latency.h, vilrt/eval.h. One Pipeline runs
-# preprocess (pipeline/) -> model (runtime/core Engine) -> postprocess on a frame.
+# api/: the embedding API for robot applications — public headers vilrt/vilrt.h (umbrella) and
+# vilrt/api/{pipeline,frame_io,latency,eval}.h. One Pipeline runs preprocess (pipeline/) -> model
+# (runtime/core Engine) -> postprocess on a frame.
 # Target vilrt_api, also vilrt::vilrt (in this build and, after `cmake --install`, from
 # find_package(vilrt); see cmake/VilrtInstall.cmake).
 add_library(vilrt_api STATIC

@@ -16,10 +16,10 @@
 #include <string>
 
 #include "vilrt/error.h"
-#include "vilrt/eval.h"
-#include "vilrt/frame_io.h"
-#include "vilrt/latency.h"
-#include "vilrt/pipeline.h"
+#include "vilrt/api/eval.h"
+#include "vilrt/api/frame_io.h"
+#include "vilrt/api/latency.h"
+#include "vilrt/api/pipeline.h"
 #include "vilrt/runtime/engine.h"
 
 namespace vilrt {

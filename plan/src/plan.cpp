@@ -3,8 +3,8 @@
 #include <cstring>
 #include <set>
 
-#include "vilrt/compiler/half.h"
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/half.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/error.h"
 
 namespace vilrt::plan {

@@ -1,5 +1,5 @@
 // Pipeline: preprocess into the context's input buffers -> run -> postprocess at camera resolution.
-#include "vilrt/pipeline.h"
+#include "vilrt/api/pipeline.h"
 
 #include <chrono>
 #include <cmath>

@@ -1,7 +1,7 @@
 // Engines from plan files or plan bytes in memory.
 #include "vilrt/vilrt.h"
 
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 
 namespace vilrt {
 

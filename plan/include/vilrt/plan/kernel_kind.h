@@ -1,4 +1,4 @@
-// vilrt/compiler/kernel_kind.h — the plan's kernel kinds and their one explicit table.
+// vilrt/plan/kernel_kind.h — the plan's kernel kinds and their one explicit table.
 //
 // A plan kernel's kind tells a backend which shader / routine runs it. Values are stored in plan
 // files: append only (a new kind bumps the plan format version). Each row gives the IR op whose

@@ -1,4 +1,4 @@
-// vilrt/frame_io.h — frames from files (KITTI image + velodyne + calib; depth PNG + calib) and the
+// vilrt/api/frame_io.h — frames from files (KITTI image + velodyne + calib; depth PNG + calib) and the
 // files `vilrt segment` writes (mask, heatmap, overlay, path, geometry visualisation, raw inputs).
 //
 // Ownership: LoadedFrame owns every buffer its frame() view points into (keep it alive while the
@@ -18,7 +18,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "vilrt/pipeline.h"
+#include "vilrt/api/pipeline.h"
 
 namespace vilrt {
 

@@ -1,4 +1,4 @@
-// vilrt/compiler/half.h — IEEE 754 binary16 <-> binary32 conversion, portable (round to nearest
+// vilrt/plan/half.h — IEEE 754 binary16 <-> binary32 conversion, portable (round to nearest
 // even; NaN and infinity preserved; overflow rounds to infinity). Pure functions.
 #pragma once
 

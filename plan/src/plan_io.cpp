@@ -5,7 +5,7 @@
 #include <xxhash.h>
 
 #include "plan_generated.h"
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/error.h"
 
 namespace vilrt::plan {

@@ -1,5 +1,5 @@
 // Frames from files; the files `vilrt segment` writes.
-#include "vilrt/frame_io.h"
+#include "vilrt/api/frame_io.h"
 
 #include <fstream>
 
