@@ -1,5 +1,5 @@
 // ONNX Runtime (onnxruntime-node) baseline: times the same ONNX model on the same raw inputs with
-// the same thread count as `vilrt-bench`, writes the outputs for the max-abs-diff comparison.
+// the same thread count as `vilrt bench`, writes the outputs for the max-abs-diff comparison.
 // usage: node ort_bench.mjs MODEL.onnx IO_DIR THREADS WARMUP ITERATIONS REPEATS OUT_DIR
 import * as ort from 'onnxruntime-node';
 import fs from 'node:fs';

@@ -1,5 +1,5 @@
 // Per-node times of ONNX Runtime on the same model/inputs (its built-in profiler), summed per node
-// name over the profiled runs, for a node-by-node comparison with `vilrt-bench --profile`.
+// name over the profiled runs, for a node-by-node comparison with `vilrt bench --profile`.
 // usage: node ort_profile.mjs MODEL.onnx IO_DIR THREADS RUNS OUT.json
 import * as ort from 'onnxruntime-node';
 import fs from 'node:fs';

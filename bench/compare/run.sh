@@ -6,12 +6,12 @@
 #
 # usage: bench/compare/run.sh [--threads N] [--shape HxW] [--iterations N] [--warmup N] [--repeats N]
 #                             [--rounds N] [--build DIR] [--work DIR] [--no-torch]
-# needs: a build with vilrt-bench (ninja -C build-cpu vilrt-bench), Debian's /usr/bin/python3 with
+# needs: a build (scripts/setup.sh: build/bin/vilrt), Debian's /usr/bin/python3 with
 # torch + onnx, node, and `npm install --ignore-scripts` run once in bench/compare.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
-threads=2 shape=384x1248 iterations=10 warmup=3 repeats=3 rounds=2 build="$root/build-cpu" work="" torch=1
+threads=2 shape=384x1248 iterations=10 warmup=3 repeats=3 rounds=2 build="$root/build" work="" torch=1
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --threads) threads="$2"; shift 2 ;;
@@ -30,8 +30,8 @@ h="${shape%x*}" w="${shape#*x}"
 work="${work:-$build/compare_$shape}"
 mkdir -p "$work"
 py=/usr/bin/python3
-bench="$build/bin/vilrt-bench"
-[[ -x "$bench" ]] || { echo "missing $bench (ninja -C $build vilrt-bench)" >&2; exit 2; }
+vilrt="$build/bin/vilrt"
+[[ -x "$vilrt" ]] || { echo "missing $vilrt (scripts/setup.sh builds it)" >&2; exit 2; }
 [[ -d "$here/node_modules/onnxruntime-node" ]] || (cd "$here" && npm install --ignore-scripts --no-audit --no-fund >/dev/null)
 if [[ ! -f "$work/model.onnx" ]]; then
   echo "exporting LiteViLNet ${h}x${w} (opset 17, seed 0) and its inputs to $work"
@@ -45,7 +45,7 @@ for r in $(seq 1 "$rounds"); do
   echo "round $r/$rounds"
   for prec in fp32 fp16 fp16_bf16; do
     flag=""; [[ $prec == fp16 ]] && flag="--fp16"; [[ $prec == fp16_bf16 ]] && flag="--fp16 --bf16"
-    "$bench" "$work/model.onnx" --backend cpu --threads "$threads" $flag --inputs "$work/io" --warmup "$warmup" \
+    "$vilrt" bench "$work/model.onnx" --backend cpu --threads "$threads" $flag --inputs "$work/io" --warmup "$warmup" \
       --iterations "$iterations" --repeats "$repeats" --no-peak --export-json "$work/vilrt_$prec.json" \
       --save-outputs "$work/out_vilrt_$prec" > "$work/vilrt_$prec.log" 2>&1
     record "vilrt_$prec" "$(cat "$work/vilrt_$prec.json")"

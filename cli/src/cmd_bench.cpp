@@ -1,15 +1,20 @@
-// vilrt bench — the paper's latency protocol, trtexec style (bench/cpu/include/vilrt/bench/bench.h):
-// model-only by default; --end-to-end times the whole robot pipeline (preprocess -> model ->
-// postprocess) on a real frame instead.
+// vilrt bench — the paper's latency protocol, trtexec style (the harness: runtime/harness,
+// vilrt/harness/bench.h): model-only by default; a model that is not a plan is compiled in-process
+// first; --end-to-end times the whole robot pipeline (preprocess -> model -> postprocess) on a real
+// frame instead.
 #include <fmt/core.h>
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <thread>
 
 #include "commands.h"
-#include "vilrt/bench/bench.h"
+#include "model_io.h"
+#include "vilrt/compiler/compile.h"
 #include "vilrt/error.h"
+#include "vilrt/harness/bench.h"
+#include "vilrt/models/litevilnet.h"
 #include "vilrt/vilrt.h"
 
 namespace vilrt::cli {
@@ -17,8 +22,10 @@ namespace vilrt::cli {
 namespace {
 struct BenchArgs {
   bench::BenchOptions o;
+  std::vector<int64_t> hw;  // --shape
+  bool fp16 = false;
   std::string shape, isa = "auto", fallback = "allow-cpu", inputs, trace, json, save;
-  bool peak_only = false, no_peak = false, end_to_end = false;
+  bool peak_only = false, no_peak = false, end_to_end = false, no_fuse = false;
   // --end-to-end frame (default: the KITTI scan 000001 in the shared data folder)
   std::string rgb, lidar, calib, depth, depth_format = "kitti";
 };
@@ -39,6 +46,37 @@ double sd_of(const std::vector<double>& v) {
   return std::sqrt(s / double(v.size() - 1));
 }
 
+// The plan to time: a plan file as it is; the built-in model or an ONNX / .vgraph file compiled
+// in-process for the chosen backend (384x1248 unless --shape says otherwise).
+plan::Plan bench_plan(BenchArgs& a) {
+  auto& o = a.o;
+  if (o.model != "litevilnet" && is_plan_file(o.model)) {
+    o.plan_file = o.model;
+    plan::Plan p = plan::load_plan(o.model);
+    const auto& s = p.inputs.empty() ? Shape{} : p.inputs[0].shape;
+    if (a.hw.size() == 2 && (s.size() != 4 || s[2] != a.hw[0] || s[3] != a.hw[1]))
+      fail(ErrorCategory::InvalidArgument, "bench: --shape {}x{} given, but plan '{}' is compiled for {}", a.hw[0], a.hw[1], o.model, shape_str(s));
+    return p;
+  }
+  ir::Graph g;
+  if (o.model == "litevilnet") {
+    models::LiteViLNetOptions mo;
+    mo.height = a.hw.size() == 2 ? a.hw[0] : 384;
+    mo.width = a.hw.size() == 2 ? a.hw[1] : 1248;
+    g = models::build_litevilnet(mo);
+  } else {
+    if (!std::filesystem::exists(o.model))
+      fail(ErrorCategory::Io, "bench: '{}' does not exist (a .plan, .onnx or .vgraph file, or 'litevilnet')", o.model);
+    g = load_model(o.model);
+  }
+  compiler::CompileOptions co;
+  co.fp16 = a.fp16;
+  co.backend = o.backend == "vulkan" ? plan::Backend::Vulkan : plan::Backend::Cpu;
+  if (co.backend == plan::Backend::Cpu) co.layout = compiler::LayoutPolicy::Plain;
+  return compiler::compile(g, co).plan;
+}
+
+#ifdef VILRT_HAVE_API
 void end_to_end(const BenchArgs& a) {
   if (!a.o.model.ends_with(".plan") && !std::filesystem::exists(a.o.model))
     fail(ErrorCategory::InvalidArgument, "bench --end-to-end takes a compiled plan file, got '{}'", a.o.model);
@@ -77,6 +115,7 @@ void end_to_end(const BenchArgs& a) {
   fmt::print("FPS       {:.3f} ± {:.3f} (mean ± sample SD over repeats)\n", mean_of(fps), sd_of(fps));
   fmt::print("{}", format_latency_summary(summarize(all)));
 }
+#endif
 }  // namespace
 
 void add_bench(CLI::App& app) {
@@ -86,8 +125,9 @@ void add_bench(CLI::App& app) {
   c->add_option("model", o.model, "FILE.plan, FILE.onnx or 'litevilnet' (built-in, compiled in-process)");
   c->add_option("--backend", o.backend, "cpu | vulkan | auto (the plan's)")->default_val("cpu");
   c->add_option("--shape", a->shape, "HxW (built-in/ONNX; checked against a plan)");
-  c->add_flag("--fp16", o.fp16, "built-in/ONNX: compile an FP16-storage plan");
+  c->add_flag("--fp16", a->fp16, "built-in/ONNX: compile an FP16-storage plan");
   c->add_flag("--bf16", o.bf16, "CPU: BF16 dot products for the GEMM convs where the CPU has them");
+  c->add_flag("--no-fuse", a->no_fuse, "CPU: no pointwise->depthwise fusion");
   c->add_option("--warmup", o.warmup, "untimed runs before each repeat")->default_val(10);
   c->add_option("--warmup-ms", o.warmup_ms, "warm up for this many ms instead of --warmup runs");
   c->add_option("--iterations", o.iterations, "timed runs per repeat")->default_val(50);
@@ -120,7 +160,11 @@ void add_bench(CLI::App& app) {
     if (!a->shape.empty()) {
       const auto x = a->shape.find('x');
       if (x == std::string::npos) fail(ErrorCategory::InvalidArgument, "--shape wants HxW, got '{}'", a->shape);
-      o.shape = {std::stoll(a->shape.substr(0, x)), std::stoll(a->shape.substr(x + 1))};
+      try {
+        a->hw = {std::stoll(a->shape.substr(0, x)), std::stoll(a->shape.substr(x + 1))};
+      } catch (const std::exception&) {
+        fail(ErrorCategory::InvalidArgument, "--shape wants HxW, got '{}'", a->shape);
+      }
     }
     if (a->isa == "auto") o.isa = rt::CpuIsa::Auto;
     else if (a->isa == "avx512") o.isa = rt::CpuIsa::Avx512;
@@ -132,14 +176,24 @@ void add_bench(CLI::App& app) {
     o.fallback = a->fallback == "strict" ? rt::FallbackPolicy::Strict : rt::FallbackPolicy::AllowCpu;
     o.inputs_dir = a->inputs;
     o.trace_file = a->trace;
-    o.export_json = a->json;
     o.save_outputs_dir = a->save;
     o.measure_peak = !a->no_peak;
+    o.fuse = !a->no_fuse;
     if (a->end_to_end) {
+#ifdef VILRT_HAVE_API
       end_to_end(*a);
       return;
+#else
+      fail(ErrorCategory::Unsupported, "bench --end-to-end needs the embedding API, which this build leaves out");
+#endif
     }
-    bench::run_bench_cli(o);
+    const bench::BenchResult r = bench::run_bench(bench_plan(*a), o);
+    fmt::print("{}", bench::format_results(r));
+    if (!a->json.empty()) {
+      std::ofstream f(a->json);
+      if (!f) fail(ErrorCategory::Io, "cannot write '{}'", a->json);
+      f << bench::results_json(r) << "\n";
+    }
   });
 }
 

@@ -16,9 +16,7 @@ int main(int argc, char** argv) {
   vilrt::cli::add_compile(app);
   vilrt::cli::add_inspect(app);
   vilrt::cli::add_run(app);
-#ifdef VILRT_HAVE_BENCH
   vilrt::cli::add_bench(app);
-#endif
 #ifdef VILRT_HAVE_API
   vilrt::cli::add_segment(app);
   vilrt::cli::add_eval(app);

@@ -21,7 +21,7 @@ inline plan::Plan compile_one(const ir::Graph& g, bool fp16 = false, compiler::L
   o.layout = layout;
   o.concat_elimination = false;
   for (const auto& p : compiler::default_pipeline())
-    if (std::string(p.name) != "eliminate_dead_code") o.disable_passes.push_back(p.name);
+    if (std::string(p.name) != "dead-code") o.disable_passes.push_back(p.name);
   return compiler::compile(g, o).plan;
 }
 

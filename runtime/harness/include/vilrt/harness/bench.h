@@ -1,4 +1,6 @@
-// vilrt/bench/bench.h — the `vilrt bench` logic: trtexec-style timing of a plan on a backend.
+// vilrt/harness/bench.h — the latency harness behind `vilrt bench`: trtexec-style timing of a plan
+// on a backend. It takes a compiled plan (the CLI compiles models first), so it builds in a
+// runtime-only tree.
 //
 // Protocol (the paper's, the default): model-only timing (preprocessing, host<->device transfer
 // and postprocessing excluded; the transfers are measured and reported apart), batch 1, inputs
@@ -7,8 +9,9 @@
 // iterations / its summed latency; reported as mean ± sample SD over the repeats (the paper's
 // FPS-1 figure); latency statistics pool every timed run.
 //
-// Ownership: plain value types. Thread-safety: run_bench is re-entrant (its own engine/context).
-// Failure: vilrt::Error from loading/compiling/running (Io, InvalidModel, InvalidArgument, Device).
+// Ownership: plain value types; run_bench owns the plan it is given. Thread-safety: run_bench is
+// re-entrant (its own engine/context). Failure: vilrt::Error from preparing/running the plan
+// (InvalidModel, InvalidArgument, Device) or writing files (Io).
 #pragma once
 
 #include <cstdint>
@@ -17,17 +20,15 @@
 #include <string>
 #include <vector>
 
+#include "vilrt/plan/plan.h"
 #include "vilrt/runtime/engine.h"
 
 namespace vilrt::bench {
 
 struct BenchOptions {
-  // A .plan file; or "litevilnet" (the built-in model, compiled in-process at `shape`); or an
-  // .onnx file (imported and compiled in-process).
-  std::string model = "litevilnet";
+  std::string model = "litevilnet";  // what is timed, for the report (a plan file, an ONNX file, 'litevilnet')
+  std::string plan_file;             // the plan file it came from; empty = compiled in-process
   std::string backend = "cpu";       // cpu | vulkan | auto
-  std::vector<int64_t> shape;        // {H, W}; empty = the plan's (or 384x1248 for builtin/onnx)
-  bool fp16 = false;                 // builtin/onnx: compile an FP16-storage plan
   bool bf16 = false;                 // CPU: BF16 dot products for the GEMM convs (EngineOptions::cpu_bf16)
   bool fuse = true;                  // CPU: pointwise->depthwise fusion (EngineOptions::cpu_fuse)
   int warmup = 10;                   // untimed runs before each repeat
@@ -42,7 +43,6 @@ struct BenchOptions {
   bool end_to_end = false;           // time includes copying inputs in and outputs out
   bool profile = false;              // per-kernel table (separate, profiled runs)
   std::filesystem::path trace_file;  // Chrome-trace / Perfetto JSON of one profiled run
-  std::filesystem::path export_json; // every figure
   std::filesystem::path save_outputs_dir;  // write NAME.f32 of the last run's outputs
   bool measure_peak = true;          // measure the FMA peak to report the fraction of it
 };
@@ -88,11 +88,13 @@ struct BenchResult {
   std::vector<OutputSummary> outputs;
 };
 
-BenchResult run_bench(const BenchOptions& o);
-// Like run_bench, printing the report (and writing --export-json / --trace); returns 0.
-int run_bench_cli(const BenchOptions& o);
+// measure.cpp: creates the engine, times the repeats, profiles, summarises the outputs.
+BenchResult run_bench(plan::Plan p, const BenchOptions& o);
+// report.cpp: the human-readable report `vilrt bench` prints.
 std::string format_results(const BenchResult& r);
-std::string results_json(const BenchResult& r);  // the --export-json document
+// json.cpp: the --export-json document, and the Chrome-trace / Perfetto document of one profiled run.
+std::string results_json(const BenchResult& r);
+std::string trace_json(const plan::Plan& p, const rt::RunProfile& profile, const std::string& backend);
 
 // FMA-bound kernel on `threads` threads: GFLOP/s (2 flops per FMA lane). ~0.3 s.
 double measure_fma_peak(int threads);

@@ -1,0 +1,45 @@
+// The FMA peak behind "% of peak": an FMA-bound loop at the best ISA level on `threads` threads.
+// The ISA loops live in their own translation units (peak_avx2.cpp, peak_avx512.cpp), built only
+// for x86-64; elsewhere no peak is measured (0).
+#include <algorithm>
+#include <chrono>
+#include <thread>
+#include <vector>
+
+#include "vilrt/cpu/isa.h"
+#include "vilrt/harness/bench.h"
+
+namespace vilrt::bench {
+
+#if defined(__x86_64__)
+namespace detail {
+float fma_loop_avx512(int64_t iters);
+float fma_loop_avx2(int64_t iters);
+}  // namespace detail
+
+double measure_fma_peak(int threads) {
+  using Clock = std::chrono::steady_clock;
+  const bool a512 = cpu::isa_supported(rt::CpuIsa::Avx512), a2 = cpu::isa_supported(rt::CpuIsa::Avx2);
+  if (!a512 && !a2) return 0;
+  const int lanes = a512 ? 16 : 8, chains = a512 ? 24 : 12;
+  auto loop = [&](int64_t it) { return a512 ? detail::fma_loop_avx512(it) : detail::fma_loop_avx2(it); };
+  loop(100000);  // warm up clocks
+  const int64_t iters = 4000000;
+  double best = 0;
+  for (int rep = 0; rep < 3; ++rep) {
+    std::vector<std::thread> ts;
+    volatile float sink = 0;
+    const auto t0 = Clock::now();
+    for (int t = 1; t < threads; ++t) ts.emplace_back([&] { sink = sink + loop(iters); });
+    sink = sink + loop(iters);
+    for (auto& t : ts) t.join();
+    const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+    best = std::max(best, double(threads) * double(iters) * chains * lanes * 2.0 / s / 1e9);
+  }
+  return best;
+}
+#else
+double measure_fma_peak(int) { return 0; }
+#endif
+
+}  // namespace vilrt::bench
