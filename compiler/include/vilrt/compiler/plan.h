@@ -10,6 +10,9 @@
 // Failure: deserialize / load_plan / verify throw vilrt::Error (Io for files, InvalidModel for
 // content) whose message names the check that failed (size/header, checksum, flatbuffers verifier,
 // format version, binding / weight / kernel at fault). Never crash on bad bytes.
+// Contract: a plan that verify() accepts never crashes the engine. The checksum only detects
+// accidents; verify() is the safety boundary (a re-sealed file passes the checksum), so everything
+// a backend reads from a plan is checked there, against the limits below.
 #pragma once
 
 #include <cstdint>
@@ -29,6 +32,14 @@ inline constexpr uint32_t kFormatVersion = 1;
 inline constexpr size_t kHeaderBytes = 32;
 inline constexpr char kMagic[8] = {'V', 'I', 'L', 'R', 'T', 'P', 'L', 'N'};
 inline constexpr uint64_t kWeightAlignment = 16;
+
+// Limits verify() enforces on numbers read from a file, before anything is sized from them.
+inline constexpr size_t kMaxRank = 8;                             // rank of a binding or weight
+inline constexpr int64_t kMaxDim = int64_t(1) << 24;              // one dimension; also |integer attribute|
+inline constexpr int64_t kMaxElements = int64_t(1) << 34;         // elements of one tensor, and a stride
+inline constexpr uint64_t kMaxArenaBytes = uint64_t(1) << 36;     // memory.arena_bytes (64 GiB; the Engine's budget is lower)
+inline constexpr uint32_t kMaxArenaAlignment = 1u << 16;          // memory.alignment
+inline constexpr size_t kMaxAttrValues = 64;                      // values of one Ints / Floats attribute
 
 enum class DType : uint8_t { F32 = 0, F16 = 1 };
 enum class Layout : uint8_t { Plain = 0, NC4HW4 = 1 };
@@ -173,9 +184,22 @@ struct Plan {
   Tensor weight(uint32_t index) const;
 };
 
-// Semantic checks (after the byte-level ones): version, every binding inside the arena and its
-// buffer, views inside their parent, weights inside the blob and the size their shape says,
-// kernel operands and outputs valid, conv parameters consistent, I/O bindings plain FP32.
+// Semantic checks (after the byte-level ones; compiler/plan/src/verify.cpp), all overflow-checked:
+//  - shapes: dims in [1, kMaxDim] (weights [0, kMaxDim]), rank <= kMaxRank, elements <= kMaxElements;
+//    strides, extent, offsets inside the arena and the binding's buffer; views inside their parent
+//    and acyclic; weights inside the blob and the size their shape says;
+//  - kernels: kind, operand count / types (operand 0 a binding, required operands present), attribute
+//    names, kinds and ranges against the IR op table, and the op's shape inference on the operand
+//    shapes giving the output binding's shape (pads / strides counts, axes in range, groups dividing
+//    channels, Slice / Resize / Transpose parameters); conv kernels: the typed conv / epilogue / kind /
+//    spec-constant fields equal what the attributes and weight shape say; dispatch / workgroup as
+//    derived from the output shape;
+//  - dataflow: every binding read is a graph input or written by an earlier kernel, no kernel writes
+//    a graph input, every output is written, buffer live ranges cover each access and buffers live at
+//    the same time do not overlap in the arena;
+//  - I/O bindings dense plain FP32.
+// Throws vilrt::Error(InvalidModel) naming the kernel index + name + kind (or binding / weight /
+// buffer) and the field.
 void verify(const Plan& p);
 
 // File bytes: header + flatbuffers payload; identical Plans give identical bytes.
