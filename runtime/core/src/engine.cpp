@@ -30,6 +30,14 @@ std::string names_list(const std::vector<TensorInfo>& v) {
   return s;
 }
 
+// Refuses a plan whose memory need exceeds EngineOptions::max_memory_bytes (checked once before any
+// backend allocates, from the plan's own numbers, and once after preparation, from the backends').
+void check_budget(const EngineOptions& o, const plan::Plan& p, uint64_t need, const char* what) {
+  if (o.max_memory_bytes && need > o.max_memory_bytes)
+    fail(ErrorCategory::InvalidArgument, "plan '{}' needs {} bytes ({:.1f} MiB: {}), more than EngineOptions::max_memory_bytes = {} bytes ({:.1f} MiB)",
+         p.model_name, need, double(need) / 1048576.0, what, o.max_memory_bytes, double(o.max_memory_bytes) / 1048576.0);
+}
+
 BackendOptions backend_options(const EngineOptions& o) {
   BackendOptions b;
   b.threads = o.threads;
@@ -70,6 +78,7 @@ Engine::~Engine() { prepared_.clear(); }
 void Engine::build() {
   if (opts_.threads < 0) fail(ErrorCategory::InvalidArgument, "EngineOptions::threads = {} (0 = all cores, or a positive count)", opts_.threads);
   if (opts_.threads == 0) opts_.threads = int(std::max(1u, std::thread::hardware_concurrency()));
+  check_budget(opts_, plan_, plan_.memory.arena_bytes + plan_.weights.size(), "arena + plan weights");
   for (const auto& t : plan_.inputs) inputs_.push_back({t.name, t.shape, ElementType::F32, t.binding});
   for (const auto& t : plan_.outputs) outputs_.push_back({t.name, t.shape, ElementType::F32, t.binding});
 
@@ -167,6 +176,7 @@ void Engine::build() {
     }
   }
   for (const auto& s : segments_) prepared_.push_back(backends_[s.backend]->prepare(plan_, s.first, s.last, s.io, bopts));
+  check_budget(opts_, plan_, context_bytes() + weight_bytes(), "arena + scratch + I/O buffers + backend weights");
   if (opts_.log_config) {
     if (!fallback_note_.empty()) spdlog::warn("vilrt: {}", fallback_note_);
     spdlog::info("vilrt: {}", describe());

@@ -21,7 +21,8 @@
 // place when bound with set_output(); otherwise the context's own buffers are used.
 // Failure (vilrt::Error): load — Io (file), InvalidModel (plan verification), Unsupported (a kernel
 // no selected backend runs, naming it), Device (backend unavailable under FallbackPolicy::Strict,
-// forced CPU ISA missing), InvalidArgument (bad options). I/O calls — InvalidArgument naming the
+// forced CPU ISA missing), InvalidArgument (bad options, or the plan needs more than
+// EngineOptions::max_memory_bytes). I/O calls — InvalidArgument naming the
 // tensor with expected vs actual shape / dtype, or listing the valid names. run() — InvalidArgument
 // when an input was never set; Device on device loss.
 #pragma once
@@ -63,6 +64,10 @@ struct EngineOptions {
   bool cpu_fuse = true;
   int device_index = -1;           // device backends
   bool log_config = true;          // one info line with the effective configuration at load
+  // Host memory one Engine and one context may need (arena + backend weights + scratch + I/O
+  // buffers), as TensorRT's workspace limit: a plan needing more is refused at load / create with
+  // InvalidArgument naming both numbers. 0 = no limit.
+  uint64_t max_memory_bytes = uint64_t(8) << 30;
 };
 
 struct TensorInfo {
