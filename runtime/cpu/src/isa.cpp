@@ -3,6 +3,10 @@
 #include <fstream>
 #include <thread>
 
+#if defined(__x86_64__) || defined(__i386__)
+#include <cpuid.h>
+#endif
+
 #include "vilrt/error.h"
 
 namespace vilrt::cpu {
@@ -14,7 +18,8 @@ const CpuFeatures& cpu_features() {
     __builtin_cpu_init();
     c.avx2 = __builtin_cpu_supports("avx2");
     c.fma = __builtin_cpu_supports("fma");
-    c.f16c = __builtin_cpu_supports("f16c");
+    unsigned a = 0, b = 0, cx = 0, d = 0;  // f16c: CPUID.1:ECX bit 29 (clang < 15 has no "f16c" for __builtin_cpu_supports)
+    c.f16c = __get_cpuid(1, &a, &b, &cx, &d) && (cx & bit_F16C);
     c.avx512f = __builtin_cpu_supports("avx512f");
     c.avx512bw = __builtin_cpu_supports("avx512bw");
     c.avx512vl = __builtin_cpu_supports("avx512vl");
