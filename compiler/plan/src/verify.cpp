@@ -155,7 +155,9 @@ const Shape& operand_shape(const Plan& p, const Operand& o) {
 
 // Attribute names, kinds and value ranges against the op's AttrSpec (ir/src/op_table.cpp).
 void check_attrs(const Kernel& kn, const ir::OpSchema& s, const std::string& ctx) {
-  for (const auto& [name, v] : kn.attrs) {
+  for (const auto& kv : kn.attrs) {
+    const std::string& name = kv.first;  // (not a structured binding: clang < 16 cannot capture those)
+    const ir::AttrValue& v = kv.second;
     const auto spec = std::find_if(s.attrs.begin(), s.attrs.end(), [&](const ir::AttrSpec& a) { return name == a.name; });
     if (spec == s.attrs.end()) bad(fmt::format("{}: attribute '{}' is not an attribute of {}", ctx, name, s.name));
     if (spec->kind != ir::kind_of(v))
