@@ -27,5 +27,6 @@ for seed in $(seq 1 "$N"); do
     cp "$OUT/m.plan" "$OUT/crashes/crash-$seed.plan"
     echo "seed $seed (byte/bit $(cat "$OUT/flip.txt")): exit $rc: $(tail -n 2 "$OUT/log.txt" | tr '\n' ' ')"
   fi
+  [ $((seed % 100)) -eq 0 ] && echo "after $seed: refused $refused, ran $ran, crashed $crashed"
 done
 echo "mutants $N: refused $refused, ran $ran, crashed $crashed (crashing mutants in $OUT/crashes)"

@@ -132,11 +132,6 @@ void check_views_acyclic(const Plan& p) {
   }
 }
 
-uint32_t root_of(const Plan& p, uint32_t b) {
-  while (p.bindings[b].view_of >= 0) b = uint32_t(p.bindings[b].view_of);
-  return b;
-}
-
 void check_weight(const Plan& p, size_t i) {
   const WeightRef& w = p.weight_refs[i];
   const std::string ctx = fmt::format("weight {} '{}'", i, w.name);
@@ -396,37 +391,33 @@ void check_io(const Plan& p, const IoTensor& t, const char* what) {
 void check_dataflow(const Plan& p) {
   const size_t nb = p.bindings.size();
   const int32_t nk = int32_t(p.kernels.size());
-  // Bytes written so far, per root binding (a kernel may write one view of a root, e.g. one part of
-  // an eliminated Concat); a read must find all of its bytes written.
-  std::vector<std::vector<std::pair<uint64_t, uint64_t>>> written(nb);
-  std::vector<bool> is_input(nb, false);
+  // Bytes written so far, per buffer (a kernel may write one view of a root, e.g. one part of an
+  // eliminated Concat); a read must find all of its bytes written.
+  std::vector<std::vector<std::pair<uint64_t, uint64_t>>> written(p.memory.buffers.size());
+  std::vector<bool> is_input(p.memory.buffers.size(), false);
   auto mark = [&](uint32_t b) {
     const Binding& x = p.bindings[b];
-    written[root_of(p, b)].push_back({x.offset, x.offset + x.extent});
+    written[size_t(x.buffer)].push_back({x.offset, x.offset + x.extent});
   };
   auto covered = [&](uint32_t b) {
     const Binding& x = p.bindings[b];
-    auto iv = written[root_of(p, b)];
+    auto iv = written[size_t(x.buffer)];
     std::sort(iv.begin(), iv.end());
     uint64_t at = x.offset;
     for (const auto& [lo, hi] : iv)
       if (lo <= at && hi > at) at = hi;
     return at >= x.offset + x.extent;
   };
-  std::vector<int32_t> buffer_root(p.memory.buffers.size(), -1);
-  for (uint32_t b = 0; b < nb; ++b) {
-    if (p.bindings[b].view_of >= 0) continue;
-    int32_t& r = buffer_root[size_t(p.bindings[b].buffer)];
-    if (r >= 0) bad(fmt::format("{}: shares buffer {} with binding {}; a buffer holds one root binding and its views",
-                                ctx_binding(b, p.bindings[b]), p.bindings[b].buffer, r));
-    r = int32_t(b);
-  }
+  // Buffers that hold bindings (several roots may share one: a view of a value that got no binding
+  // of its own becomes a root in its parent's buffer).
+  std::vector<bool> used(p.memory.buffers.size(), false);
+  for (uint32_t b = 0; b < nb; ++b) used[size_t(p.bindings[b].buffer)] = true;
   for (const auto& t : p.inputs) {
-    const uint32_t r = root_of(p, t.binding);
-    is_input[r] = true;
+    const int32_t buf = p.bindings[t.binding].buffer;
+    is_input[size_t(buf)] = true;
     mark(t.binding);
-    if (p.memory.buffers[size_t(p.bindings[r].buffer)].first_kernel != -1)
-      bad(fmt::format("input '{}': its buffer {} is not live before the first kernel", t.name, p.bindings[r].buffer));
+    if (p.memory.buffers[size_t(buf)].first_kernel != -1)
+      bad(fmt::format("input '{}': its buffer {} is not live before the first kernel", t.name, buf));
   }
   auto live_at = [&](uint32_t b, int32_t k, const std::string& ctx, const char* how) {
     const int32_t buf = p.bindings[b].buffer;
@@ -446,21 +437,21 @@ void check_dataflow(const Plan& p) {
                         p.bindings[o.index].name));
       live_at(o.index, k, ctx, "reads");
     }
-    const uint32_t out = kn.outputs[0], r = root_of(p, out);
-    if (is_input[r]) bad(fmt::format("{}: writes binding {} '{}', which is (a view of) a graph input", ctx, out, p.bindings[out].name));
+    const uint32_t out = kn.outputs[0];
+    if (is_input[size_t(p.bindings[out].buffer)]) bad(fmt::format("{}: writes binding {} '{}' into the buffer of a graph input", ctx, out, p.bindings[out].name));
     live_at(out, k, ctx, "writes");
     mark(out);
   }
   for (const auto& t : p.outputs) {
-    const uint32_t r = root_of(p, t.binding);
+    const int32_t buf = p.bindings[t.binding].buffer;
     if (!covered(t.binding)) bad(fmt::format("output '{}': binding {} is never (fully) written", t.name, t.binding));
-    if (p.memory.buffers[size_t(p.bindings[r].buffer)].last_kernel != nk)
-      bad(fmt::format("output '{}': its buffer {} is not live after the last kernel", t.name, p.bindings[r].buffer));
+    if (p.memory.buffers[size_t(buf)].last_kernel != nk)
+      bad(fmt::format("output '{}': its buffer {} is not live after the last kernel", t.name, buf));
   }
   // Buffers whose live ranges intersect must not overlap in the arena (sweep in offset order).
   std::vector<size_t> order;
   for (size_t i = 0; i < p.memory.buffers.size(); ++i)
-    if (buffer_root[i] >= 0 && p.memory.buffers[i].size > 0) order.push_back(i);
+    if (used[i] && p.memory.buffers[i].size > 0) order.push_back(i);
   std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return p.memory.buffers[a].offset < p.memory.buffers[b].offset; });
   for (size_t x = 0; x < order.size(); ++x) {
     const Buffer& A = p.memory.buffers[order[x]];
