@@ -5,7 +5,7 @@
 #include <cstdlib>
 #include <random>
 
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/ir/serialize.h"
 
 int main(int argc, char** argv) {

@@ -5,7 +5,7 @@
 #include <limits>
 #include <random>
 
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/error.h"
 #include "vilrt/runtime/engine.h"
 

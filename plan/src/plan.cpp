@@ -1,0 +1,84 @@
+// Plan helpers (layouts, strides, weights); the semantic verifier is verify.cpp.
+#include <cstring>
+
+#include "vilrt/plan/half.h"
+#include "vilrt/plan/plan.h"
+#include "vilrt/error.h"
+
+namespace vilrt::plan {
+
+const char* to_string(DType d) { return d == DType::F16 ? "f16" : "f32"; }
+const char* to_string(Layout l) { return l == Layout::NC4HW4 ? "nc4hw4" : "plain"; }
+const char* to_string(Backend b) { return b == Backend::Vulkan ? "vulkan" : "cpu"; }
+const char* to_string(Activation a) {
+  switch (a) {
+    case Activation::None: return "none";
+    case Activation::Relu: return "relu";
+    case Activation::HardSwish: return "hardswish";
+    case Activation::HardSigmoid: return "hardsigmoid";
+    case Activation::Sigmoid: return "sigmoid";
+    case Activation::Gelu: return "gelu";
+    case Activation::GeluTanh: return "gelu_tanh";
+  }
+  return "?";
+}
+const char* activation_ir_name(Activation a) { return to_string(a); }
+
+Activation activation_from_name(const std::string& n) {
+  for (int i = 0; i <= int(Activation::GeluTanh); ++i)
+    if (n == to_string(Activation(i))) return Activation(i);
+  fail(ErrorCategory::InvalidModel, "unknown activation '{}'", n);
+}
+
+size_t dtype_size(DType d) { return d == DType::F16 ? 2 : 4; }
+
+std::vector<int64_t> dense_strides(Layout layout, const Shape& s) {
+  if (layout == Layout::NC4HW4) {
+    if (s.size() != 4) fail(ErrorCategory::Internal, "NC4HW4 needs rank 4, shape {}", shape_str(s));
+    const int64_t c4 = (s[1] + 3) / 4;
+    return {c4 * s[2] * s[3] * 4, s[2] * s[3] * 4, s[3] * 4, 4};
+  }
+  std::vector<int64_t> st(s.size(), 1);
+  for (int64_t i = int64_t(s.size()) - 2; i >= 0; --i) st[size_t(i)] = st[size_t(i + 1)] * s[size_t(i + 1)];
+  return st;
+}
+
+int64_t dense_elements(Layout layout, const Shape& s) {
+  if (layout == Layout::NC4HW4) return s.at(0) * ((s.at(1) + 3) / 4) * 4 * s.at(2) * s.at(3);
+  return numel(s);
+}
+
+int64_t Binding::position(const std::vector<int64_t>& idx) const {
+  if (layout == Layout::NC4HW4)
+    return idx[0] * strides[0] + (idx[1] / 4) * strides[1] + idx[2] * strides[2] + idx[3] * strides[3] + idx[1] % 4;
+  int64_t p = 0;
+  for (size_t i = 0; i < idx.size(); ++i) p += idx[i] * strides[i];
+  return p;
+}
+
+uint64_t Binding::span_bytes() const {
+  if (numel(shape) == 0) return 0;
+  std::vector<int64_t> last(shape.size());
+  for (size_t i = 0; i < shape.size(); ++i) last[i] = shape[i] - 1;
+  int64_t p = position(last);
+  if (layout == Layout::NC4HW4) p += 3 - (shape[1] - 1) % 4;  // padding lanes of the last block
+  return uint64_t(p + 1) * dtype_size(dtype);
+}
+
+Tensor Plan::weight(uint32_t index) const {
+  const WeightRef& r = weight_refs.at(index);
+  Tensor t(r.shape);
+  const uint8_t* src = weights.data() + r.offset;
+  if (r.dtype == DType::F32) {
+    std::memcpy(t.data.data(), src, t.data.size() * 4);
+  } else {
+    for (size_t i = 0; i < t.data.size(); ++i) {
+      uint16_t h;
+      std::memcpy(&h, src + 2 * i, 2);
+      t.data[i] = half_to_float(h);
+    }
+  }
+  return t;
+}
+
+}  // namespace vilrt::plan
