@@ -92,9 +92,14 @@ Offset<fbp::Kernel> write_kernel(FlatBufferBuilder& b, const Kernel& k) {
   throw Error(ErrorCategory::InvalidModel, fmt::format("plan '{}': {}", origin, msg));
 }
 
+// Copied bytewise: the flatbuffers verifier checks a vector's length field, not that its 8-byte
+// elements are 8-byte aligned, and a misaligned typed load is undefined behaviour (fuzzer finding).
 template <typename T>
 std::vector<T> vec(const flatbuffers::Vector<T>* v) {
-  return v ? std::vector<T>(v->begin(), v->end()) : std::vector<T>{};
+  static_assert(std::is_arithmetic_v<T> && FLATBUFFERS_LITTLEENDIAN);
+  std::vector<T> r(v ? v->size() : 0);
+  if (!r.empty()) std::memcpy(r.data(), v->Data(), r.size() * sizeof(T));
+  return r;
 }
 std::string str(const flatbuffers::String* s) { return s ? s->str() : std::string(); }
 
