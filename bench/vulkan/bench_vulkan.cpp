@@ -44,11 +44,10 @@ int main(int argc, char** argv) {
     else if (a == "--cache") cache = next();
     else { std::fprintf(stderr, "unknown argument %s\n", a.c_str()); return 2; }
   }
-  vk::BackendConfig cfg;
-  cfg.pipeline_cache_dir = cache;
-  cfg.trace = trace;
-  cfg.device.validation = validation;
-  vk::set_backend_options(cfg);
+  rt::VulkanOptions vo;
+  vo.pipeline_cache_dir = cache;
+  vo.trace = trace;
+  vo.validation = validation;
   models::LiteViLNetOptions mo;
   mo.height = H;
   mo.width = W;
@@ -66,13 +65,14 @@ int main(int argc, char** argv) {
     in[i.name] = std::move(t);
   }
   // device open is not part of the plan's cold start (it is per process): open it first
-  if (!cpu) vk::shared_device(-1);
+  if (!cpu) vk::shared_device(vo);
   const auto t0 = std::chrono::steady_clock::now();
   rt::EngineOptions eo;
   eo.backend = cpu ? "cpu" : "vulkan";
   eo.threads = 2;
   eo.profile = profile;
   eo.log_config = false;
+  eo.vulkan = vo;
   auto engine = rt::Engine::create(plan, eo);
   auto ctx = engine->create_context();
   for (const auto& [n, t] : in) ctx->set_input(n, rt::ConstTensorView(t));
@@ -82,9 +82,9 @@ int main(int argc, char** argv) {
   auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
   std::printf("%s\n", engine->describe().c_str());
   if (!cpu) {
-    const auto ps = vk::last_prepare_stats();
-    std::printf("prepare %.1f ms (pipelines %.1f ms, %zu pipelines, cache %s %s)\n", ps.seconds * 1e3, ps.pipeline_seconds * 1e3,
-                ps.pipelines, vk::to_string(ps.cache), ps.cache_file.c_str());
+    for (const auto& ps : engine->prepare_stats())
+      std::printf("prepare %s kernels %u..%u: %.1f ms (pipelines %.1f ms, %zu pipelines, cache %s %s)\n", ps.backend.c_str(), ps.first,
+                  ps.last, ps.seconds * 1e3, ps.pipeline_seconds * 1e3, ps.pipelines, ps.pipeline_cache.c_str(), ps.cache_file.c_str());
   }
   std::printf("cold start: load+prepare+context %.1f ms, first run %.1f ms, total %.1f ms\n", ms(t0, t1), ms(t1, t2), ms(t0, t2));
   std::vector<double> times;

@@ -62,7 +62,7 @@ TEST_P(PwDwFusion, MatchesReferenceFusedAndUnfused) {
     rt::EngineOptions eo;
     eo.backend = "cpu";
     eo.threads = 2;
-    eo.cpu_fuse = fuse;
+    eo.cpu.fuse = fuse;
     eo.log_config = false;
     auto e = rt::Engine::create(plan, eo);
     if (fuse && !c.chain)

@@ -7,7 +7,7 @@
 //         FP16 storage (inputs, weights, intermediate and output storage rounded to binary16, FP32
 //         arithmetic): max|cpu - ref| <= 1e-2 * max|ref| (binary16 keeps 11 bits: 4.9e-4 relative per
 //         rounding; a few roundings plus the K-term sums of convs stay well inside 1e-2).
-//         BF16 dot products (EngineOptions::cpu_bf16; conv inputs and weights rounded to bfloat16,
+//         BF16 dot products (EngineOptions::cpu.bf16; conv inputs and weights rounded to bfloat16,
 //         8 bits, 3.9e-3 relative each, FP32 sums): <= 3e-2 * max|ref|.
 #include <gtest/gtest.h>
 
@@ -308,8 +308,8 @@ TEST_P(CpuKernel, MatchesReference) {
   rt::EngineOptions eo;
   eo.backend = "cpu";
   eo.threads = 2;
-  eo.cpu_isa = prm.isa;
-  eo.cpu_bf16 = prm.bf16;
+  eo.cpu.isa = prm.isa;
+  eo.cpu.bf16 = prm.bf16;
   eo.log_config = false;
   auto engine = rt::Engine::create(std::move(plan), eo);
   auto ctx = engine->create_context();

@@ -47,7 +47,7 @@ TEST_P(LiteViLNetCpu, MatchesReferenceExecutor) {
   rt::EngineOptions eo;
   eo.backend = "cpu";
   eo.threads = 2;
-  eo.cpu_isa = c.isa;
+  eo.cpu.isa = c.isa;
   eo.log_config = false;
   auto engine = rt::Engine::create(std::move(plan), eo);
   auto ctx = engine->create_context();

@@ -4,9 +4,6 @@
 // plan files, profile records that add up, the per-backend CPU-fallback report (`vilrt inspect`) and
 // the plan hash.
 #include <gtest/gtest.h>
-#ifdef VILRT_TEST_HAVE_VULKAN
-#include "vilrt/vulkan/backend.h"
-#endif
 
 #include <fmt/format.h>
 
@@ -151,7 +148,7 @@ TEST(Engine, ThreadCountsAndIsaLevelsAgree) {
   const auto want = run_once(*c0, in);
   for (rt::CpuIsa isa : {rt::CpuIsa::Scalar, rt::CpuIsa::Auto}) {
     auto o = cpu_opts(3);
-    o.cpu_isa = isa;
+    o.cpu.isa = isa;
     auto e = rt::Engine::create(small_plan(), o);
     auto c = e->create_context();
     const auto got = run_once(*c, in);
@@ -205,15 +202,13 @@ TEST(Engine, VulkanPlanWithoutUsableVulkanFallsBackOrRefusesAsOptionsSay) {
   plan::Plan p = small_plan();
   p.backend = plan::Backend::Vulkan;
   const rt::Backend* vk = rt::find_backend("vulkan");
-#ifdef VILRT_TEST_HAVE_VULKAN
-  // Make Vulkan unusable for this process: point the backend at a loader that does not exist.
-  auto cfg = vk::backend_options();
-  cfg.device.loader_library = "libvilrt-test-no-such-vulkan.so.1";
-  vk::set_backend_options(cfg);
-#endif
-  ASSERT_FALSE(vk && vk->availability({}).available) << "Vulkan still usable: the test cannot simulate its absence";
+  // Make Vulkan unusable for these engines: point the backend at a loader that does not exist.
+  rt::BackendOptions bo;
+  bo.vulkan.loader_library = "libvilrt-test-no-such-vulkan.so.1";
+  ASSERT_FALSE(vk && vk->availability(bo).available) << "Vulkan still usable: the test cannot simulate its absence";
   auto o = cpu_opts();
   o.backend = "auto";  // the plan's backend
+  o.vulkan.loader_library = bo.vulkan.loader_library;
   auto e = rt::Engine::create(p, o);
   EXPECT_EQ(e->primary_backend(), "cpu");
   EXPECT_NE(e->fallback_note().find("vulkan"), std::string::npos) << e->fallback_note();
@@ -313,12 +308,9 @@ TEST(FallbackReport, CpuRunsEveryKernelAndUnknownNamesAreNotBuilt) {
 TEST(FallbackReport, AbsentVulkanLoaderIsReportedNotThrown) {
   const plan::Plan& p = small_plan();
 #ifdef VILRT_TEST_HAVE_VULKAN
-  const auto saved = vk::backend_options();
-  auto cfg = saved;
-  cfg.device.loader_library = "libvilrt-test-no-such-vulkan.so.1";
-  vk::set_backend_options(cfg);
-  const auto r = rt::fallback_report(p, "vulkan");
-  vk::set_backend_options(saved);
+  rt::BackendOptions bo;
+  bo.vulkan.loader_library = "libvilrt-test-no-such-vulkan.so.1";
+  const auto r = rt::fallback_report(p, "vulkan", bo);
   EXPECT_TRUE(r.built);
   EXPECT_FALSE(r.available);
   EXPECT_TRUE(r.on_cpu.empty());
@@ -334,15 +326,13 @@ TEST(FallbackReport, AbsentVulkanLoaderIsReportedNotThrown) {
 #ifdef VILRT_TEST_HAVE_VULKAN
 TEST(FallbackReport, ForcedKindsAreExactlyTheKernelsTheEngineSendsToTheCpu) {
   const plan::Plan& p = small_plan();
-  vk::BackendConfig cfg;  // the default loader and device (an earlier test in this process may have changed them)
-  cfg.pipeline_cache_dir = "-";
-  vk::set_backend_options(cfg);
-  const auto base = rt::fallback_report(p, "vulkan");
+  rt::BackendOptions bo;  // the default loader and device
+  bo.vulkan.pipeline_cache_dir = "-";
+  const auto base = rt::fallback_report(p, "vulkan", bo);
   if (!base.available) GTEST_SKIP() << "no Vulkan device here: " << base.unavailable_reason;
   const std::vector<plan::KernelKind> forced = {plan::KernelKind::GlobalQueryAttention, plan::KernelKind::Resize};
-  cfg.cpu_kinds = forced;
-  vk::set_backend_options(cfg);
-  const auto r = rt::fallback_report(p, "vulkan");
+  bo.vulkan.cpu_kinds = forced;
+  const auto r = rt::fallback_report(p, "vulkan", bo);
   ASSERT_TRUE(r.available) << r.unavailable_reason;
   // Exactly the kernels of the forced kinds, plus whatever the device already declined.
   std::vector<uint32_t> want, got;
@@ -372,6 +362,7 @@ TEST(FallbackReport, ForcedKindsAreExactlyTheKernelsTheEngineSendsToTheCpu) {
   // The engine assigns from the same list and names those kernels in its note.
   auto o = cpu_opts();
   o.backend = "vulkan";
+  o.vulkan = bo.vulkan;
   auto e = rt::Engine::create(p, o);
   std::vector<uint32_t> engine_cpu, engine_listed;
   for (uint32_t k = 0; k < e->kernel_backend().size(); ++k)
@@ -380,8 +371,11 @@ TEST(FallbackReport, ForcedKindsAreExactlyTheKernelsTheEngineSendsToTheCpu) {
   EXPECT_EQ(engine_cpu, want);
   EXPECT_EQ(engine_listed, want);
   EXPECT_NE(e->fallback_note().find(fmt::format("{} '{}' (", want[0], p.kernels[want[0]].name)), std::string::npos) << e->fallback_note();
-  cfg.cpu_kinds.clear();
-  vk::set_backend_options(cfg);
+  // Options are the engine's own: another engine of the process without cpu_kinds runs them on vulkan.
+  auto o2 = o;
+  o2.vulkan.cpu_kinds.clear();
+  auto e2 = rt::Engine::create(p, o2);
+  EXPECT_EQ(e2->fallback_kernels().size(), base.on_cpu.size());
 }
 #endif
 

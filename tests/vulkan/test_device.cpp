@@ -119,22 +119,22 @@ TEST(VulkanPipelineCache, PersistsAndRejectsForeignData) {
   const auto dir = std::filesystem::temp_directory_path() / ("vilrt-vkpc-" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   {
-    vk::PipelineCache pc(dev->handle(), dev->caps());
+    vk::PipelineCache pc(dev->fn(), dev->handle(), dev->caps());
     EXPECT_EQ(pc.open(dir, 0x1234), vk::CacheState::Miss);
     std::string why;
     EXPECT_TRUE(pc.save(&why)) << why;
     EXPECT_TRUE(std::filesystem::exists(pc.file()));
   }
   {
-    vk::PipelineCache pc(dev->handle(), dev->caps());
+    vk::PipelineCache pc(dev->fn(), dev->handle(), dev->caps());
     EXPECT_EQ(pc.open(dir, 0x1234), vk::CacheState::Hit);
   }
   {
-    vk::PipelineCache pc(dev->handle(), dev->caps());
+    vk::PipelineCache pc(dev->fn(), dev->handle(), dev->caps());
     EXPECT_EQ(pc.open(dir, 0x9999), vk::CacheState::Miss);  // other plan hash: another file
   }
   // damage the file: garbage and a foreign header are misses, never a crash
-  vk::PipelineCache probe(dev->handle(), dev->caps());
+  vk::PipelineCache probe(dev->fn(), dev->handle(), dev->caps());
   probe.open(dir, 0x1234);
   const auto f = probe.file();
   {
@@ -142,7 +142,7 @@ TEST(VulkanPipelineCache, PersistsAndRejectsForeignData) {
     out << "garbage";
   }
   {
-    vk::PipelineCache pc(dev->handle(), dev->caps());
+    vk::PipelineCache pc(dev->fn(), dev->handle(), dev->caps());
     std::string why;
     EXPECT_EQ(pc.open(dir, 0x1234, &why), vk::CacheState::Rejected);
     EXPECT_NE(why.find("shorter"), std::string::npos) << why;
@@ -155,7 +155,7 @@ TEST(VulkanPipelineCache, PersistsAndRejectsForeignData) {
     out.write(reinterpret_cast<const char*>(hdr.data()), std::streamsize(hdr.size()));
   }
   {
-    vk::PipelineCache pc(dev->handle(), dev->caps());
+    vk::PipelineCache pc(dev->fn(), dev->handle(), dev->caps());
     std::string why;
     EXPECT_EQ(pc.open(dir, 0x1234, &why), vk::CacheState::Rejected);
     EXPECT_NE(why.find("vendor"), std::string::npos) << why;

@@ -26,16 +26,14 @@ const ir::Graph& net() { return fixtures::litevilnet_96x320(); }
 const std::map<std::string, Tensor>& inputs() { return fixtures::litevilnet_inputs(); }
 const Tensor& reference() { return fixtures::litevilnet_reference_logits(); }
 
-void configure() {
-  static bool done = [] {
-    vk::BackendConfig c;
-    c.device.validation = true;
-    c.device.require_validation = true;
-    c.pipeline_cache_dir = "-";
-    vk::set_backend_options(c);
-    return true;
-  }();
-  (void)done;
+// The suite's engine options: validation layer required (messages counted by the device's debug
+// messenger), no pipeline-cache file.
+rt::VulkanOptions suite_options() {
+  rt::VulkanOptions v;
+  v.validation = true;
+  v.require_validation = true;
+  v.pipeline_cache_dir = "-";
+  return v;
 }
 
 struct Result {
@@ -45,10 +43,6 @@ struct Result {
 
 Result run_plan(bool fp16, compiler::LayoutPolicy layout, std::vector<plan::KernelKind> cpu_kinds = {},
                 rt::FallbackPolicy fb = rt::FallbackPolicy::AllowCpu) {
-  configure();
-  auto cfg = vk::backend_options();
-  cfg.cpu_kinds = std::move(cpu_kinds);
-  vk::set_backend_options(cfg);
   compiler::CompileOptions co;
   co.fp16 = fp16;
   co.layout = layout;
@@ -59,6 +53,8 @@ Result run_plan(bool fp16, compiler::LayoutPolicy layout, std::vector<plan::Kern
   eo.threads = 2;
   eo.fallback = fb;
   eo.log_config = false;
+  eo.vulkan = suite_options();
+  eo.vulkan.cpu_kinds = std::move(cpu_kinds);
   auto engine = rt::Engine::create(std::move(plan), eo);
   auto ctx = engine->create_context();
   for (const auto& [name, t] : inputs()) ctx->set_input(name, rt::ConstTensorView(t));
@@ -81,13 +77,11 @@ Result run_plan(bool fp16, compiler::LayoutPolicy layout, std::vector<plan::Kern
   size_t on_cpu = 0;
   for (auto b : kb) on_cpu += b != 0;
   res.describe += fmt::format(" [{} kernels on cpu]", on_cpu);
-  cfg.cpu_kinds.clear();
-  vk::set_backend_options(cfg);
   return res;
 }
 
 void expect_backend_clean() {
-  auto dev = vk::shared_device(-1);
+  auto dev = vk::shared_device(suite_options());
   const auto v = dev->validation();
   EXPECT_EQ(v.errors + v.warnings, 0u);
   for (const auto& m : v.messages) ADD_FAILURE() << m;
@@ -109,7 +103,7 @@ TEST(VulkanPlan, LiteViLNetFp32Packed) {
 
 TEST(VulkanPlan, LiteViLNetFp16WithFp32Islands) {
   if (!device()) GTEST_SKIP() << "no Vulkan device";
-  if (!vk::shared_device(-1)->caps().fp16_storage) GTEST_SKIP() << "no 16-bit storage";
+  if (!vk::shared_device(suite_options())->caps().fp16_storage) GTEST_SKIP() << "no 16-bit storage";
   const Result r = run_plan(true, compiler::LayoutPolicy::Auto);
   std::printf("fp16 plan vs fp32 reference: max abs logit error %.4g, normwise %.4g, same decision %.5f%%\n", r.max_abs, r.rel,
               100 * r.same_decision);
@@ -136,16 +130,12 @@ TEST(VulkanPlan, StrictRefusesFallback) {
     EXPECT_EQ(e.category(), ErrorCategory::Unsupported);
     EXPECT_NE(e.message().find("forced onto the CPU"), std::string::npos) << e.message();
   }
-  auto cfg = vk::backend_options();
-  cfg.cpu_kinds.clear();
-  vk::set_backend_options(cfg);
 }
 
 // Debugging aid (run with --gtest_also_run_disabled_tests): executes the packed FP32 plan kernel by
 // kernel on the device and on the reference kernels over a host arena, reporting the first kernel
 // whose output differs.
 TEST(VulkanPlan, DISABLED_FirstDivergingKernel) {
-  configure();
   compiler::CompileOptions co;
   co.backend = plan::Backend::Vulkan;
   auto p = compiler::compile(net(), co).plan;
@@ -154,7 +144,7 @@ TEST(VulkanPlan, DISABLED_FirstDivergingKernel) {
   std::vector<Tensor> w;
   for (uint32_t i = 0; i < p.weight_refs.size(); ++i) w.push_back(p.weight(i));
   bool reported = false;
-  auto cfg = vk::backend_options();
+  rt::VulkanOptions cfg = suite_options();
   cfg.trace = true;
   cfg.on_kernel = [&](uint32_t k, const uint8_t* dev) {
     const auto& kn = p.kernels[k];
@@ -182,17 +172,14 @@ TEST(VulkanPlan, DISABLED_FirstDivergingKernel) {
                     << " in(dev) " << plan_exec::read_binding(p.bindings[kn.operands[0].index], dev).data[0];
     }
   };
-  vk::set_backend_options(cfg);
   rt::EngineOptions eo;
   eo.backend = "vulkan";
   eo.log_config = false;
+  eo.vulkan = cfg;
   auto engine = rt::Engine::create(p, eo);
   auto ctx = engine->create_context();
   for (const auto& [name, t] : inputs()) ctx->set_input(name, rt::ConstTensorView(t));
   ctx->run();
-  cfg.trace = false;
-  cfg.on_kernel = nullptr;
-  vk::set_backend_options(cfg);
 }
 
 }  // namespace

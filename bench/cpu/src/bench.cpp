@@ -146,9 +146,9 @@ BenchResult run_bench(const BenchOptions& o) {
   rt::EngineOptions eo;
   eo.backend = o.backend;
   eo.threads = o.threads;
-  eo.cpu_isa = o.isa;
-  eo.cpu_bf16 = o.bf16;
-  eo.cpu_fuse = o.fuse;
+  eo.cpu.isa = o.isa;
+  eo.cpu.bf16 = o.bf16;
+  eo.cpu.fuse = o.fuse;
   eo.fallback = o.fallback;
   // Device backends record timestamp queries into their command buffers only when the engine is
   // created with profiling on; --profile asks for that (timed runs then carry the queries too).

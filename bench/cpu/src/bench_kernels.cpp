@@ -33,7 +33,7 @@ ir::Graph conv_graph(const ConvCase& c) {
 
 void run_plan(benchmark::State& st, plan::Plan p, int threads, double macs, bool fuse = true) {
   rt::EngineOptions eo;
-  eo.cpu_fuse = fuse;
+  eo.cpu.fuse = fuse;
   eo.backend = "cpu";
   eo.threads = threads;
   eo.log_config = false;

@@ -3,6 +3,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+#include <chrono>
 #include <fstream>
 #include <thread>
 
@@ -33,12 +35,30 @@ std::string names_list(const std::vector<TensorInfo>& v) {
 BackendOptions backend_options(const EngineOptions& o) {
   BackendOptions b;
   b.threads = o.threads;
-  b.cpu_isa = o.cpu_isa;
-  b.cpu_bf16 = o.cpu_bf16;
-  b.cpu_fuse = o.cpu_fuse;
   b.profile = o.profile;
-  b.device_index = o.device_index;
+  b.cpu = o.cpu;
+  b.vulkan = o.vulkan;
   return b;
+}
+
+// The options that shape the engine, for its configuration line (what describe() of a segment
+// does not already say).
+std::string options_summary(const EngineOptions& o, const std::vector<std::string>& backends) {
+  std::string s = fmt::format("fallback {}, cpu: isa {}, bf16 {}, fuse {}", o.fallback == FallbackPolicy::Strict ? "strict" : "allow-cpu",
+                              to_string(o.cpu.isa), o.cpu.bf16 ? "on" : "off", o.cpu.fuse ? "on" : "off");
+  if (std::find(backends.begin(), backends.end(), "vulkan") == backends.end()) return s;
+  const VulkanOptions& v = o.vulkan;
+  std::string kinds;
+  for (auto k : v.cpu_kinds) kinds += fmt::format("{}{}", kinds.empty() ? "" : ",", plan::kernel_kind_name(k));
+  s += fmt::format("; vulkan options: device {}, validation {}, texel buffers {}, tune host allocator {}, pipeline cache dir {}, "
+                   "timestamps {}, trace {}{}{}",
+                   v.device_index >= 0 ? std::to_string(v.device_index) : v.device_name.empty() ? "best" : "'" + v.device_name + "'",
+                   v.validation ? (v.require_validation ? "required" : "on") : "off", v.texel_buffers ? "on" : "off",
+                   v.tune_host_allocator ? "on" : "off",
+                   v.pipeline_cache_dir.empty() ? "default" : v.pipeline_cache_dir == "-" ? "off" : v.pipeline_cache_dir.string(),
+                   v.timestamps ? "on" : "off", v.trace ? "on" : "off", kinds.empty() ? "" : ", cpu kinds " + kinds,
+                   v.loader_library.empty() ? "" : ", loader " + v.loader_library);
+  return s;
 }
 
 }  // namespace
@@ -109,7 +129,7 @@ void Engine::build() {
   // Per-kernel assignment.
   const uint32_t nk = uint32_t(plan_.kernels.size());
   kernel_backend_.assign(nk, 0);
-  fallback_kernels_ = unsupported_kernels(*primary, plan_);  // the list `vilrt inspect` prints (fallback.h)
+  fallback_kernels_ = unsupported_kernels(*primary, plan_, bopts);  // the list `vilrt inspect` prints (fallback.h)
   std::string unsupported, on_cpu;
   const size_t n_unsupported = fallback_kernels_.size();
   for (size_t i = 0; i < n_unsupported; ++i) {
@@ -120,7 +140,7 @@ void Engine::build() {
       continue;
     }
     std::string why_cpu;
-    if (!cpu->supports(plan_, f.index, &why_cpu))
+    if (!cpu->supports(plan_, f.index, bopts, &why_cpu))
       unsupported += fmt::format("\n  kernel {} '{}' ({}): {}; cpu: {}", f.index, f.name, plan::kernel_kind_name(f.kind), f.reason, why_cpu);
     if (backends_.size() == 1) { backends_.push_back(cpu); backend_names_.push_back(cpu->name()); }
     kernel_backend_[f.index] = 1;
@@ -166,7 +186,16 @@ void Engine::build() {
       if (out[b]) s.io.host_outputs.push_back(b);
     }
   }
-  for (const auto& s : segments_) prepared_.push_back(backends_[s.backend]->prepare(plan_, s.first, s.last, s.io, bopts));
+  for (const auto& s : segments_) {
+    const auto t0 = std::chrono::steady_clock::now();
+    prepared_.push_back(backends_[s.backend]->prepare(plan_, s.first, s.last, s.io, bopts));
+    PrepareStats st = prepared_.back()->prepare_stats();
+    st.backend = backend_names_[s.backend];
+    st.first = s.first;
+    st.last = s.last;
+    st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    prepare_stats_.push_back(std::move(st));
+  }
   if (opts_.log_config) {
     if (!fallback_note_.empty()) spdlog::warn("vilrt: {}", fallback_note_);
     spdlog::info("vilrt: {}", describe());
@@ -176,10 +205,11 @@ void Engine::build() {
 std::string Engine::describe() const {
   std::string segs;
   for (size_t i = 0; i < prepared_.size(); ++i) segs += (i ? "; " : "") + prepared_[i]->describe();
-  return fmt::format("engine: plan '{}' ({} kernels, {}{}), backend {}{}, {} thread(s), arena {:.1f} MiB, weights {:.1f} MiB, profile {} [{}]",
+  return fmt::format("engine: plan '{}' ({} kernels, {}{}), backend {}{}, {} thread(s), arena {:.1f} MiB, weights {:.1f} MiB, profile {}, "
+                     "{} [{}]",
                      plan_.model_name, plan_.kernels.size(), plan_.fp16 ? "fp16" : "fp32", "", backend_names_[0],
                      backend_names_.size() > 1 ? " + cpu fallback" : "", opts_.threads, double(arena_bytes()) / 1048576.0,
-                     double(weight_bytes()) / 1048576.0, opts_.profile ? "on" : "off", segs);
+                     double(weight_bytes()) / 1048576.0, opts_.profile ? "on" : "off", options_summary(opts_, backend_names_), segs);
 }
 
 uint64_t Engine::weight_bytes() const {

@@ -7,11 +7,11 @@
 
 namespace vilrt::rt {
 
-std::vector<KernelFallback> unsupported_kernels(const Backend& b, const plan::Plan& p) {
+std::vector<KernelFallback> unsupported_kernels(const Backend& b, const plan::Plan& p, const BackendOptions& opts) {
   std::vector<KernelFallback> v;
   for (uint32_t k = 0; k < uint32_t(p.kernels.size()); ++k) {
     std::string why;
-    if (b.supports(p, k, &why)) continue;
+    if (b.supports(p, k, opts, &why)) continue;
     v.push_back({k, p.kernels[k].name, p.kernels[k].kind, why.empty() ? "unsupported" : why});
   }
   return v;
@@ -34,7 +34,7 @@ FallbackReport fallback_report(const plan::Plan& p, std::string_view backend, co
   }
   r.available = true;
   r.device = av.device;
-  r.on_cpu = unsupported_kernels(*b, p);
+  r.on_cpu = unsupported_kernels(*b, p, opts);
   return r;
 }
 

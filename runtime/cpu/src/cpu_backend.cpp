@@ -33,9 +33,9 @@ class CpuSegmentContext final : public rt::SegmentContext {
 class CpuSegment final : public rt::PreparedSegment {
  public:
   CpuSegment(const plan::Plan& p, uint32_t first, uint32_t last, const rt::BackendOptions& o) : first_(first), last_(last) {
-    isa_ = select_isa(o.cpu_isa);
+    isa_ = select_isa(o.cpu.isa);
     table_ = &kernel_table(isa_);
-    bf16_ = o.cpu_bf16 && isa_ == rt::CpuIsa::Avx512 && cpu_features().avx512bf16;
+    bf16_ = o.cpu.bf16 && isa_ == rt::CpuIsa::Avx512 && cpu_features().avx512bf16;
     threads_ = o.threads > 0 ? o.threads : cpu_features().cores;
     const plan::Plan* src = &p;
     if (first == 0 && last == p.kernels.size()) {  // the whole plan: NC4HW4 may run as plain
@@ -47,7 +47,7 @@ class CpuSegment final : public rt::PreparedSegment {
       }
     }
     for (uint32_t k = first; k < last; ++k) ops_.push_back(make_op(*src, k, *table_, threads_, bf16_));
-    if (o.cpu_fuse) fused_ = fuse_ops(*src, first, ops_, *table_);
+    if (o.cpu.fuse) fused_ = fuse_ops(*src, first, ops_, *table_);
     if (relaid_) {
       relaid_->weights.clear();
       relaid_->weights.shrink_to_fit();
@@ -117,16 +117,16 @@ class CpuBackend final : public rt::Backend {
   const char* name() const override { return "cpu"; }
   rt::Availability availability(const rt::BackendOptions& o) const override {
     rt::Availability a;
-    if (!isa_supported(o.cpu_isa)) {
-      a.reason = fmt::format("CPU ISA level '{}' is not supported by this CPU (best: {})", rt::to_string(o.cpu_isa), rt::to_string(best_isa()));
+    if (!isa_supported(o.cpu.isa)) {
+      a.reason = fmt::format("CPU ISA level '{}' is not supported by this CPU (best: {})", rt::to_string(o.cpu.isa), rt::to_string(best_isa()));
       return a;
     }
     a.available = true;
     a.device = fmt::format("{} ({} hardware threads, {})", cpu_features().model, cpu_features().cores,
-                           rt::to_string(o.cpu_isa == rt::CpuIsa::Auto ? best_isa() : o.cpu_isa));
+                           rt::to_string(o.cpu.isa == rt::CpuIsa::Auto ? best_isa() : o.cpu.isa));
     return a;
   }
-  bool supports(const plan::Plan&, uint32_t, std::string*) const override { return true; }
+  bool supports(const plan::Plan&, uint32_t, const rt::BackendOptions&, std::string*) const override { return true; }
   std::unique_ptr<rt::PreparedSegment> prepare(const plan::Plan& p, uint32_t first, uint32_t last, const rt::SegmentIo&,
                                                const rt::BackendOptions& o) const override {
     return std::make_unique<CpuSegment>(p, first, last, o);

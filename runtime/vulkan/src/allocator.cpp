@@ -13,17 +13,18 @@ const char* usage_name(MemoryUsage u) {
 VkDeviceSize align_up(VkDeviceSize v, VkDeviceSize a) { return (v + a - 1) / a * a; }
 }  // namespace
 
-Allocator::Allocator(VkPhysicalDevice pd, VkDevice dev, const Capabilities& caps, VkDeviceSize block_bytes)
-    : pd_(pd), dev_(dev), block_bytes_(block_bytes),
+Allocator::Allocator(const InstanceTable& vi, const DeviceTable& vd, VkPhysicalDevice pd, VkDevice dev, const Capabilities& caps,
+                     VkDeviceSize block_bytes)
+    : fn_(vd), pd_(pd), dev_(dev), block_bytes_(block_bytes),
       align_(std::max<VkDeviceSize>({16, caps.min_storage_offset_alignment, caps.min_uniform_offset_alignment})) {
-  vkGetPhysicalDeviceMemoryProperties(pd_, &mem_);
+  vi.vkGetPhysicalDeviceMemoryProperties(pd_, &mem_);
   device_host_visible_ = caps.unified_memory;
 }
 
 Allocator::~Allocator() {
   for (Block& b : blocks_) {
-    if (b.buffer) vkDestroyBuffer(dev_, b.buffer, nullptr);
-    if (b.memory) vkFreeMemory(dev_, b.memory, nullptr);
+    if (b.buffer) fn_.vkDestroyBuffer(dev_, b.buffer, nullptr);
+    if (b.memory) fn_.vkFreeMemory(dev_, b.memory, nullptr);
   }
 }
 
@@ -56,22 +57,22 @@ int32_t Allocator::new_block(VkDeviceSize bytes, MemoryUsage usage) {
   bi.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
              VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
   bi.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
-  check(vkCreateBuffer(dev_, &bi, nullptr, &b.buffer), "vkCreateBuffer");
+  check(fn_.vkCreateBuffer(dev_, &bi, nullptr, &b.buffer), "vkCreateBuffer");
   VkMemoryRequirements req{};
-  vkGetBufferMemoryRequirements(dev_, b.buffer, &req);
+  fn_.vkGetBufferMemoryRequirements(dev_, b.buffer, &req);
   bool host = false;
   VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
   ai.allocationSize = req.size;
   ai.memoryTypeIndex = memory_type(req.memoryTypeBits, usage, host, b.coherent);
-  VkResult r = vkAllocateMemory(dev_, &ai, nullptr, &b.memory);
+  VkResult r = fn_.vkAllocateMemory(dev_, &ai, nullptr, &b.memory);
   if (r != VK_SUCCESS) {
-    vkDestroyBuffer(dev_, b.buffer, nullptr);
+    fn_.vkDestroyBuffer(dev_, b.buffer, nullptr);
     fail(ErrorCategory::Device, "vkAllocateMemory of {} bytes ({} memory) failed: {}", req.size, usage_name(usage), result_name(r));
   }
-  check(vkBindBufferMemory(dev_, b.buffer, b.memory, 0), "vkBindBufferMemory");
+  check(fn_.vkBindBufferMemory(dev_, b.buffer, b.memory, 0), "vkBindBufferMemory");
   if (host) {
     void* p = nullptr;
-    check(vkMapMemory(dev_, b.memory, 0, VK_WHOLE_SIZE, 0, &p), "vkMapMemory");
+    check(fn_.vkMapMemory(dev_, b.memory, 0, VK_WHOLE_SIZE, 0, &p), "vkMapMemory");
     b.mapped = static_cast<uint8_t*>(p);
   }
   b.free[0] = b.size;
@@ -136,7 +137,7 @@ void Allocator::flush(const Allocation& a) const {
   r.memory = blocks_.at(size_t(a.block)).memory;
   r.offset = 0;
   r.size = VK_WHOLE_SIZE;
-  check(vkFlushMappedMemoryRanges(dev_, 1, &r), "vkFlushMappedMemoryRanges");
+  check(fn_.vkFlushMappedMemoryRanges(dev_, 1, &r), "vkFlushMappedMemoryRanges");
 }
 
 void Allocator::invalidate(const Allocation& a) const {
@@ -145,7 +146,7 @@ void Allocator::invalidate(const Allocation& a) const {
   r.memory = blocks_.at(size_t(a.block)).memory;
   r.offset = 0;
   r.size = VK_WHOLE_SIZE;
-  check(vkInvalidateMappedMemoryRanges(dev_, 1, &r), "vkInvalidateMappedMemoryRanges");
+  check(fn_.vkInvalidateMappedMemoryRanges(dev_, 1, &r), "vkInvalidateMappedMemoryRanges");
 }
 
 VkDeviceSize Allocator::bytes_reserved() const {

@@ -22,16 +22,11 @@ namespace vilrt::vk {
 
 namespace {
 
+// The shared devices (a cache of open devices, keyed by device_key; no configuration lives here).
 std::mutex g_mutex;
-BackendConfig g_config;
-std::map<int, std::shared_ptr<Device>> g_devices;
-PrepareStats g_last_prepare;
+std::map<std::string, std::shared_ptr<Device>> g_devices;
 
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-std::filesystem::path cache_dir(const BackendConfig& c) {
+std::filesystem::path cache_dir(const rt::VulkanOptions& c) {
   if (c.pipeline_cache_dir == "-") return {};
   if (!c.pipeline_cache_dir.empty()) return c.pipeline_cache_dir;
   if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x) return std::filesystem::path(x) / "vilrt";
@@ -64,31 +59,38 @@ struct KernelPlanIo {
 
 }  // namespace
 
-void set_backend_options(const BackendConfig& c) {
-  std::lock_guard l(g_mutex);
-  g_config = c;
-}
-BackendConfig backend_options() {
-  std::lock_guard l(g_mutex);
-  return g_config;
-}
-PrepareStats last_prepare_stats() {
-  std::lock_guard l(g_mutex);
-  return g_last_prepare;
+DeviceOptions device_options(const rt::VulkanOptions& v) {
+  DeviceOptions o;
+  o.index = v.device_index;
+  o.name = v.device_name;
+  o.validation = v.validation;
+  o.require_validation = v.require_validation;
+  o.allow_cpu_device = v.allow_cpu_device;
+  o.loader_library = v.loader_library;
+  o.descriptor_sets = v.descriptor_sets;
+  o.submit_timeout_ns = v.submit_timeout_ns;
+  o.texel_buffers = v.texel_buffers;
+  o.tune_host_allocator = v.tune_host_allocator;
+  return o;
 }
 
-std::shared_ptr<Device> shared_device(int index) {
+std::string device_key(const DeviceOptions& o) {
+  return fmt::format("{}|{}|{}{}{}{}{}|{}|{}|{}", o.index, o.name, int(o.validation), int(o.require_validation), int(o.allow_cpu_device),
+                     int(o.texel_buffers), int(o.tune_host_allocator), o.loader_library, o.descriptor_sets, o.submit_timeout_ns);
+}
+
+std::shared_ptr<Device> shared_device(const rt::VulkanOptions& v) {
+  const DeviceOptions o = device_options(v);
+  const std::string key = device_key(o);
   std::lock_guard l(g_mutex);
-  auto it = g_devices.find(index);
+  auto it = g_devices.find(key);
   if (it != g_devices.end() && !it->second->lost()) return it->second;
-  DeviceOptions o = g_config.device;
-  if (index >= 0) o.index = index;
   auto d = Device::create(o);
   // Release the shared devices before the driver's own exit-time destructors run (they were
   // registered when the ICD was loaded, i.e. before this handler, so they run after it).
   static const bool registered = [] {
     std::atexit([] {
-      std::map<int, std::shared_ptr<Device>> devs;
+      std::map<std::string, std::shared_ptr<Device>> devs;
       {
         std::lock_guard l2(g_mutex);
         devs.swap(g_devices);
@@ -97,7 +99,7 @@ std::shared_ptr<Device> shared_device(int index) {
     return true;
   }();
   (void)registered;
-  g_devices[index] = d;
+  g_devices[key] = d;
   return d;
 }
 
@@ -198,11 +200,10 @@ std::vector<std::tuple<uint32_t, plan::DType, WeightPack>> kernel_weights(const 
 
 }  // namespace
 
-std::string unsupported_reason(const plan::Plan& p, uint32_t k, const Device& dev) {
+std::string unsupported_reason(const plan::Plan& p, uint32_t k, const Device& dev, const rt::VulkanOptions& o) {
   const plan::Kernel& kn = p.kernels.at(k);
-  const auto cfg = backend_options();
-  if (std::find(cfg.cpu_kinds.begin(), cfg.cpu_kinds.end(), kn.kind) != cfg.cpu_kinds.end())
-    return "kind forced onto the CPU (BackendConfig::cpu_kinds)";
+  if (std::find(o.cpu_kinds.begin(), o.cpu_kinds.end(), kn.kind) != o.cpu_kinds.end())
+    return "kind forced onto the CPU (VulkanOptions::cpu_kinds)";
   if (!kernel_row(kn.kind)) return "no Vulkan shader for this kind";
   bool f16 = false;
   for (const auto& o : kn.operands)
@@ -293,7 +294,7 @@ class VulkanContext final : public rt::SegmentContext {
   Allocation arena_, up_, down_;
   std::vector<Allocation> scratch_;
   std::unique_ptr<Program> program_;
-  std::vector<std::pair<uint32_t, std::unique_ptr<Program>>> trace_;  // BackendConfig::trace
+  std::vector<std::pair<uint32_t, std::unique_ptr<Program>>> trace_;  // VulkanOptions::trace
   std::vector<int32_t> step_kernel_;  // plan kernel of each program step, -1 for transfers
   struct Xfer { uint32_t binding; VkDeviceSize arena_off, stage_off, bytes; };
   std::vector<Xfer> ups_, downs_;
@@ -303,12 +304,11 @@ class VulkanSegment final : public rt::PreparedSegment {
  public:
   VulkanSegment(const plan::Plan& p, uint32_t first, uint32_t last, const rt::SegmentIo& io, const rt::BackendOptions& opts)
       : p_(p), first_(first), last_(last), io_(io), opts_(opts) {
-    const auto t0 = std::chrono::steady_clock::now();
-    dev_ = shared_device(opts.device_index);
-    const auto cfg = backend_options();
-    PrepareStats st;
+    dev_ = shared_device(opts.vulkan);
+    rt::PrepareStats st;
     std::string why;
-    st.cache = dev_->pipeline_cache().open(cache_dir(cfg), plan_key(p), &why);
+    const CacheState cache = dev_->pipeline_cache().open(cache_dir(opts.vulkan), plan_key(p), &why);
+    st.pipeline_cache = to_string(cache);
     st.cache_file = dev_->pipeline_cache().file().string();
     upload_weights();
     // Every kernel encodes (a failure here is a bug: supports() already encoded it) and its
@@ -321,9 +321,6 @@ class VulkanSegment final : public rt::PreparedSegment {
     st.pipeline_seconds = dev_->pipelines().compile_seconds() - pc0;
     st.pipelines = dev_->pipelines().size();
     dev_->pipeline_cache().save();
-    st.seconds = seconds_since(t0);
-    std::lock_guard l(g_mutex);
-    g_last_prepare = st;
     stats_ = st;
   }
   ~VulkanSegment() override { dev_->allocator().release(weights_); }
@@ -331,6 +328,7 @@ class VulkanSegment final : public rt::PreparedSegment {
   std::unique_ptr<rt::SegmentContext> create_context() const override { return std::make_unique<VulkanContext>(*this); }
   uint64_t weight_bytes() const override { return weights_.size; }
   uint64_t context_scratch_bytes() const override { return p_.memory.arena_bytes; }
+  rt::PrepareStats prepare_stats() const override { return stats_; }
   std::string describe() const override {
     size_t f32 = 0, f16s = 0, f16a = 0;
     for (uint32_t k = first_; k < last_; ++k) {
@@ -338,10 +336,11 @@ class VulkanSegment final : public rt::PreparedSegment {
       (pr == shaders::Precision::F32 ? f32 : pr == shaders::Precision::F16Storage ? f16s : f16a)++;
     }
     return fmt::format("vulkan: {} ({}), kernels {}..{} (f32 {}, f16s {}, f16a {}), {} pipelines in {:.2f} s, pipeline cache {}, "
-                       "texel buffers {}{}",
+                       "texel buffers {}{}{}",
                        dev_->caps().name, device_type_name(dev_->caps().type), first_, last_, f32, f16s, f16a, stats_.pipelines,
-                       stats_.pipeline_seconds, to_string(stats_.cache), dev_->caps().texel_f32 ? "on" : "off",
-                       dev_->host_allocator_tuned() ? ", host malloc thresholds fixed for the CPU driver" : "");
+                       stats_.pipeline_seconds, stats_.pipeline_cache, dev_->caps().texel_f32 ? "on" : "off",
+                       dev_->host_allocator_tuned() ? ", host malloc thresholds fixed for the CPU driver" : "",
+                       dev_->validation_enabled() ? ", validation layer on" : "");
   }
 
   DTensor weight(uint32_t index, plan::DType dt, WeightPack pack) const {
@@ -356,7 +355,7 @@ class VulkanSegment final : public rt::PreparedSegment {
   rt::SegmentIo io_;
   rt::BackendOptions opts_;
   std::shared_ptr<Device> dev_;
-  PrepareStats stats_;
+  rt::PrepareStats stats_;
 
  private:
   void upload_weights() {
@@ -476,7 +475,7 @@ VulkanContext::VulkanContext(const VulkanSegment& seg) : seg_(seg), dev_(seg.dev
       steps.push_back(CopyStep{{arena_.buffer, arena_.offset + x.arena_off, x.bytes}, {down_.buffer, down_.offset + x.stage_off, x.bytes}, "download"});
       step_kernel_.push_back(-1);
     }
-  if (backend_options().trace) {  // one program per kernel (transfers stay in the first / last)
+  if (seg.opts_.vulkan.trace) {  // one program per kernel (transfers stay in the first / last)
     std::vector<Step> cur;
     int32_t ck = -2;
     for (size_t i = 0; i < steps.size(); ++i) {
@@ -490,7 +489,7 @@ VulkanContext::VulkanContext(const VulkanSegment& seg) : seg_(seg), dev_(seg.dev
     if (!cur.empty()) trace_.emplace_back(uint32_t(std::max(ck, 0)), std::make_unique<Program>(dev_, std::move(cur), true));
     return;
   }
-  program_ = std::make_unique<Program>(dev_, std::move(steps), seg.opts_.profile && backend_options().timestamps);
+  program_ = std::make_unique<Program>(dev_, std::move(steps), seg.opts_.profile && seg.opts_.vulkan.timestamps);
 }
 
 VulkanContext::~VulkanContext() {
@@ -514,7 +513,7 @@ void VulkanContext::execute(const rt::RunArgs& args) {
     for (auto& [k, prog] : trace_) {
       const int64_t a = rt::now_ns();
       prog->run();
-      if (const auto cb = backend_options().on_kernel; cb && arena_.mapped) {
+      if (const auto& cb = seg_.opts_.vulkan.on_kernel; cb && arena_.mapped) {
         A.invalidate(arena_);
         cb(k, arena_.mapped);
       }
@@ -560,7 +559,7 @@ class VulkanBackend final : public rt::Backend {
   rt::Availability availability(const rt::BackendOptions& o) const override {
     rt::Availability a;
     try {
-      auto d = shared_device(o.device_index);
+      auto d = shared_device(o.vulkan);
       a.available = true;
       a.device = fmt::format("{} ({}, Vulkan {}.{})", d->caps().name, device_type_name(d->caps().type),
                              VK_API_VERSION_MAJOR(d->caps().api_version), VK_API_VERSION_MINOR(d->caps().api_version));
@@ -569,15 +568,15 @@ class VulkanBackend final : public rt::Backend {
     }
     return a;
   }
-  bool supports(const plan::Plan& p, uint32_t k, std::string* why) const override {
+  bool supports(const plan::Plan& p, uint32_t k, const rt::BackendOptions& opts, std::string* why) const override {
     std::shared_ptr<Device> d;
     try {
-      d = shared_device(-1);
+      d = shared_device(opts.vulkan);
     } catch (const Error& e) {
       if (why) *why = e.message();
       return false;
     }
-    const std::string r = unsupported_reason(p, k, *d);
+    const std::string r = unsupported_reason(p, k, *d, opts.vulkan);
     if (why) *why = r;
     return r.empty();
   }

@@ -28,20 +28,20 @@ int device_type_rank(VkPhysicalDeviceType t) {
   }
 }
 
-Capabilities probe(VkPhysicalDevice pd) {
+Capabilities probe(const InstanceTable& vi, VkPhysicalDevice pd) {
   Capabilities c;
   VkPhysicalDeviceSubgroupProperties sg{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
   VkPhysicalDeviceSubgroupSizeControlProperties sgc{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_SIZE_CONTROL_PROPERTIES};
   VkPhysicalDeviceDriverProperties drv{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
   VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
   VkPhysicalDeviceProperties base{};
-  vkGetPhysicalDeviceProperties(pd, &base);
+  vi.vkGetPhysicalDeviceProperties(pd, &base);
   const bool v12 = base.apiVersion >= VK_API_VERSION_1_2;
   const bool v13 = base.apiVersion >= VK_API_VERSION_1_3;
   p2.pNext = &sg;
   sg.pNext = v12 ? static_cast<void*>(&drv) : nullptr;
   drv.pNext = v13 ? static_cast<void*>(&sgc) : nullptr;
-  vkGetPhysicalDeviceProperties2(pd, &p2);
+  vi.vkGetPhysicalDeviceProperties2(pd, &p2);
   const VkPhysicalDeviceProperties& p = p2.properties;
   c.name = p.deviceName;
   c.vendor_id = p.vendorID;
@@ -66,7 +66,7 @@ Capabilities probe(VkPhysicalDevice pd) {
   f2.pNext = &s16;
   s16.pNext = &f16;
   f16.pNext = v13 ? static_cast<void*>(&sgcf) : nullptr;
-  vkGetPhysicalDeviceFeatures2(pd, &f2);
+  vi.vkGetPhysicalDeviceFeatures2(pd, &f2);
   c.fp16_storage = s16.storageBuffer16BitAccess;
   c.fp16_arithmetic = f16.shaderFloat16;
   c.int8_arithmetic = f16.shaderInt8;
@@ -91,7 +91,7 @@ Capabilities probe(VkPhysicalDevice pd) {
   c.max_texel_elements = l.maxTexelBufferElements;
   auto texel_ok = [&](VkFormat f) {
     VkFormatProperties fp{};
-    vkGetPhysicalDeviceFormatProperties(pd, f, &fp);
+    vi.vkGetPhysicalDeviceFormatProperties(pd, f, &fp);
     return (fp.bufferFeatures & VK_FORMAT_FEATURE_UNIFORM_TEXEL_BUFFER_BIT) != 0;
   };
   c.texel_f32 = texel_ok(VK_FORMAT_R32G32B32A32_SFLOAT);
@@ -100,9 +100,9 @@ Capabilities probe(VkPhysicalDevice pd) {
   c.texel_r16 = texel_ok(VK_FORMAT_R16_SFLOAT);
 
   uint32_t nq = 0;
-  vkGetPhysicalDeviceQueueFamilyProperties(pd, &nq, nullptr);
+  vi.vkGetPhysicalDeviceQueueFamilyProperties(pd, &nq, nullptr);
   std::vector<VkQueueFamilyProperties> qs(nq);
-  vkGetPhysicalDeviceQueueFamilyProperties(pd, &nq, qs.data());
+  vi.vkGetPhysicalDeviceQueueFamilyProperties(pd, &nq, qs.data());
   bool found = false;
   for (uint32_t i = 0; i < nq; ++i) {  // prefer a compute queue without graphics (async compute)
     if (!(qs[i].queueFlags & VK_QUEUE_COMPUTE_BIT)) continue;
@@ -118,7 +118,7 @@ Capabilities probe(VkPhysicalDevice pd) {
   if (!found) c.max_workgroup_invocations = 0;  // unusable
 
   VkPhysicalDeviceMemoryProperties mp{};
-  vkGetPhysicalDeviceMemoryProperties(pd, &mp);
+  vi.vkGetPhysicalDeviceMemoryProperties(pd, &mp);
   for (uint32_t i = 0; i < mp.memoryTypeCount; ++i) {
     const auto f = mp.memoryTypes[i].propertyFlags;
     if ((f & VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT) && (f & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT)) c.unified_memory = true;

@@ -25,21 +25,21 @@ VKAPI_ATTR VkBool32 VKAPI_CALL debug_callback(VkDebugUtilsMessageSeverityFlagBit
   return VK_FALSE;
 }
 
-bool has_layer(const char* name) {
+bool has_layer(const GlobalTable& g, const char* name) {
   uint32_t n = 0;
-  vkEnumerateInstanceLayerProperties(&n, nullptr);
+  g.vkEnumerateInstanceLayerProperties(&n, nullptr);
   std::vector<VkLayerProperties> ls(n);
-  vkEnumerateInstanceLayerProperties(&n, ls.data());
+  g.vkEnumerateInstanceLayerProperties(&n, ls.data());
   for (const auto& l : ls)
     if (std::strcmp(l.layerName, name) == 0) return true;
   return false;
 }
 
-bool has_instance_ext(const char* name, const char* layer = nullptr) {
+bool has_instance_ext(const GlobalTable& g, const char* name, const char* layer = nullptr) {
   uint32_t n = 0;
-  vkEnumerateInstanceExtensionProperties(layer, &n, nullptr);
+  g.vkEnumerateInstanceExtensionProperties(layer, &n, nullptr);
   std::vector<VkExtensionProperties> es(n);
-  vkEnumerateInstanceExtensionProperties(layer, &n, es.data());
+  g.vkEnumerateInstanceExtensionProperties(layer, &n, es.data());
   for (const auto& e : es)
     if (std::strcmp(e.extensionName, name) == 0) return true;
   return false;
@@ -62,14 +62,14 @@ bool tune_host_allocator() {
 #endif
 }
 
-VkInstance make_instance(bool validation, bool debug_utils, void* user, VkDebugUtilsMessengerCreateInfoEXT* mci) {
+VkInstance make_instance(const GlobalTable& g, bool validation, bool debug_utils, void* user, VkDebugUtilsMessengerCreateInfoEXT* mci) {
   VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
   app.pApplicationName = "vilrt";
   app.pEngineName = "vilrt";
   uint32_t api = VK_API_VERSION_1_1;
-  if (vkEnumerateInstanceVersion) {
+  if (g.vkEnumerateInstanceVersion) {
     uint32_t v = 0;
-    if (vkEnumerateInstanceVersion(&v) == VK_SUCCESS && v >= VK_API_VERSION_1_3) api = VK_API_VERSION_1_3;
+    if (g.vkEnumerateInstanceVersion(&v) == VK_SUCCESS && v >= VK_API_VERSION_1_3) api = VK_API_VERSION_1_3;
     else if (v >= VK_API_VERSION_1_2) api = VK_API_VERSION_1_2;
   }
   app.apiVersion = api;
@@ -92,21 +92,20 @@ VkInstance make_instance(bool validation, bool debug_utils, void* user, VkDebugU
     ci.pNext = mci;  // also reports instance creation / destruction
   }
   VkInstance inst = VK_NULL_HANDLE;
-  const VkResult r = vkCreateInstance(&ci, nullptr, &inst);
+  const VkResult r = g.vkCreateInstance(&ci, nullptr, &inst);
   if (r == VK_ERROR_INCOMPATIBLE_DRIVER)
     fail(ErrorCategory::Device, "no Vulkan driver: vkCreateInstance returned VK_ERROR_INCOMPATIBLE_DRIVER (no ICD installed?)");
   check(r, "vkCreateInstance");
-  load_instance_functions(inst);
   return inst;
 }
 
-std::vector<VkPhysicalDevice> physical_devices(VkInstance inst) {
+std::vector<VkPhysicalDevice> physical_devices(const InstanceTable& vi, VkInstance inst) {
   uint32_t n = 0;
-  const VkResult r = vkEnumeratePhysicalDevices(inst, &n, nullptr);
+  const VkResult r = vi.vkEnumeratePhysicalDevices(inst, &n, nullptr);
   if (r == VK_ERROR_INITIALIZATION_FAILED) return {};  // no ICD
   check(r, "vkEnumeratePhysicalDevices");
   std::vector<VkPhysicalDevice> pds(n);
-  if (n) check(vkEnumeratePhysicalDevices(inst, &n, pds.data()), "vkEnumeratePhysicalDevices");
+  if (n) check(vi.vkEnumeratePhysicalDevices(inst, &n, pds.data()), "vkEnumeratePhysicalDevices");
   pds.resize(n);
   return pds;
 }
@@ -114,16 +113,23 @@ std::vector<VkPhysicalDevice> physical_devices(VkInstance inst) {
 }  // namespace
 
 std::vector<PhysicalDeviceInfo> list_devices(const DeviceOptions& opts) {
-  load_loader(opts.loader_library);
-  VkInstance inst = make_instance(false, false, nullptr, nullptr);
+  const GlobalTable g = load_loader(opts.loader_library);
+  VkInstance inst = make_instance(g, false, false, nullptr, nullptr);
   std::vector<PhysicalDeviceInfo> out;
-  const auto pds = physical_devices(inst);
-  for (size_t i = 0; i < pds.size(); ++i) {
-    VkPhysicalDeviceProperties p{};
-    vkGetPhysicalDeviceProperties(pds[i], &p);
-    out.push_back({int(i), p.deviceName, p.deviceType});
+  InstanceTable vi;
+  try {
+    vi = InstanceTable::load(g, inst);
+    const auto pds = physical_devices(vi, inst);
+    for (size_t i = 0; i < pds.size(); ++i) {
+      VkPhysicalDeviceProperties p{};
+      vi.vkGetPhysicalDeviceProperties(pds[i], &p);
+      out.push_back({int(i), p.deviceName, p.deviceType});
+    }
+  } catch (...) {
+    if (vi.vkDestroyInstance) vi.vkDestroyInstance(inst, nullptr);
+    throw;
   }
-  vkDestroyInstance(inst, nullptr);
+  vi.vkDestroyInstance(inst, nullptr);
   return out;
 }
 
@@ -140,25 +146,26 @@ ValidationStats Device::validation() const {
 }
 
 std::shared_ptr<Device> Device::create(const DeviceOptions& opts) {
-  load_loader(opts.loader_library);
   std::shared_ptr<Device> d(new Device());
+  d->gfn_ = load_loader(opts.loader_library);
+  const GlobalTable& g = d->gfn_;
   d->opts_ = opts;
-  const bool layer = opts.validation && has_layer(kValidationLayer);
+  const bool layer = opts.validation && has_layer(g, kValidationLayer);
   if (opts.validation && !layer && opts.require_validation)
     fail(ErrorCategory::Device, "validation requested but {} is not installed (package vulkan-validationlayers)", kValidationLayer);
-  const bool dbg = layer && (has_instance_ext(VK_EXT_DEBUG_UTILS_EXTENSION_NAME) ||
-                             has_instance_ext(VK_EXT_DEBUG_UTILS_EXTENSION_NAME, kValidationLayer));
+  const bool dbg = layer && (has_instance_ext(g, VK_EXT_DEBUG_UTILS_EXTENSION_NAME) ||
+                             has_instance_ext(g, VK_EXT_DEBUG_UTILS_EXTENSION_NAME, kValidationLayer));
   VkDebugUtilsMessengerCreateInfoEXT mci{};
-  d->instance_ = make_instance(layer, dbg, d.get(), &mci);
-  if (dbg && vkCreateDebugUtilsMessengerEXT) {
-    check(vkCreateDebugUtilsMessengerEXT(d->instance_, &mci, nullptr, &d->messenger_), "vkCreateDebugUtilsMessengerEXT");
-    d->destroy_messenger_ = vkDestroyDebugUtilsMessengerEXT;
-  }
+  d->instance_ = make_instance(g, layer, dbg, d.get(), &mci);
+  d->ifn_ = InstanceTable::load(g, d->instance_);
+  const InstanceTable& vi = d->ifn_;
+  if (dbg && vi.vkCreateDebugUtilsMessengerEXT)
+    check(vi.vkCreateDebugUtilsMessengerEXT(d->instance_, &mci, nullptr, &d->messenger_), "vkCreateDebugUtilsMessengerEXT");
 
-  const auto pds = physical_devices(d->instance_);
+  const auto pds = physical_devices(vi, d->instance_);
   if (pds.empty()) fail(ErrorCategory::Device, "no Vulkan device: the loader found no physical device (no ICD, or none usable)");
   std::vector<Capabilities> caps;
-  for (auto pd : pds) caps.push_back(probe(pd));
+  for (auto pd : pds) caps.push_back(probe(vi, pd));
   auto list = [&] {
     std::string s;
     for (size_t i = 0; i < caps.size(); ++i) s += fmt::format("{}[{}] {} ({})", i ? ", " : "", i, caps[i].name, device_type_name(caps[i].type));
@@ -205,9 +212,9 @@ std::shared_ptr<Device> Device::create(const DeviceOptions& opts) {
   std::vector<const char*> exts;
   {
     uint32_t n = 0;
-    vkEnumerateDeviceExtensionProperties(d->pd_, nullptr, &n, nullptr);
+    vi.vkEnumerateDeviceExtensionProperties(d->pd_, nullptr, &n, nullptr);
     std::vector<VkExtensionProperties> es(n);
-    vkEnumerateDeviceExtensionProperties(d->pd_, nullptr, &n, es.data());
+    vi.vkEnumerateDeviceExtensionProperties(d->pd_, nullptr, &n, es.data());
     auto has = [&](const char* e) {
       return std::any_of(es.begin(), es.end(), [&](const VkExtensionProperties& p) { return std::strcmp(p.extensionName, e) == 0; });
     };
@@ -221,24 +228,30 @@ std::shared_ptr<Device> Device::create(const DeviceOptions& opts) {
   di.pQueueCreateInfos = &qi;
   di.enabledExtensionCount = uint32_t(exts.size());
   di.ppEnabledExtensionNames = exts.data();
-  check(vkCreateDevice(d->pd_, &di, nullptr, &d->dev_), "vkCreateDevice");
-  vkGetDeviceQueue(d->dev_, d->caps_.compute_queue_family, 0, &d->queue_);
+  check(vi.vkCreateDevice(d->pd_, &di, nullptr, &d->dev_), "vkCreateDevice");
+  d->fn_ = DeviceTable::load(vi, d->dev_);
+  d->fn_.vkGetDeviceQueue(d->dev_, d->caps_.compute_queue_family, 0, &d->queue_);
 
-  d->allocator_ = std::make_unique<Allocator>(d->pd_, d->dev_, d->caps_);
-  d->cache_ = std::make_unique<PipelineCache>(d->dev_, d->caps_);
-  d->pipelines_ = std::make_unique<PipelineLibrary>(d->dev_, d->cache_->handle());
+  d->allocator_ = std::make_unique<Allocator>(vi, d->fn_, d->pd_, d->dev_, d->caps_);
+  d->cache_ = std::make_unique<PipelineCache>(d->fn_, d->dev_, d->caps_);
+  d->pipelines_ = std::make_unique<PipelineLibrary>(d->fn_, d->dev_, *d->cache_);
   return d;
 }
 
 Device::~Device() {
-  if (dev_) vkDeviceWaitIdle(dev_);
+  if (dev_ && fn_.vkDeviceWaitIdle) fn_.vkDeviceWaitIdle(dev_);
   pipelines_.reset();
   cache_.reset();
   allocator_.reset();
-  for (auto p : pools_) vkDestroyDescriptorPool(dev_, p, nullptr);
-  if (dev_) vkDestroyDevice(dev_, nullptr);
-  if (messenger_ && destroy_messenger_) destroy_messenger_(instance_, messenger_, nullptr);
-  if (instance_) vkDestroyInstance(instance_, nullptr);
+  for (auto p : pools_) fn_.vkDestroyDescriptorPool(dev_, p, nullptr);
+  if (dev_) {
+    if (fn_.vkDestroyDevice) fn_.vkDestroyDevice(dev_, nullptr);
+    else if (ifn_.vkGetDeviceProcAddr) {  // the device table failed to load: destroy through the instance
+      if (auto f = reinterpret_cast<PFN_vkDestroyDevice>(ifn_.vkGetDeviceProcAddr(dev_, "vkDestroyDevice"))) f(dev_, nullptr);
+    }
+  }
+  if (messenger_ && ifn_.vkDestroyDebugUtilsMessengerEXT) ifn_.vkDestroyDebugUtilsMessengerEXT(instance_, messenger_, nullptr);
+  if (instance_ && ifn_.vkDestroyInstance) ifn_.vkDestroyInstance(instance_, nullptr);
 }
 
 std::vector<VkDescriptorSet> Device::allocate_sets(uint32_t count) {
@@ -251,7 +264,7 @@ std::vector<VkDescriptorSet> Device::allocate_sets(uint32_t count) {
     ai.descriptorPool = pool;
     ai.descriptorSetCount = count;
     ai.pSetLayouts = layouts.data();
-    return vkAllocateDescriptorSets(dev_, &ai, sets.data());
+    return fn_.vkAllocateDescriptorSets(dev_, &ai, sets.data());
   };
   if (!pools_.empty()) {
     const VkResult r = try_pool(pools_.back());
@@ -268,7 +281,7 @@ std::vector<VkDescriptorSet> Device::allocate_sets(uint32_t count) {
   pi.poolSizeCount = 3;
   pi.pPoolSizes = sizes;
   VkDescriptorPool pool = VK_NULL_HANDLE;
-  check(vkCreateDescriptorPool(dev_, &pi, nullptr, &pool), "vkCreateDescriptorPool");
+  check(fn_.vkCreateDescriptorPool(dev_, &pi, nullptr, &pool), "vkCreateDescriptorPool");
   pools_.push_back(pool);
   check(try_pool(pool), "vkAllocateDescriptorSets");
   return sets;
@@ -281,19 +294,19 @@ void Device::free_sets(const std::vector<VkDescriptorSet>& sets) {
   for (VkDescriptorSet s : sets) {
     if (!s) continue;
     for (auto p : pools_)
-      if (vkFreeDescriptorSets(dev_, p, 1, &s) == VK_SUCCESS) break;
+      if (fn_.vkFreeDescriptorSets(dev_, p, 1, &s) == VK_SUCCESS) break;
   }
 }
 
 void Device::submit_and_wait(VkCommandBuffer cmd, VkFence fence) {
   if (lost_) fail(ErrorCategory::Device, "Vulkan device '{}' was lost; rebuild the context", caps_.name);
   std::lock_guard lock(queue_mutex_);
-  check(vkResetFences(dev_, 1, &fence), "vkResetFences");
+  check(fn_.vkResetFences(dev_, 1, &fence), "vkResetFences");
   VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
   si.commandBufferCount = 1;
   si.pCommandBuffers = &cmd;
-  VkResult r = vkQueueSubmit(queue_, 1, &si, fence);
-  if (r == VK_SUCCESS) r = vkWaitForFences(dev_, 1, &fence, VK_TRUE, opts_.submit_timeout_ns);
+  VkResult r = fn_.vkQueueSubmit(queue_, 1, &si, fence);
+  if (r == VK_SUCCESS) r = fn_.vkWaitForFences(dev_, 1, &fence, VK_TRUE, opts_.submit_timeout_ns);
   if (r == VK_SUCCESS) return;
   lost_ = true;
   if (r == VK_TIMEOUT)

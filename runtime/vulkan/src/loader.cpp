@@ -2,66 +2,57 @@
 
 #include <dlfcn.h>
 
-#include <mutex>
-
 #include "vilrt/error.h"
 
 namespace vilrt::vk {
 
-#define VILRT_VK_DEFINE(name) PFN_##name name = nullptr;
-VILRT_VK_GLOBAL_FUNCS(VILRT_VK_DEFINE)
-VILRT_VK_INSTANCE_FUNCS(VILRT_VK_DEFINE)
-VILRT_VK_DEVICE_FUNCS(VILRT_VK_DEFINE)
-#undef VILRT_VK_DEFINE
-
-namespace {
-std::mutex g_mutex;
-void* g_lib = nullptr;
-std::string g_lib_name;
-PFN_vkGetInstanceProcAddr g_gipa = nullptr;
-}  // namespace
-
-void load_loader(const std::string& library) {
-  std::lock_guard lock(g_mutex);
+GlobalTable load_loader(const std::string& library) {
   const std::string name = library.empty() ? "libvulkan.so.1" : library;
-  if (g_lib && name == g_lib_name) return;
+  // Never dlclose'd: the driver's exit-time handlers and every table built from it point into it.
+  // dlopen of an already-open library returns the same handle (reference-counted).
   void* lib = dlopen(name.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (!lib) fail(ErrorCategory::Device, "no Vulkan loader: cannot open '{}' ({})", name, dlerror());
-  auto gipa = reinterpret_cast<PFN_vkGetInstanceProcAddr>(dlsym(lib, "vkGetInstanceProcAddr"));
-  if (!gipa) {
-    dlclose(lib);
-    fail(ErrorCategory::Device, "Vulkan loader '{}' has no vkGetInstanceProcAddr", name);
-  }
-  g_lib = lib;  // kept open for the process lifetime (function pointers point into it)
-  g_lib_name = name;
-  g_gipa = gipa;
-#define VILRT_VK_LOAD_GLOBAL(fn) fn = reinterpret_cast<PFN_##fn>(g_gipa(nullptr, #fn));
+  GlobalTable g;
+  g.library = name;
+  g.vkGetInstanceProcAddr = reinterpret_cast<PFN_vkGetInstanceProcAddr>(dlsym(lib, "vkGetInstanceProcAddr"));
+  if (!g.vkGetInstanceProcAddr) fail(ErrorCategory::Device, "Vulkan loader '{}' has no vkGetInstanceProcAddr", name);
+#define VILRT_VK_LOAD_GLOBAL(fn) g.fn = reinterpret_cast<PFN_##fn>(g.vkGetInstanceProcAddr(nullptr, #fn));
   VILRT_VK_GLOBAL_FUNCS(VILRT_VK_LOAD_GLOBAL)
 #undef VILRT_VK_LOAD_GLOBAL
-  if (!vkCreateInstance || !vkEnumerateInstanceLayerProperties || !vkEnumerateInstanceExtensionProperties)
+  if (!g.vkCreateInstance || !g.vkEnumerateInstanceLayerProperties || !g.vkEnumerateInstanceExtensionProperties)
     fail(ErrorCategory::Device, "Vulkan loader '{}' lacks the global entry points", name);
+  return g;
 }
 
-void load_instance_functions(VkInstance instance) {
-  std::lock_guard lock(g_mutex);
-  if (!g_gipa) fail(ErrorCategory::Internal, "Vulkan loader not loaded before instance functions");
-// Keep an earlier non-null pointer: an instance without an extension (e.g. debug utils) returns null
-// for its functions, which must not clear what another instance resolved.
-#define VILRT_VK_LOAD_INST(fn) \
-  if (auto f = reinterpret_cast<PFN_##fn>(g_gipa(instance, #fn))) fn = f;
+InstanceTable InstanceTable::load(const GlobalTable& g, VkInstance instance) {
+  if (!g.vkGetInstanceProcAddr || !instance) fail(ErrorCategory::Internal, "InstanceTable::load without a loader or an instance");
+  InstanceTable t;
+#define VILRT_VK_LOAD_INST(fn) t.fn = reinterpret_cast<PFN_##fn>(g.vkGetInstanceProcAddr(instance, #fn));
   VILRT_VK_INSTANCE_FUNCS(VILRT_VK_LOAD_INST)
-  VILRT_VK_DEVICE_FUNCS(VILRT_VK_LOAD_INST)
 #undef VILRT_VK_LOAD_INST
 #define VILRT_VK_REQUIRE(fn) \
-  if (!fn) fail(ErrorCategory::Device, "Vulkan function {} is not available", #fn);
-  VILRT_VK_DEVICE_FUNCS(VILRT_VK_REQUIRE)
+  if (!t.fn) fail(ErrorCategory::Device, "Vulkan instance function {} is not available", #fn);
+  VILRT_VK_REQUIRE(vkDestroyInstance)
   VILRT_VK_REQUIRE(vkEnumeratePhysicalDevices)
+  VILRT_VK_REQUIRE(vkGetPhysicalDeviceProperties)
   VILRT_VK_REQUIRE(vkCreateDevice)
+  VILRT_VK_REQUIRE(vkGetDeviceProcAddr)
   VILRT_VK_REQUIRE(vkGetPhysicalDeviceProperties2)
   VILRT_VK_REQUIRE(vkGetPhysicalDeviceFeatures2)
 #undef VILRT_VK_REQUIRE
+  return t;
 }
 
+DeviceTable DeviceTable::load(const InstanceTable& it, VkDevice device) {
+  if (!it.vkGetDeviceProcAddr || !device) fail(ErrorCategory::Internal, "DeviceTable::load without an instance table or a device");
+  DeviceTable t;
+#define VILRT_VK_LOAD_DEV(fn)                                                      \
+  t.fn = reinterpret_cast<PFN_##fn>(it.vkGetDeviceProcAddr(device, #fn));          \
+  if (!t.fn) fail(ErrorCategory::Device, "Vulkan device function {} is not available", #fn);
+  VILRT_VK_DEVICE_FUNCS(VILRT_VK_LOAD_DEV)
+#undef VILRT_VK_LOAD_DEV
+  return t;
+}
 const char* result_name(VkResult r) {
   switch (r) {
 #define C(x) case x: return #x;

@@ -20,22 +20,26 @@ const char* to_string(CacheState s) {
 }
 
 namespace {
-VkPipelineCache create_cache(VkDevice dev, const std::vector<uint8_t>& data) {
+VkPipelineCache create_cache(const DeviceTable& fn, VkDevice dev, const std::vector<uint8_t>& data) {
   VkPipelineCacheCreateInfo ci{VK_STRUCTURE_TYPE_PIPELINE_CACHE_CREATE_INFO};
   ci.initialDataSize = data.size();
   ci.pInitialData = data.empty() ? nullptr : data.data();
   VkPipelineCache c = VK_NULL_HANDLE;
-  check(vkCreatePipelineCache(dev, &ci, nullptr, &c), "vkCreatePipelineCache");
+  check(fn.vkCreatePipelineCache(dev, &ci, nullptr, &c), "vkCreatePipelineCache");
   return c;
 }
 }  // namespace
 
-PipelineCache::PipelineCache(VkDevice dev, const Capabilities& caps) : dev_(dev), caps_(caps) {
-  cache_ = create_cache(dev_, {});
-}
+PipelineCache::PipelineCache(const DeviceTable& vd, VkDevice dev, const Capabilities& caps) : fn_(vd), dev_(dev), caps_(caps) {}
 
 PipelineCache::~PipelineCache() {
-  if (cache_) vkDestroyPipelineCache(dev_, cache_, nullptr);
+  if (cache_) fn_.vkDestroyPipelineCache(dev_, cache_, nullptr);
+}
+
+VkPipelineCache PipelineCache::handle() {
+  std::lock_guard lock(mutex_);
+  if (!cache_) cache_ = create_cache(fn_, dev_, {});
+  return cache_;
 }
 
 std::filesystem::path PipelineCache::file() const {
@@ -79,22 +83,32 @@ CacheState PipelineCache::open(const std::filesystem::path& dir, uint64_t plan_h
   VkPipelineCacheCreateInfo ci{VK_STRUCTURE_TYPE_PIPELINE_CACHE_CREATE_INFO};
   ci.initialDataSize = data.size();
   ci.pInitialData = data.data();
-  if (vkCreatePipelineCache(dev_, &ci, nullptr, &seeded) != VK_SUCCESS) {  // driver refused: a miss
+  if (fn_.vkCreatePipelineCache(dev_, &ci, nullptr, &seeded) != VK_SUCCESS) {  // driver refused: a miss
     if (why) *why = fmt::format("{}: the driver refused the data", f.string());
     return CacheState::Rejected;
   }
-  vkDestroyPipelineCache(dev_, cache_, nullptr);
-  cache_ = seeded;
+  if (!cache_) {  // no pipeline made yet: the seeded cache becomes the device's cache
+    cache_ = seeded;
+    return CacheState::Hit;
+  }
+  // Pipelines were already made through cache_ (whose handle others hold): merge into it.
+  const VkResult r = fn_.vkMergePipelineCaches(dev_, cache_, 1, &seeded);
+  fn_.vkDestroyPipelineCache(dev_, seeded, nullptr);
+  if (r != VK_SUCCESS) {
+    if (why) *why = fmt::format("{}: vkMergePipelineCaches failed: {}", f.string(), result_name(r));
+    return CacheState::Rejected;
+  }
   return CacheState::Hit;
 }
 
 bool PipelineCache::save(std::string* why) {
   std::lock_guard lock(mutex_);
   if (dir_.empty()) return true;
+  if (!cache_) cache_ = create_cache(fn_, dev_, {});
   size_t n = 0;
-  check(vkGetPipelineCacheData(dev_, cache_, &n, nullptr), "vkGetPipelineCacheData");
+  check(fn_.vkGetPipelineCacheData(dev_, cache_, &n, nullptr), "vkGetPipelineCacheData");
   std::vector<uint8_t> data(n);
-  if (n) check(vkGetPipelineCacheData(dev_, cache_, &n, data.data()), "vkGetPipelineCacheData");
+  if (n) check(fn_.vkGetPipelineCacheData(dev_, cache_, &n, data.data()), "vkGetPipelineCacheData");
   data.resize(n);
   std::error_code ec;
   std::filesystem::create_directories(dir_, ec);

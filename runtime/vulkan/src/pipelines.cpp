@@ -17,7 +17,7 @@ std::string PipelineKey::str() const {
   return s + "}";
 }
 
-PipelineLibrary::PipelineLibrary(VkDevice dev, VkPipelineCache cache) : dev_(dev), cache_(cache) {
+PipelineLibrary::PipelineLibrary(const DeviceTable& vd, VkDevice dev, PipelineCache& cache) : fn_(vd), dev_(dev), cache_(cache) {
   std::vector<VkDescriptorSetLayoutBinding> b(kFirstTexel + kMaxBuffers);
   for (uint32_t i = 0; i < b.size(); ++i) {
     b[i].binding = i;
@@ -30,18 +30,18 @@ PipelineLibrary::PipelineLibrary(VkDevice dev, VkPipelineCache cache) : dev_(dev
   VkDescriptorSetLayoutCreateInfo li{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
   li.bindingCount = uint32_t(b.size());
   li.pBindings = b.data();
-  check(vkCreateDescriptorSetLayout(dev_, &li, nullptr, &set_layout_), "vkCreateDescriptorSetLayout");
+  check(fn_.vkCreateDescriptorSetLayout(dev_, &li, nullptr, &set_layout_), "vkCreateDescriptorSetLayout");
   VkPipelineLayoutCreateInfo pi{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
   pi.setLayoutCount = 1;
   pi.pSetLayouts = &set_layout_;
-  check(vkCreatePipelineLayout(dev_, &pi, nullptr, &layout_), "vkCreatePipelineLayout");
+  check(fn_.vkCreatePipelineLayout(dev_, &pi, nullptr, &layout_), "vkCreatePipelineLayout");
 }
 
 PipelineLibrary::~PipelineLibrary() {
-  for (auto& [k, p] : pipelines_) vkDestroyPipeline(dev_, p, nullptr);
-  for (auto& [k, m] : modules_) vkDestroyShaderModule(dev_, m, nullptr);
-  if (layout_) vkDestroyPipelineLayout(dev_, layout_, nullptr);
-  if (set_layout_) vkDestroyDescriptorSetLayout(dev_, set_layout_, nullptr);
+  for (auto& [k, p] : pipelines_) fn_.vkDestroyPipeline(dev_, p, nullptr);
+  for (auto& [k, m] : modules_) fn_.vkDestroyShaderModule(dev_, m, nullptr);
+  if (layout_) fn_.vkDestroyPipelineLayout(dev_, layout_, nullptr);
+  if (set_layout_) fn_.vkDestroyDescriptorSetLayout(dev_, set_layout_, nullptr);
 }
 
 VkShaderModule PipelineLibrary::module(const PipelineKey& key) {
@@ -54,7 +54,7 @@ VkShaderModule PipelineLibrary::module(const PipelineKey& key) {
   ci.codeSize = spv->words * 4;
   ci.pCode = spv->code;
   VkShaderModule m = VK_NULL_HANDLE;
-  check(vkCreateShaderModule(dev_, &ci, nullptr, &m), "vkCreateShaderModule");
+  check(fn_.vkCreateShaderModule(dev_, &ci, nullptr, &m), "vkCreateShaderModule");
   modules_[mk] = m;
   return m;
 }
@@ -83,14 +83,14 @@ VkPipeline PipelineLibrary::create(const PipelineKey& key) {
   ci.layout = layout_;
   VkPipeline p = VK_NULL_HANDLE;
   const auto t0 = std::chrono::steady_clock::now();
-  const VkResult r = vkCreateComputePipelines(dev_, cache_, 1, &ci, nullptr, &p);
+  const VkResult r = fn_.vkCreateComputePipelines(dev_, cache_.handle(), 1, &ci, nullptr, &p);
   const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (r != VK_SUCCESS) fail(ErrorCategory::Device, "vkCreateComputePipelines({}) failed: {}", key.str(), result_name(r));
   std::lock_guard lock(mutex_);
   compile_seconds_ += dt;
   auto [it, inserted] = pipelines_.emplace(key, p);
   if (!inserted) {  // another thread won the race
-    vkDestroyPipeline(dev_, p, nullptr);
+    fn_.vkDestroyPipeline(dev_, p, nullptr);
     return it->second;
   }
   return p;

@@ -32,31 +32,31 @@ Program::Program(std::shared_ptr<Device> dev, std::vector<Step> steps, bool time
 
   VkCommandPoolCreateInfo pci{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
   pci.queueFamilyIndex = dev_->caps().compute_queue_family;
-  check(vkCreateCommandPool(d, &pci, nullptr, &pool_), "vkCreateCommandPool");
+  check(dev_->fn().vkCreateCommandPool(d, &pci, nullptr, &pool_), "vkCreateCommandPool");
   VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
   ai.commandPool = pool_;
   ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
   ai.commandBufferCount = 1;
-  check(vkAllocateCommandBuffers(d, &ai, &cmd_), "vkAllocateCommandBuffers");
+  check(dev_->fn().vkAllocateCommandBuffers(d, &ai, &cmd_), "vkAllocateCommandBuffers");
   VkFenceCreateInfo fi{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
-  check(vkCreateFence(d, &fi, nullptr, &fence_), "vkCreateFence");
+  check(dev_->fn().vkCreateFence(d, &fi, nullptr, &fence_), "vkCreateFence");
   if (timestamps_) {
     VkQueryPoolCreateInfo qi{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
     qi.queryType = VK_QUERY_TYPE_TIMESTAMP;
     qi.queryCount = uint32_t(steps_.size() + 1);
-    check(vkCreateQueryPool(d, &qi, nullptr, &queries_), "vkCreateQueryPool");
+    check(dev_->fn().vkCreateQueryPool(d, &qi, nullptr, &queries_), "vkCreateQueryPool");
   }
   record();
 }
 
 Program::~Program() {
   VkDevice d = dev_->handle();
-  if (fence_ && !dev_->lost()) vkWaitForFences(d, 1, &fence_, VK_TRUE, 1'000'000'000ull);
+  if (fence_ && !dev_->lost()) dev_->fn().vkWaitForFences(d, 1, &fence_, VK_TRUE, 1'000'000'000ull);
   dev_->free_sets(sets_);
-  for (auto& [t, v] : views_) vkDestroyBufferView(d, v, nullptr);
-  if (queries_) vkDestroyQueryPool(d, queries_, nullptr);
-  if (fence_) vkDestroyFence(d, fence_, nullptr);
-  if (pool_) vkDestroyCommandPool(d, pool_, nullptr);
+  for (auto& [t, v] : views_) dev_->fn().vkDestroyBufferView(d, v, nullptr);
+  if (queries_) dev_->fn().vkDestroyQueryPool(d, queries_, nullptr);
+  if (fence_) dev_->fn().vkDestroyFence(d, fence_, nullptr);
+  if (pool_) dev_->fn().vkDestroyCommandPool(d, pool_, nullptr);
   dev_->allocator().release(params_);
   dev_->allocator().release(dummy_);
 }
@@ -105,7 +105,7 @@ void Program::record() {
     vi.offset = base;
     vi.range = range;
     VkBufferView v = VK_NULL_HANDLE;
-    check(vkCreateBufferView(d, &vi, nullptr, &v), "vkCreateBufferView");
+    check(dev_->fn().vkCreateBufferView(d, &vi, nullptr, &v), "vkCreateBufferView");
     views_.emplace(key, v);
     return {v, base / texel};
   };
@@ -148,20 +148,20 @@ void Program::record() {
     }
     ++di;
   }
-  if (!writes.empty()) vkUpdateDescriptorSets(d, uint32_t(writes.size()), writes.data(), 0, nullptr);
+  if (!writes.empty()) dev_->fn().vkUpdateDescriptorSets(d, uint32_t(writes.size()), writes.data(), 0, nullptr);
   dev_->allocator().flush(params_);
 
   VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
-  check(vkBeginCommandBuffer(cmd_, &bi), "vkBeginCommandBuffer");
+  check(dev_->fn().vkBeginCommandBuffer(cmd_, &bi), "vkBeginCommandBuffer");
   if (timestamps_) {
-    vkCmdResetQueryPool(cmd_, queries_, 0, uint32_t(steps_.size() + 1));
-    vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, queries_, 0);
+    dev_->fn().vkCmdResetQueryPool(cmd_, queries_, 0, uint32_t(steps_.size() + 1));
+    dev_->fn().vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, queries_, 0);
   }
   // Make host writes (inputs, parameters) visible to the first step.
   VkMemoryBarrier host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   host.srcAccessMask = VK_ACCESS_HOST_WRITE_BIT;
   host.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_UNIFORM_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT;
-  vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_HOST_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1,
+  dev_->fn().vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_HOST_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1,
                        &host, 0, nullptr, 0, nullptr);
   std::vector<Range> written, read;
   auto barrier = [&] {
@@ -169,7 +169,7 @@ void Program::record() {
     mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
     mb.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
     const VkPipelineStageFlags st = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
-    vkCmdPipelineBarrier(cmd_, st, st, 0, 1, &mb, 0, nullptr, 0, nullptr);
+    dev_->fn().vkCmdPipelineBarrier(cmd_, st, st, 0, 1, &mb, 0, nullptr, 0, nullptr);
     written.clear();
     read.clear();
     ++stats_.barriers;
@@ -200,32 +200,32 @@ void Program::record() {
     if (const Dispatch* disp = std::get_if<Dispatch>(&steps_[si])) {
       const VkPipeline p = dev_->pipelines().get(disp->key);
       if (p != bound) {
-        vkCmdBindPipeline(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, p);
+        dev_->fn().vkCmdBindPipeline(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, p);
         bound = p;
       }
-      vkCmdBindDescriptorSets(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, dev_->pipelines().layout(), 0, 1, &sets_[di], 0, nullptr);
+      dev_->fn().vkCmdBindDescriptorSets(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, dev_->pipelines().layout(), 0, 1, &sets_[di], 0, nullptr);
       for (int k = 0; k < 3; ++k)
         if (disp->groups[size_t(k)] == 0 || disp->groups[size_t(k)] > caps.max_workgroup_count[size_t(k)])
           fail(ErrorCategory::Internal, "dispatch '{}': {} workgroups in dim {} (device max {})", disp->label,
                disp->groups[size_t(k)], k, caps.max_workgroup_count[size_t(k)]);
-      vkCmdDispatch(cmd_, disp->groups[0], disp->groups[1], disp->groups[2]);
+      dev_->fn().vkCmdDispatch(cmd_, disp->groups[0], disp->groups[1], disp->groups[2]);
       ++di;
       ++stats_.dispatches;
     } else {
       const CopyStep& c = std::get<CopyStep>(steps_[si]);
       VkBufferCopy bc{c.src.offset, c.dst.offset, c.dst.range};
-      vkCmdCopyBuffer(cmd_, c.src.buffer, c.dst.buffer, 1, &bc);
+      dev_->fn().vkCmdCopyBuffer(cmd_, c.src.buffer, c.dst.buffer, 1, &bc);
       ++stats_.copies;
     }
-    if (timestamps_) vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, queries_, uint32_t(si + 1));
+    if (timestamps_) dev_->fn().vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, queries_, uint32_t(si + 1));
   }
   // Make device writes visible to the host.
   VkMemoryBarrier out{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   out.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
   out.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
-  vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1,
+  dev_->fn().vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1,
                        &out, 0, nullptr, 0, nullptr);
-  check(vkEndCommandBuffer(cmd_), "vkEndCommandBuffer");
+  check(dev_->fn().vkEndCommandBuffer(cmd_), "vkEndCommandBuffer");
   stats_.pipelines = dev_->pipelines().size();
 }
 
@@ -234,7 +234,7 @@ void Program::run() { dev_->submit_and_wait(cmd_, fence_); }
 std::vector<double> Program::step_ms() const {
   if (!timestamps_ || steps_.empty()) return {};
   std::vector<uint64_t> t(steps_.size() + 1);
-  check(vkGetQueryPoolResults(dev_->handle(), queries_, 0, uint32_t(t.size()), t.size() * 8, t.data(), 8,
+  check(dev_->fn().vkGetQueryPoolResults(dev_->handle(), queries_, 0, uint32_t(t.size()), t.size() * 8, t.data(), 8,
                               VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
         "vkGetQueryPoolResults");
   const uint32_t bits = dev_->caps().timestamp_valid_bits;

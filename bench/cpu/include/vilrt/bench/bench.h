@@ -28,8 +28,8 @@ struct BenchOptions {
   std::string backend = "cpu";       // cpu | vulkan | auto
   std::vector<int64_t> shape;        // {H, W}; empty = the plan's (or 384x1248 for builtin/onnx)
   bool fp16 = false;                 // builtin/onnx: compile an FP16-storage plan
-  bool bf16 = false;                 // CPU: BF16 dot products for the GEMM convs (EngineOptions::cpu_bf16)
-  bool fuse = true;                  // CPU: pointwise->depthwise fusion (EngineOptions::cpu_fuse)
+  bool bf16 = false;                 // CPU: BF16 dot products for the GEMM convs (EngineOptions::cpu.bf16)
+  bool fuse = true;                  // CPU: pointwise->depthwise fusion (EngineOptions::cpu.fuse)
   int warmup = 10;                   // untimed runs before each repeat
   double warmup_ms = 0;              // > 0: warm up for this long instead of `warmup` runs
   int iterations = 50;               // timed runs per repeat

@@ -24,6 +24,8 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -39,14 +41,57 @@ namespace vilrt::rt {
 enum class CpuIsa : uint8_t { Auto, Scalar, Avx2, Avx512 };
 const char* to_string(CpuIsa isa) noexcept;
 
-// Options a backend gets at prepare().
+// CPU backend configuration (EngineOptions::cpu).
+struct CpuOptions {
+  CpuIsa isa = CpuIsa::Auto;  // force an ISA level (tests, --isa); Auto = best available
+  // Reduced-precision compute: dense/pointwise convs with enough work use AVX-512 BF16 dot products
+  // (inputs and weights rounded to bfloat16, FP32 accumulation) where the CPU has avx512_bf16;
+  // ignored elsewhere. The plan format cannot request this yet, so it is an option.
+  bool bf16 = false;
+  // Run a 1x1 conv whose output only feeds the next kernel, a depthwise conv, as one banded kernel
+  // (the intermediate never reaches the arena; its profile record reads 0 and the depthwise's holds both).
+  bool fuse = true;
+};
+
+// Vulkan backend configuration (EngineOptions::vulkan). Declared here so callers need no Vulkan
+// header. Engines whose device fields (index .. tune_host_allocator) are equal share one device.
+struct VulkanOptions {
+  int device_index = -1;             // >= 0: that physical device (enumeration order, `--device N`)
+  std::string device_name;           // non-empty (and index < 0): first device whose name contains it
+  bool validation = false;           // enable VK_LAYER_KHRONOS_validation (if installed); messages are counted
+  bool require_validation = false;   // ... and fail if it is not installed
+  bool allow_cpu_device = true;      // accept a CPU implementation (lavapipe / SwiftShader)
+  std::string loader_library;        // "" = libvulkan.so.1
+  uint32_t descriptor_sets = 4096;   // capacity of the device's descriptor pool
+  uint64_t submit_timeout_ns = 120'000'000'000ull;  // a submission that takes longer is an error
+  bool texel_buffers = true;         // false: the conv families use their storage-buffer shaders only
+  // On a CPU device, fix glibc's mmap/trim thresholds for the process once (see vk::DeviceOptions).
+  bool tune_host_allocator = true;
+  std::filesystem::path pipeline_cache_dir;  // "" = ($XDG_CACHE_HOME or ~/.cache)/vilrt; "-" = off
+  std::vector<plan::KernelKind> cpu_kinds;   // kinds forced onto the CPU (tests, bisecting)
+  bool timestamps = true;            // per-kernel timestamp queries when profiling
+  bool trace = false;                // debugging: one submission per kernel, each timed and printed
+  // With trace on a host-visible arena: called after each kernel with the device arena's bytes.
+  std::function<void(uint32_t kernel, const uint8_t* arena)> on_kernel;
+};
+
+// Options a backend gets at availability() / supports() / prepare(): the engine's, per engine.
 struct BackendOptions {
   int threads = 0;          // worker threads for CPU work; 0 = one per hardware core
-  CpuIsa cpu_isa = CpuIsa::Auto;
-  bool cpu_bf16 = false;    // CPU: BF16 dot products for GEMM convs where the CPU has avx512_bf16
-  bool cpu_fuse = true;     // CPU: fuse 1x1 conv -> depthwise conv pairs (intermediate kept in scratch)
   bool profile = false;     // contexts will pass a RunProfile
-  int device_index = -1;    // device backends: -1 = first usable
+  CpuOptions cpu;
+  VulkanOptions vulkan;
+};
+
+// What preparing one segment cost (Engine::prepare_stats(), one per segment, in plan order).
+struct PrepareStats {
+  std::string backend;              // "cpu", "vulkan"
+  uint32_t first = 0, last = 0;     // the segment's kernels [first, last)
+  double seconds = 0;               // the whole prepare() (measured by the Engine)
+  double pipeline_seconds = 0;      // device backends: creating pipelines
+  size_t pipelines = 0;             // device backends: pipelines on the device after this segment
+  std::string pipeline_cache = "";  // device backends: "disabled", "miss", "hit", "rejected"
+  std::string cache_file;           // device backends: the pipeline-cache file ("" = none)
 };
 
 struct Availability {
@@ -82,6 +127,8 @@ class PreparedSegment {
   virtual uint64_t context_scratch_bytes() const = 0;
   // One line for the load-time log ("cpu: avx512, 2 threads, 183 kernels (4 generic)").
   virtual std::string describe() const = 0;
+  // Backend-specific preparation figures (pipelines, cache); the Engine adds backend, range, seconds.
+  virtual PrepareStats prepare_stats() const { return {}; }
 };
 
 class Backend {
@@ -89,8 +136,8 @@ class Backend {
   virtual ~Backend() = default;
   virtual const char* name() const = 0;
   virtual Availability availability(const BackendOptions& opts) const = 0;
-  // Whether this backend can run plan kernel k; when not, *why says what is missing.
-  virtual bool supports(const plan::Plan& p, uint32_t k, std::string* why) const = 0;
+  // Whether this backend, configured by `opts`, can run plan kernel k; when not, *why says what is missing.
+  virtual bool supports(const plan::Plan& p, uint32_t k, const BackendOptions& opts, std::string* why) const = 0;
   // Prepares kernels [first, last) of the plan. Called once per segment at engine load.
   virtual std::unique_ptr<PreparedSegment> prepare(const plan::Plan& p, uint32_t first, uint32_t last,
                                                    const SegmentIo& io, const BackendOptions& opts) const = 0;

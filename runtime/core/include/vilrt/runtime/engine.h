@@ -53,15 +53,8 @@ struct EngineOptions {
   int threads = 0;                 // CPU worker threads per context; 0 = one per hardware core
   FallbackPolicy fallback = FallbackPolicy::AllowCpu;
   bool profile = false;            // contexts record per-kernel times (RunProfile)
-  CpuIsa cpu_isa = CpuIsa::Auto;   // force a CPU ISA level (tests, --isa); Auto = best available
-  // Reduced-precision CPU compute: dense/pointwise convs with enough work use AVX-512 BF16 dot
-  // products (inputs and weights rounded to bfloat16, FP32 accumulation) where the CPU has
-  // avx512_bf16; ignored elsewhere. The plan format cannot request this yet, so it is an option.
-  bool cpu_bf16 = false;
-  // CPU: run a 1x1 conv whose output only feeds the next kernel, a depthwise conv, as one banded kernel
-  // (the intermediate never reaches the arena; its profile record reads 0 and the depthwise's holds both).
-  bool cpu_fuse = true;
-  int device_index = -1;           // device backends
+  CpuOptions cpu;                  // CPU backend knobs (ISA, BF16, fusion), backend.h
+  VulkanOptions vulkan;            // Vulkan backend knobs (device, validation, pipeline cache ...), backend.h
   bool log_config = true;          // one info line with the effective configuration at load
 };
 
@@ -106,6 +99,8 @@ class Engine : public std::enable_shared_from_this<Engine> {
   // Backend index (into backend_names()) that runs each plan kernel.
   const std::vector<uint8_t>& kernel_backend() const { return kernel_backend_; }
   std::string describe() const;  // the configuration line logged at load
+  // What preparing each segment cost (plan order): seconds, and for device backends pipelines and cache.
+  const std::vector<PrepareStats>& prepare_stats() const { return prepare_stats_; }
   uint64_t arena_bytes() const { return plan_.memory.arena_bytes; }
   uint64_t weight_bytes() const;        // as held by the backends (repacked)
   uint64_t plan_weight_bytes() const { return plan_.weights.size(); }
@@ -133,6 +128,7 @@ class Engine : public std::enable_shared_from_this<Engine> {
   std::vector<Segment> segments_;
   std::vector<uint8_t> kernel_backend_;
   std::vector<std::unique_ptr<PreparedSegment>> prepared_;
+  std::vector<PrepareStats> prepare_stats_;
   std::string fallback_note_;
   std::vector<KernelFallback> fallback_kernels_;
 };

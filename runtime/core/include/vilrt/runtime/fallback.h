@@ -2,7 +2,7 @@
 //
 //   auto r = rt::fallback_report(plan, "vulkan");
 //   fmt::print("{}", rt::format_fallback_report(r));
-//   //   kernel 12 msfm.0.cma (GlobalQueryAttention): kind forced onto the CPU (BackendConfig::cpu_kinds)
+//   //   kernel 12 msfm.0.cma (GlobalQueryAttention): kind forced onto the CPU (VulkanOptions::cpu_kinds)
 //   //   vulkan (llvmpipe ...): 1 of 169 kernels on CPU
 //
 // The Engine builds its per-kernel assignment from the same list (unsupported_kernels), so its
@@ -40,8 +40,8 @@ struct FallbackReport {
   std::vector<KernelFallback> on_cpu;  // in plan order; empty when unavailable
 };
 
-// Kernels of `p` that `b` does not support, with the reasons (plan order).
-std::vector<KernelFallback> unsupported_kernels(const Backend& b, const plan::Plan& p);
+// Kernels of `p` that `b`, configured by `opts`, does not support, with the reasons (plan order).
+std::vector<KernelFallback> unsupported_kernels(const Backend& b, const plan::Plan& p, const BackendOptions& opts = {});
 
 // The report for one backend of the table ("vulkan", "cpu"): availability, then every kernel it
 // would send to the CPU.

@@ -34,7 +34,9 @@ struct Allocation {
 
 class Allocator {
  public:
-  Allocator(VkPhysicalDevice pd, VkDevice dev, const Capabilities& caps, VkDeviceSize block_bytes = 64ull << 20);
+  // `vd` (the device's dispatch table) must outlive the allocator (the owning Device holds both).
+  Allocator(const InstanceTable& vi, const DeviceTable& vd, VkPhysicalDevice pd, VkDevice dev, const Capabilities& caps,
+            VkDeviceSize block_bytes = 64ull << 20);
   ~Allocator();
   Allocator(const Allocator&) = delete;
   Allocator& operator=(const Allocator&) = delete;
@@ -63,6 +65,7 @@ class Allocator {
   int32_t new_block(VkDeviceSize bytes, MemoryUsage usage);
   uint32_t memory_type(uint32_t type_bits, MemoryUsage usage, bool& host_visible, bool& coherent) const;
 
+  const DeviceTable& fn_;
   VkPhysicalDevice pd_;
   VkDevice dev_;
   VkDeviceSize block_bytes_, align_;

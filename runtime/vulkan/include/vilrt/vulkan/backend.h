@@ -10,18 +10,16 @@
 // mapping on unified memory) and ONE command buffer holding the whole segment — uploads, every
 // dispatch with the barriers its hazards need, downloads — resubmitted by each execute().
 //
-// Process-wide configuration (options struct, never the environment): set_backend_options() before
-// the first Engine uses the backend (tests turn validation on here). Devices are opened once per
-// (index) and shared by every engine of the process.
+// Configuration is per engine: EngineOptions::vulkan (rt::VulkanOptions, runtime/core backend.h)
+// reaches every call as BackendOptions::vulkan; there is no process-wide setting. Devices are
+// opened on first use and shared by every engine whose device options are equal (device_key);
+// preparation figures are the engine's (Engine::prepare_stats()).
 // Thread-safety: as rt::Backend. Failure: as rt::Backend; a lost device makes execute() throw
 // Error(Device) (the context must be rebuilt: create a new one); nothing waits forever.
 #pragma once
 
-#include <filesystem>
-#include <functional>
 #include <memory>
 #include <string>
-#include <vector>
 
 #include "vilrt/compiler/plan.h"
 #include "vilrt/runtime/backend.h"
@@ -29,35 +27,18 @@
 
 namespace vilrt::vk {
 
-struct BackendConfig {
-  DeviceOptions device;                     // index is overridden by BackendOptions::device_index >= 0
-  std::filesystem::path pipeline_cache_dir; // "" = default ($XDG_CACHE_HOME or ~/.cache)/vilrt; "-" = off
-  std::vector<plan::KernelKind> cpu_kinds;  // kinds forced onto the CPU (tests, bisecting)
-  bool timestamps = true;                   // per-kernel timestamp queries when profiling
-  bool trace = false;                       // debugging: one submission per kernel, each timed and printed
-  // With trace on a host-visible arena: called after each kernel with the device arena's bytes.
-  std::function<void(uint32_t kernel, const uint8_t* arena)> on_kernel;
-};
+// The device part of the engine's Vulkan options.
+DeviceOptions device_options(const rt::VulkanOptions& o);
+// Equal for options that open the same device the same way (the shared-device key).
+std::string device_key(const DeviceOptions& o);
 
-void set_backend_options(const BackendConfig& c);
-BackendConfig backend_options();
+// The shared device for these options, created on first use (a lost device is replaced).
+std::shared_ptr<Device> shared_device(const rt::VulkanOptions& o = {});
 
-// The shared device for a backend device index (-1 = best), created on first use.
-std::shared_ptr<Device> shared_device(int index);
-
-// Why kernel k of p cannot run on `dev` ("" = it can): the reason `vilrt inspect` lists.
-std::string unsupported_reason(const plan::Plan& p, uint32_t k, const Device& dev);
+// Why kernel k of p cannot run on `dev` under `o` ("" = it can): the reason `vilrt inspect` lists.
+std::string unsupported_reason(const plan::Plan& p, uint32_t k, const Device& dev, const rt::VulkanOptions& o = {});
 
 // Precision variant a plan kernel runs in on this device.
 shaders::Precision kernel_precision(const plan::Plan& p, uint32_t k, const Capabilities& caps);
-
-// Load-time statistics of the last prepared segment (cold/warm start reporting).
-struct PrepareStats {
-  double seconds = 0, pipeline_seconds = 0;
-  size_t pipelines = 0;
-  CacheState cache = CacheState::Disabled;
-  std::string cache_file;
-};
-PrepareStats last_prepare_stats();
 
 }  // namespace vilrt::vk

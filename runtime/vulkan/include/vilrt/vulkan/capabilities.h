@@ -63,6 +63,7 @@ const char* device_type_name(VkPhysicalDeviceType t);
 // Selection rank: discrete 0, integrated 1, virtual 2, other 3, CPU 4 (lower is preferred).
 int device_type_rank(VkPhysicalDeviceType t);
 
-Capabilities probe(VkPhysicalDevice pd);
+// Probes `pd` through the functions of the instance it was enumerated from.
+Capabilities probe(const InstanceTable& vi, VkPhysicalDevice pd);
 
 }  // namespace vilrt::vk

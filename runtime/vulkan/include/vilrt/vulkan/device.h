@@ -5,8 +5,9 @@
 // Selection: DeviceOptions::index (`--device N`, enumeration order) or `name` (case-insensitive
 // substring); otherwise the best type wins — discrete GPU, integrated, virtual, other, then a CPU
 // implementation (lavapipe) — ties by enumeration order.
-// Ownership: Device owns all its Vulkan objects; share it by std::shared_ptr (contexts and loaded
-// plans keep it alive). Thread-safety: queue submission, descriptor allocation and the validation
+// Ownership: Device owns all its Vulkan objects and its dispatch tables (loader.h: every Vulkan call
+// on it goes through its own instance's and device's function pointers, never another instance's);
+// share it by std::shared_ptr (contexts and loaded plans keep it alive). Thread-safety: queue submission, descriptor allocation and the validation
 // counters are serialised internally; the rest is immutable after creation.
 // Failure: Error(Device) with a clear message when there is no loader, no instance, no device (or
 // none matching the filter), or a Vulkan call fails (naming the call and VkResult). A lost device
@@ -51,7 +52,8 @@ struct PhysicalDeviceInfo {
   VkPhysicalDeviceType type;
 };
 
-// Lists the physical devices (opens the loader and a temporary instance). Throws like Device::create.
+// Lists the physical devices (opens the loader and a temporary instance of its own, destroyed before
+// returning; devices alive meanwhile are unaffected). Throws like Device::create.
 std::vector<PhysicalDeviceInfo> list_devices(const DeviceOptions& opts = {});
 
 struct ValidationStats {
@@ -68,6 +70,9 @@ class Device {
 
   const Capabilities& caps() const { return caps_; }
   const DeviceOptions& options() const { return opts_; }
+  const DeviceTable& fn() const { return fn_; }             // this device's functions
+  const InstanceTable& instance_fn() const { return ifn_; } // its instance's functions
+  VkInstance instance() const { return instance_; }
   int index() const { return index_; }
   VkDevice handle() const { return dev_; }
   VkPhysicalDevice physical() const { return pd_; }
@@ -95,11 +100,13 @@ class Device {
  private:
   Device() = default;
   DeviceOptions opts_;
+  GlobalTable gfn_;
+  InstanceTable ifn_;
+  DeviceTable fn_;
   Capabilities caps_;
   int index_ = -1;
   VkInstance instance_ = VK_NULL_HANDLE;
   VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
-  PFN_vkDestroyDebugUtilsMessengerEXT destroy_messenger_ = nullptr;  // resolved for this instance
   VkPhysicalDevice pd_ = VK_NULL_HANDLE;
   VkDevice dev_ = VK_NULL_HANDLE;
   VkQueue queue_ = VK_NULL_HANDLE;

@@ -1,10 +1,14 @@
-// vilrt/vulkan/loader.h — the Vulkan loader, opened at run time (dlopen), and the function table.
+// vilrt/vulkan/loader.h — the Vulkan loader, opened at run time (dlopen), and the dispatch tables.
 //
 // vilrt never links libvulkan: a machine without a Vulkan loader still runs every plan on the CPU
-// backend, with one clear message. load_loader() opens the library once per process and resolves
-// the global functions; load_instance_functions() resolves instance and device functions through
-// vkGetInstanceProcAddr (loader trampolines, valid for every instance/device of the process).
-// Thread-safety: load_* are serialised by a mutex; the function pointers are then read-only.
+// backend, with one clear message. There are no global function pointers: load_loader() returns the
+// global entry points of one loader library; InstanceTable::load() resolves the instance functions of
+// one VkInstance through vkGetInstanceProcAddr, DeviceTable::load() the device functions of one
+// VkDevice through vkGetDeviceProcAddr (the layer chain of that device's own instance, like volk's
+// VolkDeviceTable). Each Device owns its tables; nothing resolved for one instance is used with another.
+// Thread-safety: tables are plain values, immutable after load. The library handle is opened with
+// dlopen for every load_loader() call (reference-counted by the C library) and never closed, since
+// drivers register exit-time handlers that point into it.
 // Failure: vilrt::Error(Device) naming the library or the function that could not be resolved.
 #pragma once
 
@@ -39,19 +43,34 @@ namespace vilrt::vk {
   X(vkCmdBindPipeline) X(vkCmdBindDescriptorSets) X(vkCmdDispatch) X(vkCmdPipelineBarrier)           \
   X(vkCmdCopyBuffer) X(vkCmdFillBuffer) X(vkCmdPushConstants) X(vkCmdWriteTimestamp)                 \
   X(vkCmdResetQueryPool) X(vkCreateQueryPool) X(vkDestroyQueryPool) X(vkGetQueryPoolResults)         \
-  X(vkCreateBufferView) X(vkDestroyBufferView) X(vkCreateFence) X(vkDestroyFence) X(vkResetFences) X(vkWaitForFences) X(vkGetFenceStatus)
+  X(vkCreateBufferView) X(vkDestroyBufferView) X(vkMergePipelineCaches) X(vkCreateFence) X(vkDestroyFence) X(vkResetFences) X(vkWaitForFences) X(vkGetFenceStatus)
 
-#define VILRT_VK_DECLARE(name) extern PFN_##name name;
-VILRT_VK_GLOBAL_FUNCS(VILRT_VK_DECLARE)
-VILRT_VK_INSTANCE_FUNCS(VILRT_VK_DECLARE)
-VILRT_VK_DEVICE_FUNCS(VILRT_VK_DECLARE)
-#undef VILRT_VK_DECLARE
+#define VILRT_VK_MEMBER(name) PFN_##name name = nullptr;
 
-// Opens the loader library ("" = the platform default, libvulkan.so.1) and resolves the global
-// functions. Idempotent for the same library; throws Error(Device) when it cannot be opened.
-void load_loader(const std::string& library = "");
-// Resolves instance + device functions (optional ones, e.g. debug utils, may stay null).
-void load_instance_functions(VkInstance instance);
+// The loader's global entry points (vkEnumerateInstanceVersion may be null on a 1.0 loader).
+struct GlobalTable {
+  PFN_vkGetInstanceProcAddr vkGetInstanceProcAddr = nullptr;
+  VILRT_VK_GLOBAL_FUNCS(VILRT_VK_MEMBER)
+  std::string library;  // the library the entry points come from
+};
+
+// The instance-level functions of one VkInstance (debug utils stay null unless that instance
+// enabled VK_EXT_debug_utils).
+struct InstanceTable {
+  VILRT_VK_INSTANCE_FUNCS(VILRT_VK_MEMBER)
+  static InstanceTable load(const GlobalTable& g, VkInstance instance);
+};
+
+// The device-level functions of one VkDevice, from vkGetDeviceProcAddr.
+struct DeviceTable {
+  VILRT_VK_DEVICE_FUNCS(VILRT_VK_MEMBER)
+  static DeviceTable load(const InstanceTable& it, VkDevice device);
+};
+#undef VILRT_VK_MEMBER
+
+// Opens the loader library ("" = the platform default, libvulkan.so.1) and resolves its global
+// functions. Throws Error(Device) when it cannot be opened or lacks them.
+GlobalTable load_loader(const std::string& library = "");
 
 // "VK_ERROR_DEVICE_LOST" ...
 const char* result_name(VkResult r);

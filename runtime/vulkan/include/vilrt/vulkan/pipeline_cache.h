@@ -4,9 +4,12 @@
 //   <dir>/vilrt-<vendor>-<device>-<driver>-<uuid>-<planhash>.vkpc
 // Its contents are checked (size, Vulkan header version, vendor, device, UUID) before Vulkan sees
 // them; any mismatch or damage is a cache miss (logged), never a crash. save() writes a temporary
-// file and renames it. Ownership: owns the VkPipelineCache. Thread-safety: the Vulkan object is
-// internally synchronised; open()/save() are serialised by a mutex. Failure: open() never throws for
-// file problems; Vulkan failures throw Error(Device).
+// file and renames it. The VkPipelineCache handle never changes once created: it is created on the
+// first handle() or open(), seeded from the file when open() comes first, and a file opened after
+// pipelines were made is merged into it (vkMergePipelineCaches), so a pipeline library holding this
+// object never sees a destroyed handle. Ownership: owns the VkPipelineCache. Thread-safety: the
+// Vulkan object is internally synchronised; handle()/open()/save() are serialised by a mutex.
+// Failure: open() never throws for file problems; Vulkan failures throw Error(Device).
 #pragma once
 
 #include <cstdint>
@@ -24,7 +27,8 @@ const char* to_string(CacheState s);
 
 class PipelineCache {
  public:
-  PipelineCache(VkDevice dev, const Capabilities& caps);
+  // `vd` must outlive the cache (the owning Device holds both).
+  PipelineCache(const DeviceTable& vd, VkDevice dev, const Capabilities& caps);
   ~PipelineCache();
   PipelineCache(const PipelineCache&) = delete;
   PipelineCache& operator=(const PipelineCache&) = delete;
@@ -35,12 +39,13 @@ class PipelineCache {
   // Writes the cache to the current key file (no-op when disabled). Returns false (and `why`) on I/O errors.
   bool save(std::string* why = nullptr);
 
-  VkPipelineCache handle() const { return cache_; }
+  VkPipelineCache handle();  // creates the (empty) cache on first use
   std::filesystem::path file() const;
   // Checks a blob's VkPipelineCacheHeaderVersionOne against this device; "" when acceptable.
   static std::string check_header(const std::vector<uint8_t>& data, const Capabilities& caps);
 
  private:
+  const DeviceTable& fn_;
   VkDevice dev_;
   Capabilities caps_;
   VkPipelineCache cache_ = VK_NULL_HANDLE;

@@ -3,7 +3,7 @@
 // the kernel's parameter block, a uniform buffer; bindings 1..kMaxBuffers = storage buffers;
 // bindings kFirstTexel..kFirstTexel+kMaxBuffers-1 = uniform texel buffers of the same slots) and one
 // pipeline layout, so a plan's kernels differ only by pipeline and descriptor set. Pipelines are
-// created through the device's VkPipelineCache; prepare() creates many at once on worker threads.
+// created through the device's VkPipelineCache (its current handle, see PipelineCache); prepare() creates many at once on worker threads.
 //
 // Ownership: owns shader modules, layouts and pipelines (destroyed with the library). Thread-safety:
 // get()/prepare() are safe from many threads. Failure: Error(Unsupported) for a (family, precision)
@@ -19,6 +19,7 @@
 
 #include "vilrt/shaders/spirv.h"
 #include "vilrt/vulkan/loader.h"
+#include "vilrt/vulkan/pipeline_cache.h"
 
 namespace vilrt::vk {
 
@@ -35,7 +36,8 @@ struct PipelineKey {
 
 class PipelineLibrary {
  public:
-  PipelineLibrary(VkDevice dev, VkPipelineCache cache);
+  // `vd` and `cache` must outlive the library (the owning Device holds all three).
+  PipelineLibrary(const DeviceTable& vd, VkDevice dev, PipelineCache& cache);
   ~PipelineLibrary();
   PipelineLibrary(const PipelineLibrary&) = delete;
   PipelineLibrary& operator=(const PipelineLibrary&) = delete;
@@ -53,8 +55,9 @@ class PipelineLibrary {
   VkShaderModule module(const PipelineKey& key);
   VkPipeline create(const PipelineKey& key);
 
+  const DeviceTable& fn_;
   VkDevice dev_;
-  VkPipelineCache cache_;
+  PipelineCache& cache_;
   VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
   VkPipelineLayout layout_ = VK_NULL_HANDLE;
   mutable std::mutex mutex_;
