@@ -1,6 +1,7 @@
 # The vilrt command line, end to end through the built binary.
 set(VILRT_BIN $<TARGET_FILE:vilrt>)
 set(T ${CMAKE_BINARY_DIR}/testdata/cli)
+find_program(VILRT_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
 file(MAKE_DIRECTORY ${T})
 
 function(vilrt_cli_test name regex)
@@ -49,8 +50,48 @@ vilrt_cli_test(inspect_plan_bad_backend "--backend 'tpu' is not a backend of thi
 set_tests_properties(cli.inspect_plan_backends cli.inspect_plan_no_vulkan cli.inspect_plan_cpu cli.inspect_plan_bad_backend
   PROPERTIES FIXTURES_REQUIRED "cli_model;cli_plan")
 
+# run PLAN --backend on one real KITTI frame (vilrt segment --dump-inputs writes the network inputs):
+# the plan executor (reference kernels), the CPU engine and the Vulkan engine; outputs compared;
+# --fallback strict refuses a plan with a kernel forced onto the CPU, naming it.
+set(KO ${VILRT_DATA_DIR}/kitti_object)
+if(TARGET vilrt_api AND EXISTS ${KO}/image_2/000000.png)
+  add_test(NAME cli.run_backend_inputs COMMAND ${VILRT_BIN} segment --plan ${T}/lv64.plan --rgb ${KO}/image_2/000000.png
+    --lidar ${KO}/velodyne/000000.bin --calib ${KO}/calib/000000.txt --backend cpu --threads 2 -o ${T}/seg --dump-inputs ${T}/seg_in)
+  set_tests_properties(cli.run_backend_inputs PROPERTIES FIXTURES_REQUIRED "cli_model;cli_plan" FIXTURES_SETUP cli_real_inputs
+    PASS_REGULAR_EXPRESSION "dumped +.*geo.f32" TIMEOUT 300)
+  set(IN rgb:${T}/seg_in/rgb.f32,geo:${T}/seg_in/geo.f32)
+  vilrt_cli_test(run_backend_reference "plan executor: .*output logits +1x1x64x96 .*-> "
+    ${VILRT_BIN} run ${T}/lv64.plan --load-inputs ${IN} --dump-outputs ${T}/run_reference)
+  vilrt_cli_test(run_backend_cpu "backend cpu.*\nsegment kernels 0\\.\\.[0-9]+ \\([0-9]+ kernel\\(s\\)\\) ran on cpu\n.*output logits +1x1x64x96 .*-> "
+    ${VILRT_BIN} run ${T}/lv64.plan --backend cpu --threads 2 --load-inputs ${IN} --dump-outputs ${T}/run_cpu)
+  vilrt_cli_test(run_backend_vulkan "backend vulkan.*\nsegment kernels 0\\.\\.[0-9]+ \\([0-9]+ kernel\\(s\\)\\) ran on vulkan\n.*output logits +1x1x64x96 .*-> "
+    ${VILRT_BIN} run ${T}/lv64.plan --backend vulkan --threads 2 --load-inputs ${IN} --dump-outputs ${T}/run_vulkan)
+  # A kind forced onto the CPU: allowed, the segments say which backend ran what; strict, refused naming the kernel.
+  vilrt_cli_test(run_backend_vulkan_fallback "ran on vulkan\n.*ran on cpu\n.*kernel [0-9]+ '[^']+' \\(Resize\\) on cpu: kind forced onto the CPU"
+    ${VILRT_BIN} run ${T}/lv64.plan --backend vulkan --threads 2 --cpu-kinds Resize --load-inputs ${IN})
+  vilrt_cli_test(run_backend_strict "cannot run [0-9]+ kernel\\(s\\) of the plan \\(FallbackPolicy::Strict\\):\n +kernel [0-9]+ '[^']+' \\(Resize\\): kind forced onto the CPU"
+    ${VILRT_BIN} run ${T}/lv64.plan --backend vulkan --fallback strict --cpu-kinds Resize --load-inputs ${IN})
+  set_tests_properties(cli.run_backend_reference PROPERTIES FIXTURES_REQUIRED "cli_plan;cli_real_inputs" FIXTURES_SETUP cli_run_reference)
+  set_tests_properties(cli.run_backend_cpu PROPERTIES FIXTURES_REQUIRED "cli_plan;cli_real_inputs" FIXTURES_SETUP cli_run_cpu)
+  set_tests_properties(cli.run_backend_vulkan PROPERTIES FIXTURES_REQUIRED "cli_plan;cli_real_inputs" FIXTURES_SETUP cli_run_vulkan)
+  set_tests_properties(cli.run_backend_vulkan_fallback cli.run_backend_strict PROPERTIES FIXTURES_REQUIRED "cli_plan;cli_real_inputs")
+  # FP32 plan: both backends within 1e-4 (normwise) of the reference kernels.
+  add_test(NAME cli.run_backend_cpu_matches_reference COMMAND ${VILRT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/compare_f32.py
+    ${T}/run_cpu ${T}/run_reference 1e-4)
+  add_test(NAME cli.run_backend_vulkan_matches_reference COMMAND ${VILRT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/compare_f32.py
+    ${T}/run_vulkan ${T}/run_reference 1e-4)
+  set_tests_properties(cli.run_backend_cpu_matches_reference PROPERTIES FIXTURES_REQUIRED "cli_run_cpu;cli_run_reference")
+  set_tests_properties(cli.run_backend_vulkan_matches_reference PROPERTIES FIXTURES_REQUIRED "cli_run_vulkan;cli_run_reference")
+  # The validation layer enabled from the environment (VK_INSTANCE_LAYERS) reports nothing.
+  add_test(NAME cli.run_backend_vulkan_env_validation COMMAND ${CMAKE_COMMAND} -E env VK_INSTANCE_LAYERS=VK_LAYER_KHRONOS_validation
+    ${VILRT_BIN} run ${T}/lv64.plan --backend vulkan --threads 2 --load-inputs ${IN})
+  set_tests_properties(cli.run_backend_vulkan_env_validation PROPERTIES FIXTURES_REQUIRED "cli_plan;cli_real_inputs" TIMEOUT 300
+    PASS_REGULAR_EXPRESSION "ran on vulkan\n.*output logits" FAIL_REGULAR_EXPRESSION "Validation Error|VUID-|Validation Warning")
+endif()
+vilrt_cli_test(run_backend_on_model "--backend cpu runs plan files" ${VILRT_BIN} run ${T}/lv64.vgraph --backend cpu)
+set_tests_properties(cli.run_backend_on_model PROPERTIES FIXTURES_REQUIRED cli_model)
+
 # ONNX straight into inspect / import / compile (PyTorch export at 64x96, opset 17).
-find_program(VILRT_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
 add_test(NAME cli.onnx_export COMMAND ${CMAKE_COMMAND} -E env PYTHONDONTWRITEBYTECODE=1
   ${VILRT_PYTHON} ${CMAKE_SOURCE_DIR}/models/python/export_onnx.py --height 64 --width 96 --opset 17 -o ${T}/lv64.onnx)
 set_tests_properties(cli.onnx_export PROPERTIES FIXTURES_SETUP cli_onnx TIMEOUT 300)
