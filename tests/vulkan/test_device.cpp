@@ -92,6 +92,30 @@ TEST(VulkanDeviceDeathTest, NoDriverIsAClearError) {
       ::testing::ExitedWithCode(3), "no Vulkan (device|driver)");
 }
 
+// Each device calls through its own tables: with the validation layer on one instance only, that
+// device's functions are the layer's and the other's are not; destroying one leaves the other working.
+TEST(VulkanDevice, DispatchTablesBelongToTheirDevice) {
+  auto validated = device();
+  if (!validated) GTEST_SKIP() << "no Vulkan device";
+  std::shared_ptr<vk::Device> plain = vk::Device::create(vk::DeviceOptions{});
+  ASSERT_FALSE(plain->validation_enabled());
+  EXPECT_NE(plain->instance(), validated->instance());
+  EXPECT_NE(plain->fn().vkCreateComputePipelines, nullptr);
+  if (!std::getenv("VK_INSTANCE_LAYERS")) {  // (layers forced on every instance make both the layer's)
+    EXPECT_NE(plain->fn().vkCreateComputePipelines, validated->fn().vkCreateComputePipelines);
+    EXPECT_NE(plain->fn().vkQueueSubmit, validated->fn().vkQueueSubmit);
+  }
+  plain.reset();  // its instance is gone; the validated device still allocates and maps memory
+  auto& A = validated->allocator();
+  vk::Allocation a = A.allocate(4096, vk::MemoryUsage::Upload);
+  ASSERT_TRUE(a);
+  ASSERT_NE(a.mapped, nullptr);
+  std::memset(a.mapped, 1, 4096);
+  A.flush(a);
+  A.release(a);
+  expect_validation_clean();
+}
+
 TEST(VulkanAllocator, SubAllocatesAndCoalesces) {
   auto dev = device();
   if (!dev) GTEST_SKIP() << "no Vulkan device";
