@@ -21,7 +21,7 @@
 #include <memory>
 #include <string>
 
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/runtime/backend.h"
 #include "vilrt/vulkan/device.h"
 
