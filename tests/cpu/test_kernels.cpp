@@ -65,7 +65,7 @@ struct Spec {
   std::function<OneNode()> build;
   // Every other reference fallback fails the case: the fast path must run what the case names.
   std::vector<ExpectedFallback> fallbacks = {};
-  // Under EngineOptions::cpu_bf16 the conv must run the BF16 dot-product kernel (GEMM convs with
+  // Under EngineOptions::cpu.bf16 the conv must run the BF16 dot-product kernel (GEMM convs with
   // Cout/groups >= 32 and K = Cin/groups*kh*kw >= 64), else the FP32 one.
   bool bf16 = false;
 };
