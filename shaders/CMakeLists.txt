@@ -37,9 +37,9 @@ function(vilrt_shader family)
     set(sym vilrt_spv_${family}_${variant})
     set(out ${VILRT_SHADER_OUT}/${family}_${variant}.h)
     add_custom_command(OUTPUT ${out}
-      COMMAND ${GLSLANG_VALIDATOR} -V --target-env vulkan1.1 -I${VILRT_SHADER_DIR} ${defs}
+      COMMAND ${GLSLANG_VALIDATOR} -V --target-env vulkan1.1 -I${VILRT_SHADER_DIR} -I${VILRT_GLSL_CODES_DIR} ${defs}
               --vn ${sym} -o ${out} ${VILRT_SHADER_DIR}/${family}.comp
-      DEPENDS ${VILRT_SHADER_DIR}/${family}.comp ${VILRT_SHADER_INCLUDES}
+      DEPENDS ${VILRT_SHADER_DIR}/${family}.comp ${VILRT_SHADER_INCLUDES} ${VILRT_GLSL_CODES}
       COMMENT "glslang ${family}.comp (${variant})" VERBATIM)
     list(APPEND _headers ${out})
     set(_headers "${_headers}" PARENT_SCOPE)
@@ -96,3 +96,4 @@ target_include_directories(vilrt_shaders PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_include_directories(vilrt_shaders PRIVATE ${VILRT_SHADER_OUT})
 target_compile_options(vilrt_shaders PRIVATE -Wall -Wextra)
+add_dependencies(vilrt_shaders vilrt_glsl_codes_header)  # ops.def's ACT_* / EW_* codes (ir/CMakeLists.txt)

@@ -60,14 +60,9 @@ int vat(int k, int n, int c, int h, int w) {
 #define BUF_F32_RO(b, name) layout(std430, binding = b) readonly buffer name##_ { float name[]; };
 #define BUF_F32_RW(b, name) layout(std430, binding = b) buffer name##_ { float name[]; };
 
-// Activations (plan::Activation values). Evaluated in FP32 in every variant.
-#define ACT_NONE 0
-#define ACT_RELU 1
-#define ACT_HARDSWISH 2
-#define ACT_HARDSIGMOID 3
-#define ACT_SIGMOID 4
-#define ACT_GELU 5
-#define ACT_GELU_TANH 6
+// Activations: ACT_* (plan::Activation values) and the element-wise codes EW_*, generated at build
+// time from the op table ir/include/vilrt/ir/ops.def. Evaluated in FP32 in every variant.
+#include "vilrt_op_codes.glsl"
 
 // erf from erfc with fractional error < 1.2e-7 everywhere (Numerical Recipes' erfcc).
 float erf_approx(float x) {

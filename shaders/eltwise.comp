@@ -13,8 +13,8 @@
 #include "texel4.glsl"
 layout(constant_id = 14) const int OP = 0;
 layout(constant_id = 17) const int TEX = 0;
-// 0..6 activations (plan::Activation; 0 = copy), 7 erf, 8 sqrt, 10 threshold (A >= t ? 1 : 0),
-// 20 add, 21 sub, 22 mul, 23 div, 24 pow, 30 gate blend A * B + (1 - A) * C.
+// Op codes (vilrt_op_codes.glsl, from the op table): ACT_* activations (ACT_NONE = copy), EW_ERF,
+// EW_SQRT, EW_THRESHOLD (A >= t ? 1 : 0); EW_ADD .. EW_POW; EW_GATE_BLEND A * B + (1 - A) * C.
 BUF_WO(1, Yb)
 BUF_RO(2, Ab)
 BUF_RO(3, Bb)
@@ -25,16 +25,16 @@ layout(binding = 12) uniform samplerBuffer TC;
 
 float unary(float a) {
   if (OP == 0) return a;
-  if (OP == 7) return erf_approx(a);
-  if (OP == 8) return sqrt(a);
-  if (OP == 10) return a >= PF(0).z ? 1.0 : 0.0;
+  if (OP == EW_ERF) return erf_approx(a);
+  if (OP == EW_SQRT) return sqrt(a);
+  if (OP == EW_THRESHOLD) return a >= PF(0).z ? 1.0 : 0.0;
   return activate(OP, a, PF(0).x, PF(0).y);
 }
 float binary(float a, float b) {
-  if (OP == 20) return a + b;
-  if (OP == 21) return a - b;
-  if (OP == 22) return a * b;
-  if (OP == 23) return a / b;
+  if (OP == EW_ADD) return a + b;
+  if (OP == EW_SUB) return a - b;
+  if (OP == EW_MUL) return a * b;
+  if (OP == EW_DIV) return a / b;
   return pow(a, b);
 }
 
@@ -59,9 +59,9 @@ void main_texel() {
 #else
     v = a;
 #endif
-  } else if (OP < 20) {
+  } else if (OP < EW_FIRST_BINARY) {
     v = vec4(unary(a.x), unary(a.y), unary(a.z), unary(a.w));
-  } else if (OP < 30) {
+  } else if (OP < EW_FIRST_TERNARY) {
     const vec4 b = load4(TB, 2, n, c4, h, w, C);
     v = vec4(binary(a.x, b.x), binary(a.y, b.y), binary(a.z, b.z), binary(a.w, b.w));
   } else {
@@ -78,23 +78,23 @@ void main() {
   if (w >= W || h >= H) return;
   const int yi = vat(0, n, c, h, w);
   if (OP == 0) { Yb[yi] = Ab[vat(1, n, c, h, w)]; return; }
-  if (OP < 20) {
+  if (OP < EW_FIRST_BINARY) {
     const float a = float(Ab[vat(1, n, c, h, w)]);
     float v;
-    if (OP == 7) v = erf_approx(a);
-    else if (OP == 8) v = sqrt(a);
-    else if (OP == 10) v = a >= PF(0).z ? 1.0 : 0.0;
+    if (OP == EW_ERF) v = erf_approx(a);
+    else if (OP == EW_SQRT) v = sqrt(a);
+    else if (OP == EW_THRESHOLD) v = a >= PF(0).z ? 1.0 : 0.0;
     else v = activate(OP, a, PF(0).x, PF(0).y);
     Yb[yi] = sfp(v);
     return;
   }
-  if (OP < 30) {
+  if (OP < EW_FIRST_TERNARY) {
     const afp a = afp(Ab[vat(1, n, c, h, w)]), b = afp(Bb[vat(2, n, c, h, w)]);
     afp v;
-    if (OP == 20) v = a + b;
-    else if (OP == 21) v = a - b;
-    else if (OP == 22) v = a * b;
-    else if (OP == 23) v = afp(float(a) / float(b));
+    if (OP == EW_ADD) v = a + b;
+    else if (OP == EW_SUB) v = a - b;
+    else if (OP == EW_MUL) v = a * b;
+    else if (OP == EW_DIV) v = afp(float(a) / float(b));
     else v = afp(pow(float(a), float(b)));
     Yb[yi] = sfp(v);
     return;

@@ -287,14 +287,7 @@ std::vector<Shape> infer_resize(const Node& n, const Shapes& s) {
 
 // ---- compiler-internal ops (created by compiler passes; semantics in the reference kernels) ----
 
-const char* const kActivations[] = {"none", "relu", "hardswish", "hardsigmoid", "sigmoid", "gelu", "gelu_tanh"};
-
-void check_activation(const Node& n, const char* field, const char* def) {
-  const std::string a = n.attr_string(field, def);
-  for (const char* k : kActivations)
-    if (a == k) return;
-  bad(fmt::format("attribute '{}' = '{}' (none, relu, hardswish, hardsigmoid, sigmoid, gelu, gelu_tanh)", field, a));
-}
+void check_activation(const Node& n, const char* field) { activation_attr(n.op, n.attrs, field); }
 
 void expect_shape(const Shapes& s, size_t i, const Shape& want, const char* what) {
   if (i < s.size() && s[i] && *s[i] != want)
@@ -306,7 +299,7 @@ void expect_shape(const Shapes& s, size_t i, const Shape& want, const char* what
 std::vector<Shape> infer_fused_conv(const Node& n, const Shapes& s) {
   Shapes conv_in(s.begin(), s.begin() + std::min<size_t>(3, s.size()));
   auto out = infer_conv(n, conv_in);
-  check_activation(n, "activation", "none");
+  check_activation(n, "activation");
   const bool ga = s.size() > 4 && s[4], gb = s.size() > 5 && s[5];
   if (ga != gb) bad("blend inputs 4 and 5 must both be given or both be omitted");
   expect_shape(s, 3, out[0], "residual");
@@ -329,8 +322,8 @@ std::vector<Shape> infer_se(const Node& n, const Shapes& s) {
   expect_shape(s, 2, {w1[0]}, "B1");
   expect_shape(s, 3, {x[1], w1[0], 1, 1}, "W2");
   expect_shape(s, 4, {x[1]}, "B2");
-  check_activation(n, "activation", "relu");
-  check_activation(n, "gate", "hardsigmoid");
+  check_activation(n, "activation");
+  check_activation(n, "gate");
   return {x};
 }
 
@@ -339,7 +332,7 @@ std::vector<Shape> infer_eca(const Node& n, const Shapes& s) {
   const Shape& x = nchw(s);
   const Shape& w = in(s, 1);
   if (w.size() != 3 || w[0] != 1 || w[1] != 1) bad(fmt::format("W shape {} is not [1,1,k]", shape_str(w)));
-  const int64_t pad = n.attr_int("pad", (w[2] - 1) / 2);
+  const int64_t pad = eca_pad(n.attrs, w[2]);
   if (2 * pad != w[2] - 1) bad(fmt::format("attribute 'pad' = {} does not keep the channel count for kernel {}", pad, w[2]));
   return {x};
 }
@@ -357,7 +350,7 @@ std::vector<Shape> infer_ca(const Node& n, const Shapes& s) {
   expect_shape(s, 5, {x[1], m, 1, 1}, "WW");
   expect_shape(s, 6, {x[1]}, "BW");
   for (size_t i = 1; i < 7; ++i) in(s, i);
-  check_activation(n, "activation", "hardswish");
+  check_activation(n, "activation");
   return {x};
 }
 
@@ -398,58 +391,26 @@ double macs_resize(const Node& n, const Shapes&, const std::vector<Shape>& o) {
   return (n.attr_string("mode", "linear") == "linear" ? 4.0 : 1.0) * double(numel(o[0]));
 }
 
-std::vector<OpSchema> make_table() {
-  const AttrSpec group{"group", K::Int, false}, strides{"strides", K::Ints, false},
-      pads{"pads", K::Ints, false}, dil{"dilations", K::Ints, false}, kshape{"kernel_shape", K::Ints, false};
-  std::vector<OpSchema> t = {
-      {OpType::Conv, "Conv", 2, 3, 1, {group, strides, pads, dil, kshape}, infer_conv, macs_conv},
-      {OpType::BatchNorm, "BatchNorm", 5, 5, 1, {{"epsilon", K::Float, false}}, infer_bn, macs_bn},
-      {OpType::MatMul, "MatMul", 2, 2, 1, {}, infer_matmul, macs_matmul},
-      {OpType::Gemm, "Gemm", 2, 3, 1,
-       {{"alpha", K::Float, false}, {"beta", K::Float, false}, {"transA", K::Int, false}, {"transB", K::Int, false}},
-       infer_gemm, macs_gemm},
-      {OpType::Relu, "Relu", 1, 1, 1, {}, same_as_input0, nullptr},
-      {OpType::HardSwish, "HardSwish", 1, 1, 1, {}, same_as_input0, nullptr},
-      {OpType::HardSigmoid, "HardSigmoid", 1, 1, 1, {{"alpha", K::Float, false}, {"beta", K::Float, false}}, same_as_input0, nullptr},
-      {OpType::Sigmoid, "Sigmoid", 1, 1, 1, {}, same_as_input0, nullptr},
-      {OpType::Gelu, "Gelu", 1, 1, 1, {{"approximate", K::String, false}}, same_as_input0, nullptr},
-      {OpType::Erf, "Erf", 1, 1, 1, {}, same_as_input0, nullptr},
-      {OpType::Sqrt, "Sqrt", 1, 1, 1, {}, same_as_input0, nullptr},
-      {OpType::Add, "Add", 2, 2, 1, {}, infer_binary, nullptr},
-      {OpType::Sub, "Sub", 2, 2, 1, {}, infer_binary, nullptr},
-      {OpType::Mul, "Mul", 2, 2, 1, {}, infer_binary, nullptr},
-      {OpType::Div, "Div", 2, 2, 1, {}, infer_binary, nullptr},
-      {OpType::Pow, "Pow", 2, 2, 1, {}, infer_binary, nullptr},
-      {OpType::GlobalAveragePool, "GlobalAveragePool", 1, 1, 1, {}, infer_gap, macs_numel_in},
-      {OpType::ReduceMean, "ReduceMean", 1, 1, 1, {{"axes", K::Ints, false}, {"keepdims", K::Int, false}}, infer_reduce_mean, macs_numel_in},
-      {OpType::Softmax, "Softmax", 1, 1, 1, {{"axis", K::Int, false}}, infer_softmax, nullptr},
-      {OpType::LayerNorm, "LayerNorm", 1, 3, 1, {{"axis", K::Int, false}, {"epsilon", K::Float, false}}, infer_layernorm, macs_ln},
-      {OpType::Concat, "Concat", 1, 1 << 20, 1, {{"axis", K::Int, true}}, infer_concat, nullptr},
-      {OpType::Reshape, "Reshape", 1, 1, 1, {{"shape", K::Ints, true}}, infer_reshape, nullptr},
-      {OpType::Transpose, "Transpose", 1, 1, 1, {{"perm", K::Ints, false}}, infer_transpose, nullptr},
-      {OpType::Slice, "Slice", 1, 1, 1,
-       {{"starts", K::Ints, true}, {"ends", K::Ints, true}, {"axes", K::Ints, false}, {"steps", K::Ints, false}},
-       infer_slice, nullptr},
-      {OpType::Flatten, "Flatten", 1, 1, 1, {{"axis", K::Int, false}}, infer_flatten, nullptr},
-      {OpType::Resize, "Resize", 1, 1, 1,
-       {{"mode", K::String, false}, {"coordinate_transformation_mode", K::String, false},
-        {"nearest_mode", K::String, false}, {"scales", K::Floats, false}, {"sizes", K::Ints, false}},
-       infer_resize, macs_resize},
-      {OpType::Dropout, "Dropout", 1, 1, 1, {{"ratio", K::Float, false}}, same_as_input0, nullptr},
-      {OpType::Identity, "Identity", 1, 1, 1, {}, same_as_input0, nullptr},
-      // compiler-internal (compiler/passes; docs/passes.md)
-      {OpType::FusedConv, "FusedConv", 2, 6, 1,
-       {group, strides, pads, dil, kshape, {"activation", K::String, false}, {"alpha", K::Float, false}, {"beta", K::Float, false}},
-       infer_fused_conv, macs_conv},
-      {OpType::SqueezeExcite, "SqueezeExcite", 5, 5, 1,
-       {{"activation", K::String, false}, {"gate", K::String, false}, {"alpha", K::Float, false}, {"beta", K::Float, false}},
-       infer_se, macs_se},
-      {OpType::Eca, "Eca", 2, 2, 1, {{"pad", K::Int, false}}, infer_eca, macs_eca},
-      {OpType::CoordAttention, "CoordAttention", 7, 7, 1, {{"activation", K::String, false}}, infer_ca, macs_ca},
-      {OpType::GlobalQueryAttention, "GlobalQueryAttention", 3, 3, 1, {{"scale", K::Float, false}}, infer_gqa, macs_gqa},
-      {OpType::GateBlend, "GateBlend", 3, 3, 1, {}, infer_gate_blend, nullptr},
+#define VILRT_NO_DEFAULT std::nullopt
+
+std::vector<AttrSpec> attrs_of(OpType op) {
+  struct Row { OpType op; AttrSpec spec; };
+  static const Row rows[] = {
+#define VILRT_ATTR(Op, name, kind, required, def) {OpType::Op, {#name, K::kind, required, std::optional<AttrValue>(def)}},
+#include "vilrt/ir/ops.def"
   };
-  std::sort(t.begin(), t.end(), [](const OpSchema& a, const OpSchema& b) { return a.type < b.type; });
+  std::vector<AttrSpec> out;
+  for (const Row& r : rows)
+    if (r.op == op) out.push_back(r.spec);
+  return out;
+}
+
+std::vector<OpSchema> make_table() {
+  std::vector<OpSchema> t = {
+#define VILRT_OP(Id, min_in, max_in, outs, flags, onnx, infer, macs, ref) \
+  {OpType::Id, #Id, min_in, max_in, outs, flags, onnx, attrs_of(OpType::Id), infer, macs},
+#include "vilrt/ir/ops.def"
+  };
   for (size_t i = 0; i < t.size(); ++i)
     if (size_t(t[i].type) != i) throw Error(ErrorCategory::Internal, fmt::format("op table has no row for op #{}", i));
   if (t.size() != size_t(OpType::kCount)) throw Error(ErrorCategory::Internal, "op table size differs from OpType::kCount");
@@ -472,20 +433,8 @@ std::optional<OpType> op_from_name(std::string_view name) {
   return std::nullopt;
 }
 
-bool is_unary_elementwise(OpType t) {
-  switch (t) {
-    case OpType::Relu: case OpType::HardSwish: case OpType::HardSigmoid: case OpType::Sigmoid:
-    case OpType::Gelu: case OpType::Erf: case OpType::Sqrt: return true;
-    default: return false;
-  }
-}
-
-bool is_binary_elementwise(OpType t) {
-  switch (t) {
-    case OpType::Add: case OpType::Sub: case OpType::Mul: case OpType::Div: case OpType::Pow: return true;
-    default: return false;
-  }
-}
+bool is_unary_elementwise(OpType t) { return (op_schema(t).flags & kUnary) != 0; }
+bool is_binary_elementwise(OpType t) { return (op_schema(t).flags & kBinary) != 0; }
 
 Shape broadcast_shapes(const Shape& a, const Shape& b) {
   const size_t r = std::max(a.size(), b.size());

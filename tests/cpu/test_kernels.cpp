@@ -140,12 +140,18 @@ std::vector<Spec> specs() {
                                {{"pads", std::vector<int64_t>{1, 1}}, {"strides", std::vector<int64_t>{1}}, {"activation", std::string("none")}});
                }});
   // element-wise
-  v.push_back(unary(OpType::Relu));
-  v.push_back(unary(OpType::HardSwish));
-  v.push_back(unary(OpType::HardSigmoid, {{"alpha", 0.25f}, {"beta", 0.4f}}));
-  v.push_back(unary(OpType::Sigmoid, {}, -12.f, 12.f));
-  v.push_back(unary(OpType::Gelu, {}, -5.f, 5.f));
-  v.push_back(unary(OpType::Gelu, {{"approximate", std::string("tanh")}}, -5.f, 5.f, "_tanh"));
+  for (const auto& a : ir::all_activations()) {  // every activation of the op table with an op
+    if (a.act == ir::Activation::None || !a.cpu) continue;
+    ir::Attrs at;
+    std::string tag;
+    if (a.select_attr) {
+      at[a.select_attr] = std::string(a.select_value);
+      if (ir::attr_default(a.op, a.select_attr) != ir::AttrValue(std::string(a.select_value))) tag = std::string("_") + a.select_value;
+    }
+    if (a.act == ir::Activation::HardSigmoid) at = {{"alpha", 0.25f}, {"beta", 0.4f}};
+    const float r = a.act == ir::Activation::Sigmoid ? 12.f : a.op == OpType::Gelu ? 5.f : 3.f;
+    v.push_back(unary(a.op, at, -r, r, tag));
+  }
   v.push_back(unary(OpType::Erf, {}, -3.f, 3.f));
   v.push_back(unary(OpType::Sqrt, {}, 0.f, 4.f));
   for (OpType op : {OpType::Add, OpType::Sub, OpType::Mul, OpType::Div, OpType::Pow}) {

@@ -84,20 +84,46 @@ void import_matmul(NodeCtx& n) { n.emit(OpType::MatMul, {n.data(0), n.data(1)});
 
 // ---- elementwise ----
 
+namespace {
+
+// The IR op the op table maps ONNX `op` to, among ops with `flag` (ir/include/vilrt/ir/ops.def).
+std::optional<OpType> ir_op_for(const std::string& op, unsigned flag) {
+  for (const auto& s : ir::all_ops())
+    if ((s.flags & flag) && s.onnx && op == s.onnx) return s.type;
+  return std::nullopt;
+}
+
+// The IR op's attributes: the ONNX node's value where given, else the op table's default.
+ir::Attrs ir_attrs(const NodeCtx& n, OpType t) {
+  ir::Attrs a;
+  for (const auto& spec : ir::op_schema(t).attrs) {
+    if (!n.has_attr(spec.name)) {
+      if (spec.def) a[spec.name] = *spec.def;
+      continue;
+    }
+    switch (spec.kind) {
+      case ir::AttrKind::Float: a[spec.name] = n.attr_float(spec.name, 0.f); break;
+      case ir::AttrKind::Int: a[spec.name] = n.attr_int(spec.name, 0); break;
+      case ir::AttrKind::String: a[spec.name] = n.attr_string(spec.name, ""); break;
+      default: unsupported("attribute '{}' of kind {} on an element-wise op", spec.name, ir::to_string(spec.kind));
+    }
+  }
+  return a;
+}
+
+}  // namespace
+
 void import_unary(NodeCtx& n) {
   const std::string& op = n.op();
   if (n.is_const(0) && op != "HardSigmoid" && op != "HardSwish") {
     n.set_const(0, unary(op, n.constant(0)));
     return;
   }
-  if (op == "Relu") n.emit(OpType::Relu, {n.data(0)});
-  else if (op == "Sigmoid") n.emit(OpType::Sigmoid, {n.data(0)});
-  else if (op == "Erf") n.emit(OpType::Erf, {n.data(0)});
-  else if (op == "Sqrt") n.emit(OpType::Sqrt, {n.data(0)});
-  else if (op == "HardSwish") n.emit(OpType::HardSwish, {n.data(0)});
-  else if (op == "HardSigmoid")
-    n.emit(OpType::HardSigmoid, {n.data(0)}, {{"alpha", n.attr_float("alpha", 0.2f)}, {"beta", n.attr_float("beta", 0.5f)}});
-  else if (op == "Neg") n.emit(OpType::Mul, {n.data(0), scalar_weight(n, -1.f, "minus_one")});
+  if (const auto t = ir_op_for(op, ir::kUnary)) {
+    n.emit(*t, {n.data(0)}, ir_attrs(n, *t));
+    return;
+  }
+  if (op == "Neg") n.emit(OpType::Mul, {n.data(0), scalar_weight(n, -1.f, "minus_one")});
   else if (op == "Reciprocal") n.emit(OpType::Div, {scalar_weight(n, 1.f, "one"), n.data(0)});
   else unsupported("{} is only supported on constants (shape computations); here input 0 depends on the graph inputs", op);
 }
@@ -109,13 +135,9 @@ void import_binary(NodeCtx& n) {
     n.set_const(0, binary(op, n.constant(0), n.constant(1)));
     return;
   }
-  OpType t;
-  if (op == "Add") t = OpType::Add;
-  else if (op == "Sub") t = OpType::Sub;
-  else if (op == "Mul") t = OpType::Mul;
-  else if (op == "Div") t = OpType::Div;
-  else if (op == "Pow") t = OpType::Pow;
-  else unsupported("{} is only supported on constants (shape computations); here an input depends on the graph inputs", op);
+  const auto bt = ir_op_for(op, ir::kBinary);
+  if (!bt) unsupported("{} is only supported on constants (shape computations); here an input depends on the graph inputs", op);
+  const OpType t = *bt;
   n.emit(t, {n.data(0), n.data(1, t == OpType::Pow)});
 }
 

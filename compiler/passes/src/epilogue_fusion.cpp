@@ -11,17 +11,6 @@ using namespace detail;
 
 namespace {
 
-const char* act_name(const Node& a) {
-  switch (a.op) {
-    case OpType::Relu: return "relu";
-    case OpType::HardSwish: return "hardswish";
-    case OpType::HardSigmoid: return "hardsigmoid";
-    case OpType::Sigmoid: return "sigmoid";
-    case OpType::Gelu: return a.attr_string("approximate", "none") == "tanh" ? "gelu_tanh" : "gelu";
-    default: return nullptr;
-  }
-}
-
 bool has_epilogue_slot(const Node& c, size_t slot) { return c.inputs.size() > slot && !c.inputs[slot].empty(); }
 
 }  // namespace
@@ -38,18 +27,18 @@ int fuse_conv_epilogue(ir::Graph& g, PassContext& ctx) {
       Node& nd = gr.nodes[i];
       if (touched.count(i)) continue;
       // activation after a conv with an empty epilogue
-      if (const char* act = act_name(nd)) {
+      if (const auto act = ir::activation_of(nd)) {
         const std::string& x = nd.inputs[0];
         const int64_t ci = ix.prod_index(x);
         if (ci < 0 || touched.count(size_t(ci)) || !ix.single_use(x)) continue;
         Node& c = gr.nodes[size_t(ci)];
-        if (c.op != OpType::FusedConv || c.attr_string("activation", "none") != "none" || has_epilogue_slot(c, 3) ||
+        if (c.op != OpType::FusedConv || ir::attr_string(c, "activation") != ir::activation_name(ir::Activation::None) || has_epilogue_slot(c, 3) ||
             has_epilogue_slot(c, 4))
           continue;
-        c.attrs["activation"] = std::string(act);
-        if (nd.op == OpType::HardSigmoid) {
-          c.attrs["alpha"] = nd.attr_float("alpha", 0.2f);
-          c.attrs["beta"] = nd.attr_float("beta", 0.5f);
+        c.attrs["activation"] = std::string(ir::activation_name(*act));
+        if (*act == ir::Activation::HardSigmoid) {
+          c.attrs["alpha"] = ir::attr_float(nd, "alpha");
+          c.attrs["beta"] = ir::attr_float(nd, "beta");
         }
         c.outputs[0] = nd.outputs[0];
         nd.outputs[0] = nd.outputs[0] + "#fused";  // the old node is now unread; sweep drops it

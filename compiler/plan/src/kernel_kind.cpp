@@ -13,42 +13,10 @@ using K = KernelKind;
 using O = ir::OpType;
 
 std::vector<KernelKindInfo> make_table() {
-  // kind, name, reference op, packed_ok, fp32_island, fp32_inputs
   std::vector<KernelKindInfo> t = {
-      {K::Conv2d, "Conv2d", O::FusedConv, true, false, false},
-      {K::ConvDepthwise, "ConvDepthwise", O::FusedConv, true, false, false},
-      {K::ConvPointwise, "ConvPointwise", O::FusedConv, true, false, false},
-      {K::Conv1d, "Conv1d", O::FusedConv, false, false, false},
-      {K::Gemm, "Gemm", O::Gemm, false, false, false},
-      {K::MatMul, "MatMul", O::MatMul, false, false, false},
-      {K::Relu, "Relu", O::Relu, true, false, false},
-      {K::HardSwish, "HardSwish", O::HardSwish, true, false, false},
-      {K::HardSigmoid, "HardSigmoid", O::HardSigmoid, true, false, false},
-      {K::Sigmoid, "Sigmoid", O::Sigmoid, true, false, false},
-      {K::Gelu, "Gelu", O::Gelu, true, false, false},
-      {K::Erf, "Erf", O::Erf, true, false, false},
-      {K::Sqrt, "Sqrt", O::Sqrt, true, false, false},
-      {K::Add, "Add", O::Add, true, false, false},
-      {K::Sub, "Sub", O::Sub, true, false, false},
-      {K::Mul, "Mul", O::Mul, true, false, false},
-      {K::Div, "Div", O::Div, true, false, false},
-      {K::Pow, "Pow", O::Pow, true, false, false},
-      {K::GlobalAveragePool, "GlobalAveragePool", O::GlobalAveragePool, true, false, false},
-      {K::ReduceMean, "ReduceMean", O::ReduceMean, false, true, false},
-      {K::Softmax, "Softmax", O::Softmax, false, true, true},
-      {K::LayerNorm, "LayerNorm", O::LayerNorm, false, true, true},
-      {K::BatchNorm, "BatchNorm", O::BatchNorm, true, false, false},
-      {K::Concat, "Concat", O::Concat, true, false, false},
-      {K::Slice, "Slice", O::Slice, false, false, false},
-      {K::Transpose, "Transpose", O::Transpose, false, false, false},
-      {K::Resize, "Resize", O::Resize, true, false, false},
-      {K::Copy, "Copy", std::nullopt, false, false, false},
-      {K::Reorder, "Reorder", std::nullopt, true, false, false},
-      {K::SqueezeExcite, "SqueezeExcite", O::SqueezeExcite, true, false, false},
-      {K::Eca, "Eca", O::Eca, true, false, false},
-      {K::CoordAttention, "CoordAttention", O::CoordAttention, true, false, false},
-      {K::GlobalQueryAttention, "GlobalQueryAttention", O::GlobalQueryAttention, true, true, false},
-      {K::GateBlend, "GateBlend", O::GateBlend, true, false, false},
+#define VILRT_KERNEL_KIND(Id, code, since, op, packed_ok, fp32_island, fp32_inputs) \
+  {K::Id, #Id, O::op == O::kCount ? std::nullopt : std::optional<O>(O::op), packed_ok, fp32_island, fp32_inputs},
+#include "vilrt/ir/ops.def"
   };
   std::sort(t.begin(), t.end(), [](const KernelKindInfo& a, const KernelKindInfo& b) { return a.kind < b.kind; });
   for (size_t i = 0; i < t.size(); ++i)

@@ -12,23 +12,11 @@ namespace vilrt::plan {
 const char* to_string(DType d) { return d == DType::F16 ? "f16" : "f32"; }
 const char* to_string(Layout l) { return l == Layout::NC4HW4 ? "nc4hw4" : "plain"; }
 const char* to_string(Backend b) { return b == Backend::Vulkan ? "vulkan" : "cpu"; }
-const char* to_string(Activation a) {
-  switch (a) {
-    case Activation::None: return "none";
-    case Activation::Relu: return "relu";
-    case Activation::HardSwish: return "hardswish";
-    case Activation::HardSigmoid: return "hardsigmoid";
-    case Activation::Sigmoid: return "sigmoid";
-    case Activation::Gelu: return "gelu";
-    case Activation::GeluTanh: return "gelu_tanh";
-  }
-  return "?";
-}
-const char* activation_ir_name(Activation a) { return to_string(a); }
+const char* to_string(Activation a) { return ir::is_valid_activation(unsigned(a)) ? ir::activation_name(a) : "?"; }
+const char* activation_ir_name(Activation a) { return ir::activation_name(a); }
 
 Activation activation_from_name(const std::string& n) {
-  for (int i = 0; i <= int(Activation::GeluTanh); ++i)
-    if (n == to_string(Activation(i))) return Activation(i);
+  if (auto a = ir::activation_from_name(n)) return *a;
   fail(ErrorCategory::InvalidModel, "unknown activation '{}'", n);
 }
 

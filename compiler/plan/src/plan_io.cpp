@@ -80,7 +80,7 @@ Offset<fbp::Kernel> write_kernel(FlatBufferBuilder& b, const Kernel& k) {
     conv = fbp::CreateConvParams(b, c.kernel_h, c.kernel_w, c.stride_h, c.stride_w, c.pad_top, c.pad_left, c.pad_bottom,
                                  c.pad_right, c.dilation_h, c.dilation_w, c.groups);
     const auto& e = k.epilogue;
-    epi = fbp::CreateEpilogue(b, fbp::Activation(e.activation), e.alpha, e.beta, e.has_bias, e.has_residual, e.has_blend);
+    epi = fbp::CreateEpilogue(b, uint8_t(e.activation), e.alpha, e.beta, e.has_bias, e.has_residual, e.has_blend);
   }
   return fbp::CreateKernel(b, uint16_t(k.kind), b.CreateString(k.name), strings(b, k.fused_from), b.CreateVectorOfStructs(ops),
                            b.CreateVector(k.outputs), b.CreateVector(attrs), conv, epi, fbp::DType(k.storage),
@@ -138,7 +138,7 @@ Kernel read_kernel(const fbp::Kernel* k) {
               c->pad_bottom(), c->pad_right(), c->dilation_h(), c->dilation_w(), c->groups()};
   }
   if (const auto* e = k->epilogue()) {
-    if (uint8_t(e->activation()) > uint8_t(Activation::GeluTanh))
+    if (!ir::is_valid_activation(uint8_t(e->activation())))
       throw Error(ErrorCategory::InvalidModel, fmt::format("kernel '{}': unknown activation #{}", r.name, unsigned(e->activation())));
     r.epilogue = {Activation(e->activation()), e->alpha(), e->beta(), e->has_bias(), e->has_residual(), e->has_blend()};
   }

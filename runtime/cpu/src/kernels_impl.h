@@ -618,16 +618,9 @@ void for_rows(const int64_t* dims, const Exec& ex, F f) {
 }
 
 inline R unary_apply(UnaryOp op, const Act& a, R v) {
-  switch (op) {
-    case UnaryOp::Relu: return V::max(v, V::zero());
-    case UnaryOp::HardSwish: return act_apply(v, {Activation::HardSwish, 0, 0});
-    case UnaryOp::HardSigmoid: return act_apply(v, {Activation::HardSigmoid, a.alpha, a.beta});
-    case UnaryOp::Sigmoid: return vsigmoid(v);
-    case UnaryOp::Gelu: return act_apply(v, {Activation::Gelu, 0, 0});
-    case UnaryOp::GeluTanh: return act_apply(v, {Activation::GeluTanh, 0, 0});
-    case UnaryOp::Erf: return verf(v);
-    case UnaryOp::Sqrt: return V::sqrt(v);
-  }
+  if (vilrt::ir::is_activation_code(op)) return act_apply(v, {Activation(op), a.alpha, a.beta});
+  if (op == UnaryOp::Erf) return verf(v);
+  if (op == UnaryOp::Sqrt) return V::sqrt(v);
   return v;
 }
 

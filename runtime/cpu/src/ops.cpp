@@ -149,11 +149,11 @@ void collapse(int64_t* d, std::vector<StridedRef*> ops) {
   }
 }
 
-Act act_of(const ir::Node& n) {
+Act act_of(const ir::Node& n) {  // FusedConv's epilogue activation
   Act a;
-  a.kind = plan::activation_from_name(n.attr_string("activation", "none"));
-  a.alpha = n.attr_float("alpha", 0.2f);
-  a.beta = n.attr_float("beta", 0.5f);
+  a.kind = ir::activation_attr(ir::OpType::FusedConv, n.attrs, "activation");
+  a.alpha = ir::attr_float(ir::OpType::FusedConv, n.attrs, "alpha");
+  a.beta = ir::attr_float(ir::OpType::FusedConv, n.attrs, "beta");
   return a;
 }
 
@@ -294,32 +294,23 @@ std::unique_ptr<Op> make_elementwise(const Plan& p, const Kernel& kn, const Kern
   op->out = strided_of(p, kn.outputs[0], os);
   const ir::Node n = node_of(kn);
   int nin = 1;
-  switch (kn.kind) {
-    case KernelKind::Relu: op->kind = EwOp::Kind::Unary; op->u = UnaryOp::Relu; break;
-    case KernelKind::HardSwish: op->kind = EwOp::Kind::Unary; op->u = UnaryOp::HardSwish; break;
-    case KernelKind::HardSigmoid:
-      op->kind = EwOp::Kind::Unary;
-      op->u = UnaryOp::HardSigmoid;
-      op->act.alpha = n.attr_float("alpha", 0.2f);
-      op->act.beta = n.attr_float("beta", 0.5f);
-      break;
-    case KernelKind::Sigmoid: op->kind = EwOp::Kind::Unary; op->u = UnaryOp::Sigmoid; break;
-    case KernelKind::Gelu: {
-      const std::string ap = n.attr_string("approximate", "none");
-      if (ap != "none" && ap != "tanh") no_fast("gelu approximate=" + ap);
-      op->kind = EwOp::Kind::Unary;
-      op->u = ap == "tanh" ? UnaryOp::GeluTanh : UnaryOp::Gelu;
-      break;
+  const auto& info = plan::kernel_kind_info(kn.kind);
+  const auto code = info.op ? ir::eltwise_code(*info.op, n.attrs) : std::nullopt;
+  if (!code) no_fast(info.op == ir::OpType::Gelu ? "gelu approximate=" + ir::attr_string(n, "approximate") : "not element-wise");
+  if (int(*code) < ir::kEwFirstBinary) {
+    op->kind = EwOp::Kind::Unary;
+    op->u = *code;
+    if (*code == ir::EwCode::HardSigmoid) {
+      op->act.alpha = ir::attr_float(n, "alpha");
+      op->act.beta = ir::attr_float(n, "beta");
     }
-    case KernelKind::Erf: op->kind = EwOp::Kind::Unary; op->u = UnaryOp::Erf; break;
-    case KernelKind::Sqrt: op->kind = EwOp::Kind::Unary; op->u = UnaryOp::Sqrt; break;
-    case KernelKind::Add: op->kind = EwOp::Kind::Binary; op->bop = BinaryOp::Add; nin = 2; break;
-    case KernelKind::Sub: op->kind = EwOp::Kind::Binary; op->bop = BinaryOp::Sub; nin = 2; break;
-    case KernelKind::Mul: op->kind = EwOp::Kind::Binary; op->bop = BinaryOp::Mul; nin = 2; break;
-    case KernelKind::Div: op->kind = EwOp::Kind::Binary; op->bop = BinaryOp::Div; nin = 2; break;
-    case KernelKind::Pow: op->kind = EwOp::Kind::Binary; op->bop = BinaryOp::Pow; nin = 2; break;
-    case KernelKind::GateBlend: op->kind = EwOp::Kind::Gate; nin = 3; break;
-    default: no_fast("not element-wise");
+  } else if (int(*code) < ir::kEwFirstTernary) {
+    op->kind = EwOp::Kind::Binary;
+    op->bop = *code;
+    nin = 2;
+  } else {
+    op->kind = EwOp::Kind::Gate;
+    nin = 3;
   }
   for (int i = 0; i < nin; ++i) {
     if (!has_operand(kn, size_t(i)) || kn.operands[size_t(i)].type != Operand::Type::Binding) no_fast("element-wise operand is not a binding");
@@ -711,9 +702,10 @@ class FusedAttnOp final : public Op {
   }
 };
 
-Act named_act(const std::string& name, float alpha, float beta) {
+// String attribute `field` of fused op `op` as an activation (the op table's default when absent).
+Act named_act(ir::OpType op, const ir::Node& n, const char* field, float alpha, float beta) {
   Act a;
-  a.kind = plan::activation_from_name(name);
+  a.kind = ir::activation_attr(op, n.attrs, field);
   a.alpha = alpha;
   a.beta = beta;
   return a;
@@ -730,9 +722,10 @@ std::unique_ptr<Op> make_fused_attention(const Plan& p, const Kernel& kn, const 
       op->y = planes_of(p, kn.outputs.at(0));
       for (int i = 0; i < 4; ++i) op->w[i] = weight_of(p, kn, size_t(i + 1));
       op->s = weight_shape(p, kn, 1)[0];
-      const float alpha = n.attr_float("alpha", 0.2f), beta = n.attr_float("beta", 0.5f);
-      op->act = named_act(n.attr_string("activation", "relu"), alpha, beta);
-      op->gate = named_act(n.attr_string("gate", "hardsigmoid"), alpha, beta);
+      const float alpha = ir::attr_float(ir::OpType::SqueezeExcite, n.attrs, "alpha");
+      const float beta = ir::attr_float(ir::OpType::SqueezeExcite, n.attrs, "beta");
+      op->act = named_act(ir::OpType::SqueezeExcite, n, "activation", alpha, beta);
+      op->gate = named_act(ir::OpType::SqueezeExcite, n, "gate", alpha, beta);
       break;
     }
     case KernelKind::Eca: {
@@ -741,7 +734,7 @@ std::unique_ptr<Op> make_fused_attention(const Plan& p, const Kernel& kn, const 
       op->y = planes_of(p, kn.outputs.at(0));
       op->w[0] = weight_of(p, kn, 1);
       op->kk = weight_shape(p, kn, 1).back();
-      op->pad = n.attr_int("pad", (op->kk - 1) / 2);
+      op->pad = ir::eca_pad(n.attrs, op->kk);
       break;
     }
     case KernelKind::CoordAttention: {
@@ -750,7 +743,9 @@ std::unique_ptr<Op> make_fused_attention(const Plan& p, const Kernel& kn, const 
       op->y = planes_of(p, kn.outputs.at(0));
       for (int i = 0; i < 6; ++i) op->w[i] = weight_of(p, kn, size_t(i + 1));
       op->m = weight_shape(p, kn, 1)[0];
-      op->act = named_act(n.attr_string("activation", "hardswish"), 0.2f, 0.5f);
+      // no alpha / beta: a HardSigmoid hidden activation takes the HardSigmoid op's defaults
+      op->act = named_act(ir::OpType::CoordAttention, n, "activation", ir::attr_float(ir::OpType::HardSigmoid, {}, "alpha"),
+                          ir::attr_float(ir::OpType::HardSigmoid, {}, "beta"));
       break;
     }
     case KernelKind::GlobalQueryAttention: {
@@ -881,25 +876,24 @@ struct Row {
   KernelKind kind;
   Maker make;
 };
+// Every kind but the element-wise ones (whose op has an element-wise code in the op table: they all
+// run make_elementwise). tests/cpu checks that every kind has a maker.
 constexpr Row kTable[] = {
     {KernelKind::Conv2d, make_conv},          {KernelKind::ConvDepthwise, make_conv},     {KernelKind::ConvPointwise, make_conv},
     {KernelKind::Conv1d, make_conv},          {KernelKind::Gemm, make_gemm},              {KernelKind::MatMul, make_matmul},
-    {KernelKind::Relu, make_elementwise},     {KernelKind::HardSwish, make_elementwise},  {KernelKind::HardSigmoid, make_elementwise},
-    {KernelKind::Sigmoid, make_elementwise},  {KernelKind::Gelu, make_elementwise},       {KernelKind::Erf, make_elementwise},
-    {KernelKind::Sqrt, make_elementwise},     {KernelKind::Add, make_elementwise},        {KernelKind::Sub, make_elementwise},
-    {KernelKind::Mul, make_elementwise},      {KernelKind::Div, make_elementwise},        {KernelKind::Pow, make_elementwise},
     {KernelKind::GlobalAveragePool, make_pool}, {KernelKind::ReduceMean, make_reduce_mean}, {KernelKind::Softmax, make_rows},
     {KernelKind::LayerNorm, make_rows},       {KernelKind::BatchNorm, make_batchnorm},    {KernelKind::Concat, make_concat},
     {KernelKind::Slice, make_copy},           {KernelKind::Transpose, make_copy},         {KernelKind::Resize, make_resize},
     {KernelKind::Copy, make_copy},            {KernelKind::Reorder, make_copy},           {KernelKind::SqueezeExcite, make_fused_attention},
     {KernelKind::Eca, make_fused_attention},  {KernelKind::CoordAttention, make_fused_attention},
-    {KernelKind::GlobalQueryAttention, make_fused_attention}, {KernelKind::GateBlend, make_elementwise},
+    {KernelKind::GlobalQueryAttention, make_fused_attention},
 };
-static_assert(std::size(kTable) == size_t(KernelKind::kCount), "one row per plan kernel kind");
 
 Maker maker_for(KernelKind k) {
   for (const auto& r : kTable)
     if (r.kind == k) return r.make;
+  const auto& op = plan::kernel_kind_info(k).op;
+  if (op && ir::is_eltwise_op(*op)) return make_elementwise;
   return nullptr;
 }
 

@@ -21,15 +21,18 @@ float gelu_tanh(float x) {
   const double d = x;
   return float(0.5 * d * (1.0 + std::tanh(std::sqrt(2.0 / M_PI) * (d + 0.044715 * d * d * d))));
 }
-float activate(const std::string& kind, float x, float alpha, float beta) {
-  if (kind == "none") return x;
-  if (kind == "relu") return relu(x);
-  if (kind == "hardswish") return hardswish(x);
-  if (kind == "hardsigmoid") return hardsigmoid(x, alpha, beta);
-  if (kind == "sigmoid") return sigmoid(x);
-  if (kind == "gelu") return gelu(x);
-  if (kind == "gelu_tanh") return gelu_tanh(x);
-  throw Error(ErrorCategory::Unsupported, fmt::format("activation '{}'", kind));
+float activate(ir::Activation a, float x, float alpha, float beta) {
+  using A = ir::Activation;
+  switch (a) {
+    case A::None: return x;
+    case A::Relu: return relu(x);
+    case A::HardSwish: return hardswish(x);
+    case A::HardSigmoid: return hardsigmoid(x, alpha, beta);
+    case A::Sigmoid: return sigmoid(x);
+    case A::Gelu: return gelu(x);
+    case A::GeluTanh: return gelu_tanh(x);
+  }
+  throw Error(ErrorCategory::Unsupported, fmt::format("activation #{} has no reference implementation", unsigned(a)));
 }
 
 namespace {
@@ -124,7 +127,7 @@ std::vector<Tensor> conv(const Node& n, const Inputs& in) {
 
 std::vector<Tensor> batch_norm(const Node& n, const Inputs& in) {
   const Tensor& x = *in[0];
-  const float eps = n.attr_float("epsilon", 1e-5f);
+  const float eps = ir::attr_float(n, "epsilon");
   Tensor y(x.shape);
   const int64_t N = x.dim(0), C = x.dim(1), inner = x.size() / (N * C);
   for (int64_t b = 0; b < N; ++b)
@@ -140,21 +143,18 @@ std::vector<Tensor> batch_norm(const Node& n, const Inputs& in) {
 
 std::vector<Tensor> unary(const Node& n, const Inputs& in) {
   Tensor y = *in[0];
-  const float alpha = n.attr_float("alpha", 0.2f), beta = n.attr_float("beta", 0.5f);
-  const std::string approx = n.op == OpType::Gelu ? n.attr_string("approximate", "none") : "";
-  if (n.op == OpType::Gelu && approx != "none" && approx != "tanh")
-    unsupported(n, fmt::format("attribute 'approximate' = '{}'", approx));
-  for (float& v : y.data) {
-    switch (n.op) {
-      case OpType::Relu: v = relu(v); break;
-      case OpType::HardSwish: v = hardswish(v); break;
-      case OpType::HardSigmoid: v = hardsigmoid(v, alpha, beta); break;
-      case OpType::Sigmoid: v = sigmoid(v); break;
-      case OpType::Gelu: v = approx == "tanh" ? gelu_tanh(v) : gelu(v); break;
-      case OpType::Erf: v = std::erf(v); break;
-      case OpType::Sqrt: v = std::sqrt(v); break;
-      default: unsupported(n, "not a unary op");
-    }
+  if (n.op == OpType::Erf) {
+    for (float& v : y.data) v = std::erf(v);
+  } else if (n.op == OpType::Sqrt) {
+    for (float& v : y.data) v = std::sqrt(v);
+  } else if (const auto act = ir::activation_of(n)) {
+    const bool ab = *act == ir::Activation::HardSigmoid;
+    const float alpha = ab ? ir::attr_float(n, "alpha") : 0.f, beta = ab ? ir::attr_float(n, "beta") : 0.f;
+    for (float& v : y.data) v = activate(*act, v, alpha, beta);
+  } else if (n.op == OpType::Gelu) {
+    unsupported(n, fmt::format("attribute 'approximate' = '{}'", ir::attr_string(n, "approximate")));
+  } else {
+    unsupported(n, "not a unary op");
   }
   return {std::move(y)};
 }
@@ -418,13 +418,14 @@ std::vector<Tensor> resize(const Node& n, const Inputs& in) {
   return {std::move(y)};
 }
 
+
 // ---- compiler-internal ops (created by compiler passes; docs/passes.md) ----
 
 std::vector<Tensor> fused_conv(const Node& n, const Inputs& in) {
   Inputs conv_in{in[0], in[1], in.size() > 2 ? in[2] : nullptr};
   Tensor y = std::move(conv(n, conv_in)[0]);
-  const std::string act = n.attr_string("activation", "none");
-  const float alpha = n.attr_float("alpha", 0.2f), beta = n.attr_float("beta", 0.5f);
+  const ir::Activation act = ir::activation_attr(n.op, n.attrs, "activation");
+  const float alpha = ir::attr_float(n, "alpha"), beta = ir::attr_float(n, "beta");
   const Tensor* r = in.size() > 3 ? in[3] : nullptr;
   const Tensor* ga = in.size() > 4 ? in[4] : nullptr;
   const Tensor* gb = in.size() > 5 ? in[5] : nullptr;
@@ -440,8 +441,8 @@ std::vector<Tensor> fused_conv(const Node& n, const Inputs& in) {
 std::vector<Tensor> squeeze_excite(const Node& n, const Inputs& in) {
   const Tensor& x = *in[0];
   const int64_t B = x.dim(0), C = x.dim(1), HW = x.dim(2) * x.dim(3), S = in[1]->dim(0);
-  const std::string act = n.attr_string("activation", "relu"), gate = n.attr_string("gate", "hardsigmoid");
-  const float alpha = n.attr_float("alpha", 0.2f), beta = n.attr_float("beta", 0.5f);
+  const ir::Activation act = ir::activation_attr(n.op, n.attrs, "activation"), gate = ir::activation_attr(n.op, n.attrs, "gate");
+  const float alpha = ir::attr_float(n, "alpha"), beta = ir::attr_float(n, "beta");
   Tensor y(x.shape);
   std::vector<float> pooled(static_cast<size_t>(C)), hidden(static_cast<size_t>(S));
   for (int64_t b = 0; b < B; ++b) {
@@ -470,7 +471,7 @@ std::vector<Tensor> eca(const Node& n, const Inputs& in) {
   const Tensor& x = *in[0];
   const Tensor& w = *in[1];
   const int64_t B = x.dim(0), C = x.dim(1), HW = x.dim(2) * x.dim(3), K = w.dim(2);
-  const int64_t pad = n.attr_int("pad", (K - 1) / 2);
+  const int64_t pad = ir::eca_pad(n.attrs, K);
   Tensor y(x.shape);
   std::vector<float> pooled(static_cast<size_t>(C));
   for (int64_t b = 0; b < B; ++b) {
@@ -496,7 +497,9 @@ std::vector<Tensor> eca(const Node& n, const Inputs& in) {
 std::vector<Tensor> coord_attention(const Node& n, const Inputs& in) {
   const Tensor& x = *in[0];
   const int64_t B = x.dim(0), C = x.dim(1), H = x.dim(2), W = x.dim(3), M = in[1]->dim(0), P = H + W;
-  const std::string act = n.attr_string("activation", "hardswish");
+  const ir::Activation act = ir::activation_attr(n.op, n.attrs, "activation");
+  // CoordAttention has no alpha / beta: a HardSigmoid hidden activation takes the op's defaults.
+  const float alpha = ir::attr_float(OpType::HardSigmoid, {}, "alpha"), beta = ir::attr_float(OpType::HardSigmoid, {}, "beta");
   const float* w1 = in[1]->ptr();
   const float* b1 = in[2]->ptr();
   const float* wh = in[3]->ptr();
@@ -524,7 +527,7 @@ std::vector<Tensor> coord_attention(const Node& n, const Inputs& in) {
       for (int64_t p = 0; p < P; ++p) {
         double acc = b1[m];
         for (int64_t c = 0; c < C; ++c) acc += double(w1[m * C + c]) * pooled[size_t(c * P + p)];
-        hid[size_t(m * P + p)] = activate(act, float(acc), 0.2f, 0.5f);
+        hid[size_t(m * P + p)] = activate(act, float(acc), alpha, beta);
       }
     for (int64_t c = 0; c < C; ++c) {
       for (int64_t h = 0; h < H; ++h) {
@@ -596,20 +599,11 @@ using KernelFn = std::vector<Tensor> (*)(const Node&, const Inputs&);
 
 // The reference kernel table, indexed by OpType (checked for completeness at first use).
 struct KernelRow { OpType op; KernelFn fn; };
-constexpr KernelRow kKernels[] = {
-    {OpType::Conv, conv}, {OpType::BatchNorm, batch_norm}, {OpType::MatMul, matmul}, {OpType::Gemm, gemm},
-    {OpType::Relu, unary}, {OpType::HardSwish, unary}, {OpType::HardSigmoid, unary}, {OpType::Sigmoid, unary},
-    {OpType::Gelu, unary}, {OpType::Erf, unary}, {OpType::Sqrt, unary},
-    {OpType::Add, binary}, {OpType::Sub, binary}, {OpType::Mul, binary}, {OpType::Div, binary}, {OpType::Pow, binary},
-    {OpType::GlobalAveragePool, gap}, {OpType::ReduceMean, reduce_mean}, {OpType::Softmax, softmax},
-    {OpType::LayerNorm, layer_norm}, {OpType::Concat, concat}, {OpType::Reshape, reshape_like},
-    {OpType::Transpose, transpose}, {OpType::Slice, slice}, {OpType::Flatten, reshape_like},
-    {OpType::Resize, resize}, {OpType::Dropout, identity}, {OpType::Identity, identity},
-    // compiler-internal ops (compiler/passes)
-    {OpType::FusedConv, fused_conv}, {OpType::SqueezeExcite, squeeze_excite}, {OpType::Eca, eca},
-    {OpType::CoordAttention, coord_attention}, {OpType::GlobalQueryAttention, global_query_attention},
-    {OpType::GateBlend, gate_blend},
+constexpr KernelRow kKernels[] = {  // the ref column of the op table
+#define VILRT_OP(Id, min_in, max_in, outs, flags, onnx, infer, macs, ref) {OpType::Id, ref},
+#include "vilrt/ir/ops.def"
 };
+static_assert(std::size(kKernels) == size_t(OpType::kCount), "one reference kernel per op");
 
 KernelFn kernel_for(OpType op) {
   for (const auto& r : kKernels)

@@ -8,17 +8,13 @@ namespace vilrt::vk {
 
 namespace {
 using K = plan::KernelKind;
+// Every kind but the element-wise ones: a kind whose op has an element-wise code in the op table
+// (ir/include/vilrt/ir/ops.def) runs encode_eltwise.
 constexpr KernelRow kRows[] = {
     {K::Conv2d, encode_conv, false},          {K::ConvDepthwise, encode_conv, false},
     {K::ConvPointwise, encode_conv, false},   {K::Conv1d, encode_conv, false},
     {K::Gemm, encode_matmul, true},           {K::MatMul, encode_matmul, true},
-    {K::Relu, encode_eltwise, false},         {K::HardSwish, encode_eltwise, false},
-    {K::HardSigmoid, encode_eltwise, false},  {K::Sigmoid, encode_eltwise, false},
-    {K::Gelu, encode_eltwise, false},         {K::Erf, encode_eltwise, false},
-    {K::Sqrt, encode_eltwise, false},         {K::Add, encode_eltwise, false},
-    {K::Sub, encode_eltwise, false},          {K::Mul, encode_eltwise, false},
-    {K::Div, encode_eltwise, false},          {K::Pow, encode_eltwise, false},
-    {K::GateBlend, encode_eltwise, false},    {K::BatchNorm, encode_batchnorm, false},
+    {K::BatchNorm, encode_batchnorm, false},
     {K::GlobalAveragePool, encode_reduce, true}, {K::ReduceMean, encode_reduce, true},
     {K::Softmax, encode_softmax, true},       {K::LayerNorm, encode_layernorm, true},
     {K::Concat, encode_concat, false},        {K::Slice, encode_slice, false},
@@ -27,10 +23,22 @@ constexpr KernelRow kRows[] = {
     {K::SqueezeExcite, encode_se, true},      {K::Eca, encode_eca, true},
     {K::CoordAttention, encode_coordatt, true}, {K::GlobalQueryAttention, encode_gqa, true},
 };
+
+const std::vector<KernelRow>& rows() {
+  static const std::vector<KernelRow> r = [] {
+    std::vector<KernelRow> v(std::begin(kRows), std::end(kRows));
+    for (size_t k = 0; k < size_t(K::kCount); ++k) {
+      const auto& op = plan::kernel_kind_info(K(k)).op;
+      if (op && ir::is_eltwise_op(*op)) v.push_back({K(k), encode_eltwise, false});
+    }
+    return v;
+  }();
+  return r;
+}
 }  // namespace
 
 const KernelRow* kernel_row(plan::KernelKind kind) {
-  for (const auto& r : kRows)
+  for (const auto& r : rows())
     if (r.kind == kind) return &r;
   return nullptr;
 }

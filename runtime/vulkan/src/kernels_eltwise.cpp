@@ -27,28 +27,19 @@ void grid_nchw(Dispatch& d, const std::array<int64_t, 4>& dims, EncodeEnv& env, 
   d.groups = {div_up(dims[3], 64), uint32_t(dims[2]), uint32_t(nc)};
 }
 
+// The element-wise code (ir::EwCode, the op table's; shader spec 14) of an element-wise kernel.
 int unary_op(const plan::Kernel& k) {
-  switch (k.kind) {
-    case K::Relu: return 1;
-    case K::HardSwish: return 2;
-    case K::HardSigmoid: return 3;
-    case K::Sigmoid: return 4;
-    case K::Gelu: {
-      auto it = k.attrs.find("approximate");
-      const std::string ap = it == k.attrs.end() ? "none" : std::get<std::string>(it->second);
-      if (ap != "none" && ap != "tanh") unsupported(k, "Gelu approximate='" + ap + "'");
-      return ap == "tanh" ? 6 : 5;
-    }
-    case K::Erf: return 7;
-    case K::Sqrt: return 8;
-    case K::Add: return 20;
-    case K::Sub: return 21;
-    case K::Mul: return 22;
-    case K::Div: return 23;
-    case K::Pow: return 24;
-    case K::GateBlend: return 30;
-    default: unsupported(k, "not an element-wise kind");
-  }
+  const auto& info = plan::kernel_kind_info(k.kind);
+  if (!info.op) unsupported(k, "not an element-wise kind");
+  if (const auto c = ir::eltwise_code(*info.op, k.attrs)) return int(*c);
+  if (*info.op == ir::OpType::Gelu) unsupported(k, "Gelu approximate='" + ir::attr_string(*info.op, k.attrs, "approximate") + "'");
+  unsupported(k, "not an element-wise kind");
+}
+
+// HardSigmoid's alpha / beta (attribute or the op table's default); unused (0) for other ops.
+std::array<float, 2> hardsigmoid_params(const plan::Kernel& k, int op) {
+  if (op != int(ir::EwCode::HardSigmoid)) return {0.f, 0.f};
+  return {ir::attr_float(ir::OpType::HardSigmoid, k.attrs, "alpha"), ir::attr_float(ir::OpType::HardSigmoid, k.attrs, "beta")};
 }
 
 float attr_f(const plan::Kernel& k, const char* name, float def) {
@@ -121,7 +112,8 @@ void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   Dispatch d = new_dispatch("eltwise", a.precision, k.name);
   d.set_spec(14, op);
   const auto al = env.align();
-  const size_t nin = op < 20 ? 1 : op < 30 ? 2 : 3;
+  const size_t nin = op < ir::kEwFirstBinary ? 1 : op < ir::kEwFirstTernary ? 2 : 3;
+  const auto hs = hardsigmoid_params(k, op);
   for (size_t i = 0; i < nin; ++i)
     if (i >= a.in.size() || !a.in[i]) unsupported(k, fmt::format("input {} missing", i));
   // Texel path: every tensor NC4HW4 on texel boundaries with the output's channels (no channel
@@ -139,8 +131,8 @@ void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
       const DTensor bt = a.in[i]->broadcast_to(a.out.dims);
       if (tex) d.bind_texel(uint32_t(1 + i), bt); else d.bind_texel_scalar(uint32_t(1 + i), bt);
     }
-    d.params.f[0][0] = attr_f(k, "alpha", 0.2f);
-    d.params.f[0][1] = attr_f(k, "beta", 0.5f);
+    d.params.f[0][0] = hs[0];
+    d.params.f[0][1] = hs[1];
     set_dims(d, a.out.dims);
     const uint32_t l = env.caps.is_cpu() ? 8 : 64;
     d.set_local(l, 1, 1);
@@ -150,8 +142,8 @@ void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   }
   d.bind(0, a.out, al, true);
   for (size_t i = 0; i < nin; ++i) d.bind(uint32_t(1 + i), a.in[i]->broadcast_to(a.out.dims), al);
-  d.params.f[0][0] = attr_f(k, "alpha", 0.2f);
-  d.params.f[0][1] = attr_f(k, "beta", 0.5f);
+  d.params.f[0][0] = hs[0];
+  d.params.f[0][1] = hs[1];
   set_dims(d, a.out.dims);
   grid_nchw(d, a.out.dims, env, &k);
   out.push_back(std::move(d));
@@ -176,7 +168,7 @@ void encode_batchnorm(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>
   d.bind(0, y, al, true);
   d.bind(1, x, al);
   for (uint32_t i = 1; i < 5; ++i) d.bind(1 + i, *a.in[i], al);
-  d.params.f[0][0] = attr_f(k, "epsilon", 1e-5f);
+  d.params.f[0][0] = ir::attr_float(ir::OpType::BatchNorm, k.attrs, "epsilon");
   set_dims(d, y.dims);
   grid_nchw(d, y.dims, env, &k);
   out.push_back(std::move(d));

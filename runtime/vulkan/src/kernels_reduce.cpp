@@ -229,7 +229,7 @@ void encode_eca(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out)
   const DTensor x = nchw(need(a, 0));
   const DTensor& w = need(a, 1);
   const int64_t B = x.dims[0], C = x.dims[1], K = w.numel();
-  const int64_t pad = attr_i(k, "pad", (K - 1) / 2);
+  const int64_t pad = ir::eca_pad(k.attrs, K);
   const DTensor pooled = f32_scratch(env, {B, C, 1, 1}), s = f32_scratch(env, {B, C});
   reduce_into(out, x, pooled, true, true, true, a.precision, env, k.name + ".pool");
   Dispatch d = new_dispatch("eca", a.precision, k.name + ".weights");
@@ -259,17 +259,13 @@ void encode_se(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) 
   d.bind(0, s, al, true);
   d.bind(1, pooled, al);
   for (uint32_t i = 1; i <= 4; ++i) d.bind(1 + i, need(a, i), al);
-  auto act_of = [&](const char* name, const char* def) {
-    auto it = k.attrs.find(name);
-    return int32_t(plan::activation_from_name(it == k.attrs.end() ? def : std::get<std::string>(it->second)));
-  };
-  d.set_spec(1, act_of("activation", "relu"));
-  d.set_spec(14, act_of("gate", "hardsigmoid"));
+  d.set_spec(1, int32_t(ir::activation_attr(ir::OpType::SqueezeExcite, k.attrs, "activation")));
+  d.set_spec(14, int32_t(ir::activation_attr(ir::OpType::SqueezeExcite, k.attrs, "gate")));
   d.params.i[kFirstExtra][0] = int32_t(B);
   d.params.i[kFirstExtra][1] = int32_t(C);
   d.params.i[kFirstExtra][2] = int32_t(S);
-  d.params.f[0][0] = attr_f(k, "alpha", 0.2f);
-  d.params.f[0][1] = attr_f(k, "beta", 0.5f);
+  d.params.f[0][0] = ir::attr_float(ir::OpType::SqueezeExcite, k.attrs, "alpha");
+  d.params.f[0][1] = ir::attr_float(ir::OpType::SqueezeExcite, k.attrs, "beta");
   d.set_local(64, 1, 1);
   d.groups = {uint32_t(B), 1, 1};
   out.push_back(std::move(d));
@@ -293,10 +289,7 @@ void encode_coordatt(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>&
   pw.extent -= VkDeviceSize(H) * 4;
   reduce_into(out, x, ph, false, true, true, a.precision, env, k.name + ".pool_w");
   reduce_into(out, x, pw, true, false, true, a.precision, env, k.name + ".pool_h");
-  auto act = [&] {
-    auto it = k.attrs.find("activation");
-    return int32_t(plan::activation_from_name(it == k.attrs.end() ? "hardswish" : std::get<std::string>(it->second)));
-  }();
+  const int32_t act = int32_t(ir::activation_attr(ir::OpType::CoordAttention, k.attrs, "activation"));
   // Maps in scale4's texel layout when the apply can read texels (the layout is internal to this kernel).
   DTensor probe = a.out;
   const bool packed_maps = texel_input(x, a.precision, env.caps) && probe.packed && texel_compatible(probe) &&

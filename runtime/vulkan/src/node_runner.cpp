@@ -102,9 +102,9 @@ plan::Kernel kernel_from_node(const ir::Node& n, const std::vector<const Tensor*
       c.pad_bottom = int32_t(pd[2]);
       c.pad_right = int32_t(pd[3]);
     }
-    k.epilogue.activation = plan::activation_from_name(n.attr_string("activation", "none"));
-    k.epilogue.alpha = n.attr_float("alpha", 0.2f);
-    k.epilogue.beta = n.attr_float("beta", 0.5f);
+    k.epilogue.activation = ir::activation_attr(ir::OpType::FusedConv, n.attrs, "activation");
+    k.epilogue.alpha = ir::attr_float(ir::OpType::FusedConv, n.attrs, "alpha");
+    k.epilogue.beta = ir::attr_float(ir::OpType::FusedConv, n.attrs, "beta");
     k.epilogue.has_bias = in.size() > 2 && in[2];
     k.epilogue.has_residual = in.size() > 3 && in[3];
     k.epilogue.has_blend = in.size() > 5 && in[4] && in[5];

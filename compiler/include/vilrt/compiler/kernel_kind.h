@@ -1,7 +1,8 @@
 // vilrt/compiler/kernel_kind.h — the plan's kernel kinds and their one explicit table.
 //
-// A plan kernel's kind tells a backend which shader / routine runs it. Values are stored in plan
-// files: append only (a new kind bumps the plan format version). Each row gives the IR op whose
+// A plan kernel's kind tells a backend which shader / routine runs it. The kinds are the
+// VILRT_KERNEL_KIND rows of the op table (ir/include/vilrt/ir/ops.def), with explicit values stored in
+// plan files: append only (a new kind bumps the plan format version). Each row gives the IR op whose
 // reference kernel defines the semantics (the plain plan executor runs that), whether the kind
 // accepts the channel-packed NC4HW4 layout on its rank-4 activations, and whether it is an FP32
 // island under --fp16 (numerically sensitive: softmax logits, normalisation statistics, attention
@@ -18,30 +19,8 @@
 namespace vilrt::plan {
 
 enum class KernelKind : uint16_t {
-  Conv2d = 0,          // FusedConv semantics: conv + bias + activation + blend + residual
-  ConvDepthwise = 1,   // groups == Cin == Cout
-  ConvPointwise = 2,   // 1x1, stride 1, no padding, groups 1
-  Conv1d = 3,
-  Gemm = 4,
-  MatMul = 5,
-  Relu = 6, HardSwish = 7, HardSigmoid = 8, Sigmoid = 9, Gelu = 10, Erf = 11, Sqrt = 12,
-  Add = 13, Sub = 14, Mul = 15, Div = 16, Pow = 17,
-  GlobalAveragePool = 18,
-  ReduceMean = 19,
-  Softmax = 20,
-  LayerNorm = 21,
-  BatchNorm = 22,
-  Concat = 23,         // only where concat elimination could not turn it into views
-  Slice = 24,
-  Transpose = 25,
-  Resize = 26,
-  Copy = 27,           // reshape that is not a view: dense logical copy into a new shape
-  Reorder = 28,        // layout / dtype conversion between bindings of the same logical shape
-  SqueezeExcite = 29,
-  Eca = 30,
-  CoordAttention = 31,
-  GlobalQueryAttention = 32,
-  GateBlend = 33,
+#define VILRT_KERNEL_KIND(Id, code, ...) Id = code,
+#include "vilrt/ir/ops.def"
   kCount  // keep last
 };
 

@@ -21,11 +21,12 @@
 
 #include "vilrt/compiler/kernel_kind.h"
 #include "vilrt/ir/attr.h"
+#include "vilrt/ir/ops.h"
 #include "vilrt/tensor.h"
 
 namespace vilrt::plan {
 
-inline constexpr uint32_t kFormatVersion = 1;
+inline constexpr uint32_t kFormatVersion = ir::kPlanFormatVersion;  // from the op table (ops.def)
 inline constexpr size_t kHeaderBytes = 32;
 inline constexpr char kMagic[8] = {'V', 'I', 'L', 'R', 'T', 'P', 'L', 'N'};
 inline constexpr uint64_t kWeightAlignment = 16;
@@ -33,14 +34,16 @@ inline constexpr uint64_t kWeightAlignment = 16;
 enum class DType : uint8_t { F32 = 0, F16 = 1 };
 enum class Layout : uint8_t { Plain = 0, NC4HW4 = 1 };
 enum class Backend : uint8_t { Cpu = 0, Vulkan = 1 };
-enum class Activation : uint8_t { None = 0, Relu, HardSwish, HardSigmoid, Sigmoid, Gelu, GeluTanh };
+// Epilogue activation: the op table's activation rows (ir/include/vilrt/ir/ops.def), values stored.
+using Activation = ir::Activation;
 
 const char* to_string(DType d);
 const char* to_string(Layout l);
 const char* to_string(Backend b);
 const char* to_string(Activation a);
 size_t dtype_size(DType d);
-Activation activation_from_name(const std::string& ir_name);  // "relu" ... (ir FusedConv spelling)
+// "relu" ... (the IR spelling of FusedConv's 'activation'); InvalidModel on an unknown name.
+Activation activation_from_name(const std::string& ir_name);
 const char* activation_ir_name(Activation a);
 
 // Physical element strides of a dense tensor of `shape` in `layout` (NC4HW4: rank 4 only; strides of
@@ -89,7 +92,8 @@ struct ConvParams {
 
 struct Epilogue {
   Activation activation = Activation::None;
-  float alpha = 0.2f, beta = 0.5f;
+  float alpha = ir::attr_float(ir::OpType::FusedConv, {}, "alpha");  // the op table's defaults
+  float beta = ir::attr_float(ir::OpType::FusedConv, {}, "beta");
   bool has_bias = false, has_residual = false, has_blend = false;
 };
 

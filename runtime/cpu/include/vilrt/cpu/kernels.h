@@ -26,7 +26,7 @@ using plan::DType;
 
 struct Act {
   Activation kind = Activation::None;
-  float alpha = 0.2f, beta = 0.5f;  // HardSigmoid
+  float alpha = 0.f, beta = 0.f;  // HardSigmoid's (the binders fill them from the op table)
 };
 
 struct Planes {
@@ -68,8 +68,10 @@ struct ConvArgs {
   Planes x, y, res, blend_a, blend_b;
 };
 
-enum class BinaryOp : uint8_t { Add, Sub, Mul, Div, Pow };
-enum class UnaryOp : uint8_t { Relu, HardSwish, HardSigmoid, Sigmoid, Gelu, GeluTanh, Erf, Sqrt };
+// Element-wise codes of the op table (ir/include/vilrt/ir/ops.def): UnaryOp = an activation, Erf or
+// Sqrt; BinaryOp = Add, Sub, Mul, Div or Pow.
+using UnaryOp = ir::EwCode;
+using BinaryOp = ir::EwCode;
 
 struct ResizeTables {  // per output coordinate: source indices and weight of the second
   const int32_t *y0, *y1, *x0, *x1;

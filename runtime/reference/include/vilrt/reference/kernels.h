@@ -27,8 +27,8 @@ float hardswish(float x);
 float sigmoid(float x);
 float gelu(float x);       // exact: 0.5 x (1 + erf(x / sqrt 2))
 float gelu_tanh(float x);  // tanh approximation
-// Epilogue activation by name ("none", "relu", "hardswish", "hardsigmoid" (alpha, beta), "sigmoid",
-// "gelu", "gelu_tanh"), as the compiler-internal fused ops spell it; Unsupported otherwise.
-float activate(const std::string& kind, float x, float alpha = 0.2f, float beta = 0.5f);
+// Epilogue activation (the op table's activation rows); alpha / beta are HardSigmoid's. Unsupported
+// for a value the table lacks.
+float activate(ir::Activation a, float x, float alpha, float beta);
 
 }  // namespace vilrt::ref
