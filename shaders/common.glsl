@@ -79,6 +79,7 @@ float activate(int act, float x, float alpha, float beta) {
   if (act == ACT_HARDSWISH) return x * clamp(x / 6.0 + 0.5, 0.0, 1.0);
   if (act == ACT_HARDSIGMOID) return clamp(alpha * x + beta, 0.0, 1.0);
   if (act == ACT_SIGMOID) return sigmoid_f(x);
+  if (act == ACT_SILU) return x * sigmoid_f(x);
   if (act == ACT_GELU) {
     // 0.5 x (1 + erf(x/sqrt2)); for x < 0 use 0.5 x erfc(|x|/sqrt2) directly (keeps relative accuracy).
     const float z = abs(x) * 0.70710678118654752;

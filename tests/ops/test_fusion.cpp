@@ -87,5 +87,36 @@ TEST(EpilogueFusion, HardSigmoidCarriesItsParameters) {
   EXPECT_EQ(p.kernels[0].epilogue.beta, 0.4f);
 }
 
+TEST(EpilogueFusion, SigmoidMulIsSiLUAndFoldsIntoTheConv) {
+  for (bool sigmoid_first : {false, true}) {
+    const auto g = conv_then([&](ir::Graph& g, const std::string& c) {
+      const std::string s = g.add_node(OpType::Sigmoid, "sig", {c});
+      return g.add_node(OpType::Mul, "mul", sigmoid_first ? std::vector<std::string>{s, c} : std::vector<std::string>{c, s});
+    });
+    compile_and_check(g, ir::Activation::SiLU);
+  }
+}
+
+TEST(EpilogueFusion, SiLUWithoutAConvIsOneElementwiseKernel) {
+  ir::Graph g;
+  g.add_input("x", {1, 13, 7, 9});
+  const std::string s = g.add_node(OpType::Sigmoid, "sig", {"x"});
+  g.add_output(g.add_node(OpType::Mul, "mul", {s, "x"}));
+  ir::verify(g);
+  const auto p = compiler::compile(g).plan;
+  ASSERT_EQ(p.kernels.size(), 1u);
+  EXPECT_EQ(p.kernels[0].kind, plan::KernelKind::SiLU);
+}
+
+TEST(EpilogueFusion, SigmoidOfAnotherTensorIsNotSiLU) {
+  ir::Graph g;
+  g.add_input("x", {1, 13, 7, 9});
+  g.add_input("y", {1, 13, 7, 9});
+  const std::string s = g.add_node(OpType::Sigmoid, "sig", {"y"});
+  g.add_output(g.add_node(OpType::Mul, "mul", {"x", s}));
+  ir::verify(g);
+  for (const auto& k : compiler::compile(g).plan.kernels) EXPECT_NE(k.kind, plan::KernelKind::SiLU);
+}
+
 }  // namespace
 }  // namespace vilrt

@@ -1,4 +1,5 @@
-// Conv -> FusedConv, then activation, gate blend and residual Add folded into the conv's epilogue.
+// Conv -> FusedConv, then activation, gate blend and residual Add folded into the conv's epilogue;
+// x * Sigmoid(x) (either operand order) becomes one SiLU(x) first, so it folds like any activation.
 // Epilogue order (FusedConv semantics): v = act(conv + bias); v = v*A + (1-v)*B; v += R.
 #include "graph_util.h"
 #include "vilrt/error.h"
@@ -13,6 +14,19 @@ namespace {
 
 bool has_epilogue_slot(const Node& c, size_t slot) { return c.inputs.size() > slot && !c.inputs[slot].empty(); }
 
+// The Sigmoid node of Mul(x, Sigmoid(x)) / Mul(Sigmoid(x), x) when only that Mul reads it, else -1.
+int64_t silu_sigmoid(const ir::Graph& g, const Index& ix, const Node& mul) {
+  if (mul.op != OpType::Mul || mul.inputs.size() != 2) return -1;
+  for (size_t s = 0; s < 2; ++s) {
+    const std::string& sg = mul.inputs[s];
+    const int64_t si = ix.prod_index(sg);
+    if (si < 0 || !ix.single_use(sg)) continue;
+    const Node& sig = g.nodes[size_t(si)];
+    if (sig.op == OpType::Sigmoid && sig.inputs[0] == mul.inputs[1 - s]) return si;
+  }
+  return -1;
+}
+
 }  // namespace
 
 int fuse_conv_epilogue(ir::Graph& g, PassContext& ctx) {
@@ -26,6 +40,19 @@ int fuse_conv_epilogue(ir::Graph& g, PassContext& ctx) {
     for (size_t i = 0; i < gr.nodes.size(); ++i) {
       Node& nd = gr.nodes[i];
       if (touched.count(i)) continue;
+      // x * sigmoid(x) -> SiLU(x); the conv fold below takes it in the next round
+      if (const int64_t si = silu_sigmoid(gr, ix, nd); si >= 0 && !touched.count(size_t(si))) {
+        const Node& sig = gr.nodes[size_t(si)];
+        ctx.note(fmt::format("Mul '{}' * Sigmoid '{}' -> SiLU", nd.name, sig.name));
+        ctx.absorb(nd.name, sig.name);
+        nd.op = OpType::SiLU;
+        nd.inputs = {sig.inputs[0]};
+        nd.attrs.clear();
+        touched.insert(i);
+        touched.insert(size_t(si));
+        ++k;
+        continue;
+      }
       // activation after a conv with an empty epilogue
       if (const auto act = ir::activation_of(nd)) {
         const std::string& x = nd.inputs[0];

@@ -54,6 +54,7 @@ inline R act_apply(R v, const Act& a) {
     case Activation::HardSigmoid:
       return V::min(V::max(V::fma(v, V::set1(a.alpha), V::set1(a.beta)), V::zero()), V::set1(1.f));
     case Activation::Sigmoid: return vsigmoid(v);
+    case Activation::SiLU: return V::mul(v, vsigmoid(v));
     case Activation::Gelu:
       return V::mul(V::mul(V::set1(0.5f), v), V::add(V::set1(1.f), verf(V::mul(v, V::set1(0.70710678118654752f)))));
     case Activation::GeluTanh: {

@@ -21,6 +21,7 @@ float gelu_tanh(float x) {
   const double d = x;
   return float(0.5 * d * (1.0 + std::tanh(std::sqrt(2.0 / M_PI) * (d + 0.044715 * d * d * d))));
 }
+float silu(float x) { return float(double(x) / (1.0 + std::exp(-double(x)))); }
 float activate(ir::Activation a, float x, float alpha, float beta) {
   using A = ir::Activation;
   switch (a) {
@@ -31,6 +32,7 @@ float activate(ir::Activation a, float x, float alpha, float beta) {
     case A::Sigmoid: return sigmoid(x);
     case A::Gelu: return gelu(x);
     case A::GeluTanh: return gelu_tanh(x);
+    case A::SiLU: return silu(x);
   }
   throw Error(ErrorCategory::Unsupported, fmt::format("activation #{} has no reference implementation", unsigned(a)));
 }
