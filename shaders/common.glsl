@@ -26,7 +26,7 @@
 // Workgroup size: spec constants 10..12 (the host picks them per device and kernel).
 layout(local_size_x_id = 10, local_size_y_id = 11, local_size_z_id = 12) in;
 
-// Parameter block (binding 0; C++ mirror: runtime/vulkan/src/params.h, 512 bytes).
+// Parameter block (binding 0; C++ mirror: ParamBlock in runtime/vulkan/include/vilrt/vulkan/dispatch.h, 512 bytes).
 //   pi[0..15]  : eight tensor views (view k describes storage binding k + 1), two ivec4 each:
 //                strides (n, c, h, w) and (element offset, packshift, -, -)
 //   pi[16..23] : family-specific integers (extents ...)
