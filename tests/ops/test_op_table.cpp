@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "vilrt/compiler/kernel_kind.h"
-#include "vilrt/compiler/plan.h"
+#include "vilrt/plan/kernel_kind.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/error.h"
 #include "vilrt/ir/graph.h"
 #include "vilrt/ir/ops.h"
