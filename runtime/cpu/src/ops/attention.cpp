@@ -52,9 +52,10 @@ class FusedAttnOp final : public Op {
   }
 };
 
-Act named_act(const std::string& name, float alpha, float beta) {
+// String attribute `field` of fused op `op` as an activation (the op table's default when absent).
+Act named_act(ir::OpType op, const ir::Node& n, const char* field, float alpha, float beta) {
   Act a;
-  a.kind = plan::activation_from_name(name);
+  a.kind = ir::activation_attr(op, n.attrs, field);
   a.alpha = alpha;
   a.beta = beta;
   return a;
@@ -73,9 +74,10 @@ std::unique_ptr<Op> make_fused_attention(const Plan& p, const Kernel& kn, const 
       op->y = planes_of(p, kn.outputs.at(0));
       for (int i = 0; i < 4; ++i) op->w[i] = weight_of(p, kn, size_t(i + 1));
       op->s = weight_shape(p, kn, 1)[0];
-      const float alpha = n.attr_float("alpha", 0.2f), beta = n.attr_float("beta", 0.5f);
-      op->act = named_act(n.attr_string("activation", "relu"), alpha, beta);
-      op->gate = named_act(n.attr_string("gate", "hardsigmoid"), alpha, beta);
+      const float alpha = ir::attr_float(ir::OpType::SqueezeExcite, n.attrs, "alpha");
+      const float beta = ir::attr_float(ir::OpType::SqueezeExcite, n.attrs, "beta");
+      op->act = named_act(ir::OpType::SqueezeExcite, n, "activation", alpha, beta);
+      op->gate = named_act(ir::OpType::SqueezeExcite, n, "gate", alpha, beta);
       break;
     }
     case KernelKind::Eca: {
@@ -84,7 +86,7 @@ std::unique_ptr<Op> make_fused_attention(const Plan& p, const Kernel& kn, const 
       op->y = planes_of(p, kn.outputs.at(0));
       op->w[0] = weight_of(p, kn, 1);
       op->kk = weight_shape(p, kn, 1).back();
-      op->pad = n.attr_int("pad", (op->kk - 1) / 2);
+      op->pad = ir::eca_pad(n.attrs, op->kk);
       break;
     }
     case KernelKind::CoordAttention: {
@@ -93,7 +95,9 @@ std::unique_ptr<Op> make_fused_attention(const Plan& p, const Kernel& kn, const 
       op->y = planes_of(p, kn.outputs.at(0));
       for (int i = 0; i < 6; ++i) op->w[i] = weight_of(p, kn, size_t(i + 1));
       op->m = weight_shape(p, kn, 1)[0];
-      op->act = named_act(n.attr_string("activation", "hardswish"), 0.2f, 0.5f);
+      // no alpha / beta: a HardSigmoid hidden activation takes the HardSigmoid op's defaults
+      op->act = named_act(ir::OpType::CoordAttention, n, "activation", ir::attr_float(ir::OpType::HardSigmoid, {}, "alpha"),
+                          ir::attr_float(ir::OpType::HardSigmoid, {}, "beta"));
       break;
     }
     case KernelKind::GlobalQueryAttention: {

@@ -109,11 +109,11 @@ void collapse(int64_t* d, std::vector<StridedRef*> ops) {
   }
 }
 
-Act act_of(const ir::Node& n) {
+Act act_of(const ir::Node& n) {  // FusedConv's epilogue activation
   Act a;
-  a.kind = plan::activation_from_name(n.attr_string("activation", "none"));
-  a.alpha = n.attr_float("alpha", 0.2f);
-  a.beta = n.attr_float("beta", 0.5f);
+  a.kind = ir::activation_attr(ir::OpType::FusedConv, n.attrs, "activation");
+  a.alpha = ir::attr_float(ir::OpType::FusedConv, n.attrs, "alpha");
+  a.beta = ir::attr_float(ir::OpType::FusedConv, n.attrs, "beta");
   return a;
 }
 

@@ -52,32 +52,23 @@ std::unique_ptr<Op> make_elementwise(const Plan& p, const Kernel& kn, const Kern
   op->out = strided_of(p, kn.outputs[0], os);
   const ir::Node n = node_of(kn);
   int nin = 1;
-  switch (kn.kind) {
-    case KernelKind::Relu: op->kind = EwOp::Kind::Unary; op->u = UnaryOp::Relu; break;
-    case KernelKind::HardSwish: op->kind = EwOp::Kind::Unary; op->u = UnaryOp::HardSwish; break;
-    case KernelKind::HardSigmoid:
-      op->kind = EwOp::Kind::Unary;
-      op->u = UnaryOp::HardSigmoid;
-      op->act.alpha = n.attr_float("alpha", 0.2f);
-      op->act.beta = n.attr_float("beta", 0.5f);
-      break;
-    case KernelKind::Sigmoid: op->kind = EwOp::Kind::Unary; op->u = UnaryOp::Sigmoid; break;
-    case KernelKind::Gelu: {
-      const std::string ap = n.attr_string("approximate", "none");
-      if (ap != "none" && ap != "tanh") no_fast("gelu approximate=" + ap);
-      op->kind = EwOp::Kind::Unary;
-      op->u = ap == "tanh" ? UnaryOp::GeluTanh : UnaryOp::Gelu;
-      break;
+  const auto& info = plan::kernel_kind_info(kn.kind);
+  const auto code = info.op ? ir::eltwise_code(*info.op, n.attrs) : std::nullopt;
+  if (!code) no_fast(info.op == ir::OpType::Gelu ? "gelu approximate=" + ir::attr_string(n, "approximate") : "not element-wise");
+  if (int(*code) < ir::kEwFirstBinary) {
+    op->kind = EwOp::Kind::Unary;
+    op->u = *code;
+    if (*code == ir::EwCode::HardSigmoid) {
+      op->act.alpha = ir::attr_float(n, "alpha");
+      op->act.beta = ir::attr_float(n, "beta");
     }
-    case KernelKind::Erf: op->kind = EwOp::Kind::Unary; op->u = UnaryOp::Erf; break;
-    case KernelKind::Sqrt: op->kind = EwOp::Kind::Unary; op->u = UnaryOp::Sqrt; break;
-    case KernelKind::Add: op->kind = EwOp::Kind::Binary; op->bop = BinaryOp::Add; nin = 2; break;
-    case KernelKind::Sub: op->kind = EwOp::Kind::Binary; op->bop = BinaryOp::Sub; nin = 2; break;
-    case KernelKind::Mul: op->kind = EwOp::Kind::Binary; op->bop = BinaryOp::Mul; nin = 2; break;
-    case KernelKind::Div: op->kind = EwOp::Kind::Binary; op->bop = BinaryOp::Div; nin = 2; break;
-    case KernelKind::Pow: op->kind = EwOp::Kind::Binary; op->bop = BinaryOp::Pow; nin = 2; break;
-    case KernelKind::GateBlend: op->kind = EwOp::Kind::Gate; nin = 3; break;
-    default: no_fast("not element-wise");
+  } else if (int(*code) < ir::kEwFirstTernary) {
+    op->kind = EwOp::Kind::Binary;
+    op->bop = *code;
+    nin = 2;
+  } else {
+    op->kind = EwOp::Kind::Gate;
+    nin = 3;
   }
   for (int i = 0; i < nin; ++i) {
     if (!has_operand(kn, size_t(i)) || kn.operands[size_t(i)].type != Operand::Type::Binding) no_fast("element-wise operand is not a binding");

@@ -12,25 +12,24 @@ struct Row {
   KernelKind kind;
   Maker make;
 };
+// Every kind but the element-wise ones (whose op has an element-wise code in the op table: they all
+// run make_elementwise). tests/cpu checks that every kind has a maker.
 constexpr Row kTable[] = {
     {KernelKind::Conv2d, make_conv},          {KernelKind::ConvDepthwise, make_conv},     {KernelKind::ConvPointwise, make_conv},
     {KernelKind::Conv1d, make_conv},          {KernelKind::Gemm, make_gemm},              {KernelKind::MatMul, make_matmul},
-    {KernelKind::Relu, make_elementwise},     {KernelKind::HardSwish, make_elementwise},  {KernelKind::HardSigmoid, make_elementwise},
-    {KernelKind::Sigmoid, make_elementwise},  {KernelKind::Gelu, make_elementwise},       {KernelKind::Erf, make_elementwise},
-    {KernelKind::Sqrt, make_elementwise},     {KernelKind::Add, make_elementwise},        {KernelKind::Sub, make_elementwise},
-    {KernelKind::Mul, make_elementwise},      {KernelKind::Div, make_elementwise},        {KernelKind::Pow, make_elementwise},
     {KernelKind::GlobalAveragePool, make_pool}, {KernelKind::ReduceMean, make_reduce_mean}, {KernelKind::Softmax, make_rows},
     {KernelKind::LayerNorm, make_rows},       {KernelKind::BatchNorm, make_batchnorm},    {KernelKind::Concat, make_concat},
     {KernelKind::Slice, make_copy},           {KernelKind::Transpose, make_copy},         {KernelKind::Resize, make_resize},
     {KernelKind::Copy, make_copy},            {KernelKind::Reorder, make_copy},           {KernelKind::SqueezeExcite, make_fused_attention},
     {KernelKind::Eca, make_fused_attention},  {KernelKind::CoordAttention, make_fused_attention},
-    {KernelKind::GlobalQueryAttention, make_fused_attention}, {KernelKind::GateBlend, make_elementwise},
+    {KernelKind::GlobalQueryAttention, make_fused_attention},
 };
-static_assert(std::size(kTable) == size_t(KernelKind::kCount), "one row per plan kernel kind");
 
 Maker maker_for(KernelKind k) {
   for (const auto& r : kTable)
     if (r.kind == k) return r.make;
+  const auto& op = plan::kernel_kind_info(k).op;
+  if (op && ir::is_eltwise_op(*op)) return make_elementwise;
   return nullptr;
 }
 
