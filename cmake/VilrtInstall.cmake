@@ -54,6 +54,7 @@ install(FILES ${CMAKE_SOURCE_DIR}/compiler/include/vilrt/compiler/plan.h
               ${CMAKE_SOURCE_DIR}/compiler/include/vilrt/compiler/kernel_kind.h
               ${CMAKE_SOURCE_DIR}/compiler/include/vilrt/compiler/half.h
         DESTINATION ${_inc_dst}/vilrt/compiler)
+install(FILES ${CMAKE_SOURCE_DIR}/shaders/include/vilrt/shaders/interface.def DESTINATION ${_inc_dst}/vilrt/shaders)
 foreach(d runtime/core runtime/cpu runtime/reference runtime/plan_exec pipeline runtime/pipeline_api)
   install(DIRECTORY ${CMAKE_SOURCE_DIR}/${d}/include/vilrt DESTINATION ${_inc_dst} FILES_MATCHING PATTERN "*.h")
 endforeach()

@@ -12,11 +12,11 @@ BUF_RO(5, Mu)
 BUF_RO(6, Va)
 
 void main() {
-  const int C = PI(16).y, H = PI(16).z, W = PI(16).w;
+  const int C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w;
   const int w = int(gl_GlobalInvocationID.x), h = int(gl_WorkGroupID.y);  // local y = z = 1
   const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
   if (w >= W || h >= H) return;
-  const float inv = inversesqrt(float(Va[VOFF(5) + c]) + PF(0).x);
+  const float inv = inversesqrt(float(Va[VOFF(5) + c]) + PF(PF_EPS).x);
   const float x = float(Xb[vat(1, n, c, h, w)]);
   Yb[vat(0, n, c, h, w)] = sfp((x - float(Mu[VOFF(4) + c])) * inv * float(Sc[VOFF(2) + c]) + float(Bi[VOFF(3) + c]));
 }

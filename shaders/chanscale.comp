@@ -4,13 +4,13 @@
 // Coordinate-Attention product (1: s = A[(n C + c) P + H + w] * A[(n C + c) P + h], P = H + W).
 // Views: 0 Y, 1 X, 2 S (f32 scratch). pi[16] = (N, C, H, W). Global id: x = w, y = h, z = n * C + c.
 #include "common.glsl"
-layout(constant_id = 14) const int MODE = 0;
+layout(constant_id = SPEC_SCALE_MODE) const int MODE = 0;
 BUF_WO(1, Yb)
 BUF_RO(2, Xb)
 BUF_F32_RO(3, Sb)
 
 void main() {
-  const int C = PI(16).y, H = PI(16).z, W = PI(16).w;
+  const int C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w;
   const int w = int(gl_GlobalInvocationID.x), h = int(gl_WorkGroupID.y);  // local y = z = 1
   const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
   if (w >= W || h >= H) return;

@@ -6,6 +6,9 @@
 //   -DSFP_F16          : sfp float16_t, afp float   (GL_EXT_shader_16bit_storage)
 //   -DSFP_F16 -DAFP_F16: sfp float16_t, afp float16_t (+ GL_EXT_shader_explicit_arithmetic_types_float16)
 #extension GL_EXT_control_flow_attributes : enable
+// Spec-constant ids SPEC_*, parameter slots PI_* / PF_* (generated from
+// shaders/include/vilrt/shaders/interface.def, the list the C++ encoders use too).
+#include "vilrt_interface.glsl"
 #if defined(SFP_F16)
 #extension GL_EXT_shader_16bit_storage : require
 #define sfp float16_t
@@ -23,8 +26,8 @@
 #define afpvec4 vec4
 #endif
 
-// Workgroup size: spec constants 10..12 (the host picks them per device and kernel).
-layout(local_size_x_id = 10, local_size_y_id = 11, local_size_z_id = 12) in;
+// Workgroup size: spec constants SPEC_LOCAL_X..Z (the host picks them per device and kernel).
+layout(local_size_x_id = SPEC_LOCAL_X, local_size_y_id = SPEC_LOCAL_Y, local_size_z_id = SPEC_LOCAL_Z) in;
 
 // Parameter block (binding 0; C++ mirror: runtime/vulkan/src/params.h, 512 bytes).
 //   pi[0..15]  : eight tensor views (view k describes storage binding k + 1), two ivec4 each:
@@ -32,14 +35,14 @@ layout(local_size_x_id = 10, local_size_y_id = 11, local_size_z_id = 12) in;
 //   pi[16..23] : family-specific integers (extents ...)
 //   pf[0..7]   : family-specific floats
 layout(std140, binding = 0) uniform Params {
-  ivec4 pi[24];
-  vec4 pf[8];
+  ivec4 pi[PI_COUNT];
+  vec4 pf[PF_COUNT];
 };
 // Every read of the block goes through PI / PF, indexed with a runtime zero (pi[23].w, always 0; the
 // host never sets it). lavapipe specialises a pipeline on each distinct value of a block field that
 // a branch or loop bound reads at a constant offset ("inlined uniforms"), so every kernel shape would
 // cost its own LLVM compile at its first dispatch; a non-constant offset keeps one compile per pipeline.
-#define P_ZERO pi[23].w
+#define P_ZERO pi[PI_ZERO].w
 #define PI(i) pi[P_ZERO + (i)]
 #define PF(i) pf[P_ZERO + (i)]
 

@@ -8,8 +8,8 @@
 // z = n * ceil(OC / OCT) + channel tile.
 #include "common.glsl"
 #include "epilogue.glsl"
-layout(constant_id = 13) const int OCT = 4;
-layout(constant_id = 14) const int OWT = 4;
+layout(constant_id = SPEC_CONV_OCT) const int OCT = 4;
+layout(constant_id = SPEC_CONV_OWT) const int OWT = 4;
 
 void main() {
   const int C = P_C, H = P_H, W = P_W, OC = P_OC, OH = P_OH, OW = P_OW, CG = P_CG, OCG = P_OCG;

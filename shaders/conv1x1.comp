@@ -11,9 +11,9 @@
 // invocations as SIMD chunks on one thread, and barriers cost a coroutine switch): each invocation of
 // an 8 x 1 workgroup computes 4 oc (uniform across the workgroup) x 4 consecutive p straight from
 // global memory. Workgroup id: x = p / 32, y = oc / 4, z = n.
-layout(constant_id = 13) const int USE_SHARED = 1;
-layout(constant_id = 14) const int DOC = 4;  // register path: output channels per invocation (uniform)
-layout(constant_id = 15) const int DPX = 4;  // register path: positions per invocation
+layout(constant_id = SPEC_CONV1X1_USE_SHARED) const int USE_SHARED = 1;
+layout(constant_id = SPEC_CONV1X1_DOC) const int DOC = 4;  // register path: output channels per invocation (uniform)
+layout(constant_id = SPEC_CONV1X1_DPX) const int DPX = 4;  // register path: positions per invocation
 #define TM 32
 #define TN 32
 #define TK 16

@@ -11,10 +11,10 @@
 // z = n * ceil(OC4 / NOC4) + output-quad tile.
 #include "common.glsl"
 #include "epilogue4.glsl"
-layout(constant_id = 13) const int NPX = 8;
-layout(constant_id = 14) const int NOC4 = 2;
-layout(constant_id = 15) const int FLAT = 0;
-layout(constant_id = 16) const int DILW = 1;
+layout(constant_id = SPEC_TEXEL_NPX) const int NPX = 8;
+layout(constant_id = SPEC_CONV4_NOC4) const int NOC4 = 2;
+layout(constant_id = SPEC_CONV4_FLAT) const int FLAT = 0;
+layout(constant_id = SPEC_DILATION_W) const int DILW = 1;
 const int SEG = (NPX - 1) * SW + (KW - 1) * DILW + 1;  // input columns one tap row touches
 
 // One tap row kh of input quad c4: fetch the row segment once, then every kw x output quad x column.

@@ -5,14 +5,14 @@
 // Views / bindings: 0 Y16 (f16), 1 X32 (f32), 2 Y32 (f32), 3 X16 (f16). pi[16] = (N, C, H, W).
 #include "common.glsl"
 #extension GL_EXT_shader_16bit_storage : require
-layout(constant_id = 14) const int DIR = 0;
+layout(constant_id = SPEC_CONVERT_DIR) const int DIR = 0;
 layout(std430, binding = 1) writeonly buffer Y16_ { float16_t Y16[]; };
 layout(std430, binding = 2) readonly buffer X32_ { float X32[]; };
 layout(std430, binding = 3) writeonly buffer Y32_ { float Y32[]; };
 layout(std430, binding = 4) readonly buffer X16_ { float16_t X16[]; };
 
 void main() {
-  const int C = PI(16).y, H = PI(16).z, W = PI(16).w;
+  const int C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w;
   const int w = int(gl_GlobalInvocationID.x), h = int(gl_WorkGroupID.y);  // local y = z = 1
   const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
   if (w >= W || h >= H) return;

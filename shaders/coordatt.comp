@@ -6,9 +6,9 @@
 // Bindings: 1 out (f32), 2 in (f32), 3 W1 | Wh, 4 b1 | bh, 5 Ww, 6 bw. Spec 1 = act.
 // pi[16] = (N, C, M, P), pi[17] = (H, W, -, -). Global id: x = p, y = m | c, z = n.
 #include "common.glsl"
-layout(constant_id = 1) const int ACT = 2;
-layout(constant_id = 14) const int MODE = 0;
-layout(constant_id = 15) const int PACKED_MAPS = 0;  // mode 1: write maps as [N][C4][P][4] (scale4's texels)
+layout(constant_id = SPEC_ACTIVATION) const int ACT = 2;
+layout(constant_id = SPEC_COORD_ATT_MODE) const int MODE = 0;
+layout(constant_id = SPEC_COORD_ATT_PACKED_MAPS) const int PACKED_MAPS = 0;  // mode 1: write maps as [N][C4][P][4] (scale4's texels)
 BUF_F32_RW(1, Ob)
 BUF_F32_RO(2, Ib)
 BUF_RO(3, Wa)
@@ -17,7 +17,7 @@ BUF_RO(5, Wc)
 BUF_RO(6, Bc)
 
 void main() {
-  const int C = PI(16).y, M = PI(16).z, P = PI(16).w, H = PI(17).x;
+  const int C = PI(PI_COORD_ATT_SHAPE).y, M = PI(PI_COORD_ATT_SHAPE).z, P = PI(PI_COORD_ATT_SHAPE).w, H = PI(PI_COORD_ATT_HW).x;
   const int p = int(gl_GlobalInvocationID.x), r = int(gl_GlobalInvocationID.y), n = int(gl_GlobalInvocationID.z);
   if (p >= P) return;
   if (MODE == 0) {

@@ -7,8 +7,8 @@
 // Global id: x = (output row, column tile) flattened; z = n * ceil(C / 4) + channel quad.
 #include "common.glsl"
 #include "epilogue4.glsl"
-layout(constant_id = 13) const int NPX = 8;
-layout(constant_id = 16) const int DILW = 1;
+layout(constant_id = SPEC_TEXEL_NPX) const int NPX = 8;
+layout(constant_id = SPEC_DILATION_W) const int DILW = 1;
 const int SEG = (NPX - 1) * SW + (KW - 1) * DILW + 1;
 
 void main() {

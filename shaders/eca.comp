@@ -9,9 +9,9 @@ BUF_F32_RO(2, Pb)
 BUF_RO(3, Wb)
 
 void main() {
-  const int C = PI(16).y, K = PI(16).z, pad = PI(16).w;
+  const int C = PI(PI_ECA_SHAPE).y, K = PI(PI_ECA_SHAPE).z, pad = PI(PI_ECA_SHAPE).w;
   const int c = int(gl_GlobalInvocationID.x), n = int(gl_GlobalInvocationID.y);
-  if (c >= C || n >= PI(16).x) return;
+  if (c >= C || n >= PI(PI_ECA_SHAPE).x) return;
   float acc = 0.0;
   for (int k = 0; k < K; ++k) {
     const int ic = c - pad + k;

@@ -11,8 +11,8 @@
 // (broadcast included) read as single-channel texels, element by element (e.g. NCHW -> NC4HW4).
 #include "common.glsl"
 #include "texel4.glsl"
-layout(constant_id = 14) const int OP = 0;
-layout(constant_id = 17) const int TEX = 0;
+layout(constant_id = SPEC_ELTWISE_OP) const int OP = 0;
+layout(constant_id = SPEC_ELTWISE_TEX) const int TEX = 0;
 // 0..6 activations (plan::Activation; 0 = copy), 7 erf, 8 sqrt, 10 threshold (A >= t ? 1 : 0),
 // 20 add, 21 sub, 22 mul, 23 div, 24 pow, 30 gate blend A * B + (1 - A) * C.
 BUF_WO(1, Yb)
@@ -27,8 +27,8 @@ float unary(float a) {
   if (OP == 0) return a;
   if (OP == 7) return erf_approx(a);
   if (OP == 8) return sqrt(a);
-  if (OP == 10) return a >= PF(0).z ? 1.0 : 0.0;
-  return activate(OP, a, PF(0).x, PF(0).y);
+  if (OP == 10) return a >= PF(PF_ACT).z ? 1.0 : 0.0;
+  return activate(OP, a, PF(PF_ACT).x, PF(PF_ACT).y);
 }
 float binary(float a, float b) {
   if (OP == 20) return a + b;
@@ -47,7 +47,7 @@ vec4 load4(samplerBuffer T, int k, int n, int c4, int h, int w, int C) {
 }
 
 void main_texel() {
-  const int N = PI(16).x, C = PI(16).y, H = PI(16).z, W = PI(16).w, C4 = (C + 3) / 4;
+  const int N = PI(PI_DIMS).x, C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w, C4 = (C + 3) / 4;
   const int t = int(gl_GlobalInvocationID.x);
   if (t >= N * C4 * H * W) return;
   const int w = t % W, r = t / W, h = r % H, nq = r / H, n = nq / C4, c4 = nq - n * C4;
@@ -72,7 +72,7 @@ void main_texel() {
 
 void main() {
   if (TEX != 0) { main_texel(); return; }
-  const int C = PI(16).y, H = PI(16).z, W = PI(16).w;
+  const int C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w;
   const int w = int(gl_GlobalInvocationID.x), h = int(gl_WorkGroupID.y);  // local y = z = 1
   const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
   if (w >= W || h >= H) return;
@@ -83,8 +83,8 @@ void main() {
     float v;
     if (OP == 7) v = erf_approx(a);
     else if (OP == 8) v = sqrt(a);
-    else if (OP == 10) v = a >= PF(0).z ? 1.0 : 0.0;
-    else v = activate(OP, a, PF(0).x, PF(0).y);
+    else if (OP == 10) v = a >= PF(PF_ACT).z ? 1.0 : 0.0;
+    else v = activate(OP, a, PF(PF_ACT).x, PF(PF_ACT).y);
     Yb[yi] = sfp(v);
     return;
   }

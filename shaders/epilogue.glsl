@@ -15,7 +15,7 @@ BUF_RO(7, Gb)
 float bias_of(int oc) { return HAS_BIAS != 0 ? float(Bb[VOFF(3) + oc]) : 0.0; }
 
 void store_out(int n, int oc, int oh, int ow, float acc) {
-  float v = activate(ACT, acc + bias_of(oc), PF(0).x, PF(0).y);
+  float v = activate(ACT, acc + bias_of(oc), PF(PF_ACT).x, PF(PF_ACT).y);
   if (HAS_BLEND != 0) v = v * float(Ab[vat(5, n, oc, oh, ow)]) + (1.0 - v) * float(Gb[vat(6, n, oc, oh, ow)]);
   if (HAS_RES != 0) v += float(Rb[vat(4, n, oc, oh, ow)]);
   Yb[vat(0, n, oc, oh, ow)] = sfp(v);

@@ -37,7 +37,7 @@ vec4 bias4(int c4) {
 // acc + bias (bias4(c4), loaded once per channel quad by the caller) through the epilogue into Y.
 void store4(int n, int c4, int oh, int ow, vec4 acc) {
   vec4 v = acc;
-  const float al = PF(0).x, be = PF(0).y;
+  const float al = PF(PF_ACT).x, be = PF(PF_ACT).y;
   v = vec4(activate(ACT, v.x, al, be), activate(ACT, v.y, al, be), activate(ACT, v.z, al, be), activate(ACT, v.w, al, be));
   if (HAS_BLEND != 0)
     v = v * EPI_LOAD(5, TA, Ab, HAS_BLEND, n, c4, oh, ow) + (vec4(1.0) - v) * EPI_LOAD(6, TB, Gb, HAS_BLEND, n, c4, oh, ow);

@@ -18,15 +18,15 @@ shared float se[PPT * 256];
 shared float red[256];
 
 void main() {
-  const int D = PI(16).y, N = PI(16).z, NWG = PI(16).w;
+  const int D = PI(PI_GQA_SHAPE).y, N = PI(PI_GQA_SHAPE).z, NWG = PI(PI_GQA_SHAPE).w;
   const int j = int(gl_WorkGroupID.x), b = int(gl_WorkGroupID.y);
   const int tid = int(gl_LocalInvocationIndex), nt = int(gl_WorkGroupSize.x);
   const int CH = PPT * nt, p0 = j * CH, cnt = min(CH, N - p0);
-  for (int d = tid; d < D; d += nt) sq[d] = float(Qb[vat(1, b, d, 0, 0)]) * PF(0).x;
+  for (int d = tid; d < D; d += nt) sq[d] = float(Qb[vat(1, b, d, 0, 0)]) * PF(PF_GQA_SCALE).x;
   barrier();
   float mx = -3.402823e38;
   for (int i = tid; i < cnt; i += nt) {
-    const int p = p0 + i, ph = p / PI(17).x, pw = p - ph * PI(17).x;
+    const int p = p0 + i, ph = p / PI(PI_GQA_WIDTH).x, pw = p - ph * PI(PI_GQA_WIDTH).x;
     float s = 0.0;
     for (int d = 0; d < D; ++d) s += sq[d] * float(Kb[vat(2, b, d, ph, pw)]);
     se[i] = s;
@@ -56,10 +56,10 @@ void main() {
   if (tid == 0) { Pt[base] = m; Pt[base + 1] = red[0]; }
   for (int d = tid; d < D; d += nt) {
     float acc = 0.0;
-    int ph = p0 / PI(17).x, pw = p0 - ph * PI(17).x;
+    int ph = p0 / PI(PI_GQA_WIDTH).x, pw = p0 - ph * PI(PI_GQA_WIDTH).x;
     for (int i = 0; i < cnt; ++i) {
       acc += se[i] * float(Vb[vat(3, b, d, ph, pw)]);
-      if (++pw == PI(17).x) { pw = 0; ++ph; }
+      if (++pw == PI(PI_GQA_WIDTH).x) { pw = 0; ++ph; }
     }
     Pt[base + 2 + d] = acc;
   }

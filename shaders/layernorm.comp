@@ -11,7 +11,7 @@ BUF_RO(4, Bi)
 shared float red[256];
 
 void main() {
-  const int len = PI(16).y, r = int(gl_WorkGroupID.x);
+  const int len = PI(PI_LAYER_NORM_SHAPE).y, r = int(gl_WorkGroupID.x);
   const int tid = int(gl_LocalInvocationIndex), nt = int(gl_WorkGroupSize.x);
   float s = 0.0;
   for (int k = tid; k < len; k += nt) s += float(Xb[vat(1, 0, 0, r, k)]);
@@ -34,11 +34,11 @@ void main() {
     if (tid < q) red[tid] += red[tid + q];
     barrier();
   }
-  const float inv = inversesqrt(red[0] / float(len) + PF(0).x);
+  const float inv = inversesqrt(red[0] / float(len) + PF(PF_EPS).x);
   for (int k = tid; k < len; k += nt) {
     float y = (float(Xb[vat(1, 0, 0, r, k)]) - mean) * inv;
-    if (PI(16).z != 0) y *= float(Sc[VOFF(2) + k]);
-    if (PI(16).w != 0) y += float(Bi[VOFF(3) + k]);
+    if (PI(PI_LAYER_NORM_SHAPE).z != 0) y *= float(Sc[VOFF(2) + k]);
+    if (PI(PI_LAYER_NORM_SHAPE).w != 0) y += float(Bi[VOFF(3) + k]);
     Yb[vat(0, 0, 0, r, k)] = sfp(y);
   }
 }

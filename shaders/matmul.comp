@@ -11,12 +11,12 @@ BUF_RO(3, Bb)
 BUF_RO(4, Cb)
 
 void main() {
-  const int M = PI(16).y, N = PI(16).z, K = PI(16).w;
+  const int M = PI(PI_MATMUL_SHAPE).y, N = PI(PI_MATMUL_SHAPE).z, K = PI(PI_MATMUL_SHAPE).w;
   const int j = int(gl_GlobalInvocationID.x), i = int(gl_GlobalInvocationID.y), b = int(gl_GlobalInvocationID.z);
   if (i >= M || j >= N) return;
   float acc = 0.0;
   for (int k = 0; k < K; ++k) acc += float(Ab[vat(1, 0, b, i, k)]) * float(Bb[vat(2, 0, b, k, j)]);
-  float r = PF(0).x * acc;
-  if (PI(17).x != 0) r += PF(0).y * float(Cb[vat(3, 0, 0, i, j)]);
+  float r = PF(PF_GEMM).x * acc;
+  if (PI(PI_MATMUL_HAS_C).x != 0) r += PF(PF_GEMM).y * float(Cb[vat(3, 0, 0, i, j)]);
   Yb[vat(0, 0, b, i, j)] = sfp(r);
 }

@@ -8,15 +8,15 @@
 // (n, quad, line).
 #include "common.glsl"
 #include "texel4.glsl"
-layout(constant_id = 14) const int RED_H = 1;
-layout(constant_id = 15) const int RED_W = 1;
-layout(constant_id = 16) const int OUT_F32 = 0;
+layout(constant_id = SPEC_REDUCE_H) const int RED_H = 1;
+layout(constant_id = SPEC_REDUCE_W) const int RED_W = 1;
+layout(constant_id = SPEC_REDUCE_OUT_F32) const int OUT_F32 = 0;
 BUF_WO(1, Yb)
 BUF_F32_RW(3, Yf)
 layout(binding = 10) uniform samplerBuffer TX;
 
 void main() {
-  const int N = PI(16).x, C = PI(16).y, H = PI(16).z, W = PI(16).w, C4 = (C + 3) / 4;
+  const int N = PI(PI_DIMS).x, C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w, C4 = (C + 3) / 4;
   const int L = RED_H != 0 ? (RED_W != 0 ? 1 : W) : H;  // output lines per quad
   const int t = int(gl_GlobalInvocationID.x);
   if (t >= N * C4 * L) return;

@@ -5,16 +5,16 @@
 // 1 X, 2 Yf (f32 scratch; spec 16 = 1 writes here instead). Spec 14 = reduce H, 15 = reduce W.
 // pi[16] = input (N, C, H, W). Workgroup id: x = w (0 when reduced), y = h, z = n * C + c.
 #include "common.glsl"
-layout(constant_id = 14) const int RED_H = 1;
-layout(constant_id = 15) const int RED_W = 1;
-layout(constant_id = 16) const int OUT_F32 = 0;
+layout(constant_id = SPEC_REDUCE_H) const int RED_H = 1;
+layout(constant_id = SPEC_REDUCE_W) const int RED_W = 1;
+layout(constant_id = SPEC_REDUCE_OUT_F32) const int OUT_F32 = 0;
 BUF_WO(1, Yb)
 BUF_RO(2, Xb)
 BUF_F32_RW(3, Yf)
 shared float red[256];
 
 void main() {
-  const int C = PI(16).y, H = PI(16).z, W = PI(16).w;
+  const int C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w;
   const int ow = int(gl_WorkGroupID.x), oh = int(gl_WorkGroupID.y);
   const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
   const int RH = RED_H != 0 ? H : 1, RW = RED_W != 0 ? W : 1;

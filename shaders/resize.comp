@@ -10,10 +10,10 @@
 // the same reads, Y of any layout written element by element (e.g. the plain logits output).
 #include "common.glsl"
 #include "texel4.glsl"
-layout(constant_id = 14) const int MODE = 0;
-layout(constant_id = 15) const int COORD = 0;
-layout(constant_id = 16) const int NEAREST = 0;
-layout(constant_id = 17) const int TEX = 0;
+layout(constant_id = SPEC_RESIZE_MODE) const int MODE = 0;
+layout(constant_id = SPEC_RESIZE_COORD) const int COORD = 0;
+layout(constant_id = SPEC_RESIZE_NEAREST) const int NEAREST = 0;
+layout(constant_id = SPEC_RESIZE_TEX) const int TEX = 0;
 BUF_WO(1, Yb)
 BUF_RO(2, Xb)
 layout(binding = 10) uniform samplerBuffer TX;
@@ -34,11 +34,11 @@ int nearest_index(float x, int in_len) {
 }
 
 void main_texel() {
-  const int N = PI(16).x, C = PI(16).y, H = PI(16).z, W = PI(16).w, OH = PI(17).x, OW = PI(17).y, C4 = (C + 3) / 4;
+  const int N = PI(PI_DIMS).x, C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w, OH = PI(PI_RESIZE_OUT).x, OW = PI(PI_RESIZE_OUT).y, C4 = (C + 3) / 4;
   const int t = int(gl_GlobalInvocationID.x);
   if (t >= N * C4 * OH * OW) return;
   const int ox = t % OW, r = t / OW, oy = r % OH, nq = r / OH, n = nq / C4, c4 = nq - n * C4;
-  const float fy = src_coord(oy, H, OH, PF(0).x), fx = src_coord(ox, W, OW, PF(0).y);
+  const float fy = src_coord(oy, H, OH, PF(PF_RESIZE_SCALE).x), fx = src_coord(ox, W, OW, PF(PF_RESIZE_SCALE).y);
   vec4 v;
   if (MODE == 1) {
     v = texelFetch(TX, tat(1, n, c4, nearest_index(fy, H), nearest_index(fx, W)));
@@ -61,11 +61,11 @@ void main_texel() {
 
 void main() {
   if (TEX != 0) { main_texel(); return; }
-  const int C = PI(16).y, H = PI(16).z, W = PI(16).w, OH = PI(17).x, OW = PI(17).y;
+  const int C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w, OH = PI(PI_RESIZE_OUT).x, OW = PI(PI_RESIZE_OUT).y;
   const int ox = int(gl_GlobalInvocationID.x), oy = int(gl_WorkGroupID.y);  // local y = z = 1
   const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
   if (ox >= OW || oy >= OH) return;
-  const float fy = src_coord(oy, H, OH, PF(0).x), fx = src_coord(ox, W, OW, PF(0).y);
+  const float fy = src_coord(oy, H, OH, PF(PF_RESIZE_SCALE).x), fx = src_coord(ox, W, OW, PF(PF_RESIZE_SCALE).y);
   if (MODE == 1) {
     Yb[vat(0, n, c, oy, ox)] = Xb[vat(1, n, c, nearest_index(fy, H), nearest_index(fx, W))];
     return;

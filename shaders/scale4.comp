@@ -7,14 +7,14 @@
 // or A (texel binding 11). pi[16] = (N, C, H, W). Global id x = flattened (n, quad, h, column tile).
 #include "common.glsl"
 #include "texel4.glsl"
-layout(constant_id = 13) const int NPX = 8;
-layout(constant_id = 14) const int MODE = 0;
+layout(constant_id = SPEC_TEXEL_NPX) const int NPX = 8;
+layout(constant_id = SPEC_SCALE_MODE) const int MODE = 0;
 BUF_F32_RO(3, Sb)
 layout(binding = 10) uniform samplerBuffer TX;
 layout(binding = 11) uniform samplerBuffer TA;
 
 void main() {
-  const int N = PI(16).x, C = PI(16).y, H = PI(16).z, W = PI(16).w, C4 = (C + 3) / 4;
+  const int N = PI(PI_DIMS).x, C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w, C4 = (C + 3) / 4;
   const int WT = (W + NPX - 1) / NPX;
   const int t = int(gl_GlobalInvocationID.x);
   if (t >= N * C4 * H * WT) return;

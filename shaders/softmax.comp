@@ -10,7 +10,7 @@ BUF_RO(2, Xb)
 shared float red[256];
 
 void main() {
-  const int len = PI(16).z;
+  const int len = PI(PI_SOFTMAX_SHAPE).z;
   const int i = int(gl_WorkGroupID.x), o = int(gl_WorkGroupID.y);
   const int tid = int(gl_LocalInvocationIndex), nt = int(gl_WorkGroupSize.x);
   float mx = -3.402823e38;

@@ -73,10 +73,10 @@ void Dispatch::bind(uint32_t slot, const DTensor& t, VkDeviceSize align, bool wr
   writes[slot] = written;
   for (int d = 0; d < 4; ++d) {
     if (t.st[size_t(d)] > INT32_MAX) fail(ErrorCategory::Unsupported, "dispatch '{}': stride beyond int32", label);
-    params.i[2 * slot][d] = int32_t(t.st[size_t(d)]);
+    params.i[view_slot(slot)][d] = int32_t(t.st[size_t(d)]);
   }
-  params.i[2 * slot + 1][0] = int32_t(rem / t.elem_size());
-  params.i[2 * slot + 1][1] = t.packed ? 2 : 0;
+  params.i[view_slot(slot) + 1][0] = int32_t(rem / t.elem_size());
+  params.i[view_slot(slot) + 1][1] = t.packed ? 2 : 0;
 }
 
 bool texel_compatible(const DTensor& t) {
@@ -94,9 +94,9 @@ void Dispatch::bind_texel(uint32_t slot, const DTensor& t) {
   const VkDeviceSize texel = 4 * t.elem_size();
   if (t.byte_offset / texel > VkDeviceSize(INT32_MAX)) fail(ErrorCategory::Unsupported, "dispatch '{}': texel offset beyond int32", label);
   texels[slot] = {t.buffer, t.byte_offset, std::max((t.extent + texel - 1) / texel * texel, texel), t.dtype};
-  for (int d = 0; d < 4; ++d) params.i[2 * slot][d] = t.packed ? int32_t(t.st[size_t(d)] / 4) : 0;
-  params.i[2 * slot + 1][0] = int32_t(t.byte_offset / texel);
-  params.i[2 * slot + 1][1] = 0;
+  for (int d = 0; d < 4; ++d) params.i[view_slot(slot)][d] = t.packed ? int32_t(t.st[size_t(d)] / 4) : 0;
+  params.i[view_slot(slot) + 1][0] = int32_t(t.byte_offset / texel);
+  params.i[view_slot(slot) + 1][1] = 0;
 }
 
 void Dispatch::bind_texel_scalar(uint32_t slot, const DTensor& t) {
@@ -107,10 +107,10 @@ void Dispatch::bind_texel_scalar(uint32_t slot, const DTensor& t) {
   texels[slot] = {t.buffer, t.byte_offset, std::max<VkDeviceSize>(t.extent, es), t.dtype, true};
   for (int d = 0; d < 4; ++d) {
     if (t.st[size_t(d)] > INT32_MAX) fail(ErrorCategory::Unsupported, "dispatch '{}': stride beyond int32", label);
-    params.i[2 * slot][d] = int32_t(t.st[size_t(d)]);
+    params.i[view_slot(slot)][d] = int32_t(t.st[size_t(d)]);
   }
-  params.i[2 * slot + 1][0] = int32_t(t.byte_offset / es);
-  params.i[2 * slot + 1][1] = t.packed ? 2 : 0;
+  params.i[view_slot(slot) + 1][0] = int32_t(t.byte_offset / es);
+  params.i[view_slot(slot) + 1][1] = t.packed ? 2 : 0;
 }
 
 void Dispatch::bind_raw(uint32_t slot, const BufferRange& r, bool written) {
@@ -118,7 +118,7 @@ void Dispatch::bind_raw(uint32_t slot, const BufferRange& r, bool written) {
   writes.at(slot) = written;
 }
 
-void Dispatch::set_spec(uint32_t id, int32_t value) {
+void Dispatch::set_spec(shaders::SpecId id, int32_t value) {
   for (auto& [k, v] : key.spec)
     if (k == id) { v = value; return; }
   key.spec.emplace_back(id, value);
@@ -126,15 +126,15 @@ void Dispatch::set_spec(uint32_t id, int32_t value) {
 }
 
 void Dispatch::set_local(uint32_t x, uint32_t y, uint32_t z) {
-  set_spec(10, int32_t(x));
-  set_spec(11, int32_t(y));
-  set_spec(12, int32_t(z));
+  set_spec(shaders::kSpecLocalX, int32_t(x));
+  set_spec(shaders::kSpecLocalY, int32_t(y));
+  set_spec(shaders::kSpecLocalZ, int32_t(z));
 }
 
 std::array<uint32_t, 3> Dispatch::local() const {
   std::array<uint32_t, 3> l{1, 1, 1};
   for (auto& [k, v] : key.spec)
-    if (k >= 10 && k <= 12) l[k - 10] = uint32_t(v);
+    if (k >= shaders::kSpecLocalX && k <= shaders::kSpecLocalZ) l[k - shaders::kSpecLocalX] = uint32_t(v);
   return l;
 }
 

@@ -94,29 +94,26 @@ void encode_conv_texel(const KernelArgs& a, TexelForm form, EncodeEnv& env, std:
   // on lavapipe, depthwise kind total 4-9 % lower), 8 otherwise (16 spills in conv4's tile).
   const int npx = dw && cp.stride_w == 1 ? 16 : 8;
   const int noc4 = dw ? 1 : (OC + 3) / 4 >= 4 && (C + 3) / 4 >= 16 ? 4 : ((OC + 3) / 4 >= 2 ? 2 : 1);
-  d.set_spec(1, int32_t(k.epilogue.activation));
-  d.set_spec(2, cp.kernel_h);
-  d.set_spec(3, cp.kernel_w);
-  d.set_spec(4, cp.stride_h);
-  d.set_spec(5, cp.stride_w);
-  d.set_spec(7, opt(2) ? 1 : 0);
-  d.set_spec(8, rmode);
-  d.set_spec(9, bmode);
-  d.set_spec(13, npx);
+  d.set_spec(shaders::kSpecActivation, int32_t(k.epilogue.activation));
+  d.set_spec(shaders::kSpecKernelH, cp.kernel_h);
+  d.set_spec(shaders::kSpecKernelW, cp.kernel_w);
+  d.set_spec(shaders::kSpecStrideH, cp.stride_h);
+  d.set_spec(shaders::kSpecStrideW, cp.stride_w);
+  d.set_spec(shaders::kSpecHasBias, opt(2) ? 1 : 0);
+  d.set_spec(shaders::kSpecHasResidual, rmode);
+  d.set_spec(shaders::kSpecHasBlend, bmode);
+  d.set_spec(shaders::kSpecTexelNpx, npx);
   if (!dw) {
-    d.set_spec(14, noc4);
-    d.set_spec(15, form == TexelForm::Flat ? 1 : 0);
+    d.set_spec(shaders::kSpecConv4Noc4, noc4);
+    d.set_spec(shaders::kSpecConv4Flat, form == TexelForm::Flat ? 1 : 0);
   }
-  d.set_spec(16, cp.dilation_w);
+  d.set_spec(shaders::kSpecDilationW, cp.dilation_w);
   auto& P = d.params;
-  const int32_t ext[4][4] = {{int32_t(N), int32_t(C), int32_t(H), int32_t(W)},
-                             {int32_t(OC), int32_t(OH), int32_t(OW), int32_t(G)},
-                             {cp.pad_top, cp.pad_left, cp.dilation_h, cp.dilation_w},
-                             {cp.stride_h, cp.stride_w, int32_t(CG), int32_t(OCG)}};
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) P.i[kFirstExtra + i][j] = ext[i][j];
-  P.f[0][0] = k.epilogue.alpha;
-  P.f[0][1] = k.epilogue.beta;
+  P.set_i(shaders::kPiDims, int32_t(N), int32_t(C), int32_t(H), int32_t(W));
+  P.set_i(shaders::kPiConvOut, int32_t(OC), int32_t(OH), int32_t(OW), int32_t(G));
+  P.set_i(shaders::kPiConvPadDil, cp.pad_top, cp.pad_left, cp.dilation_h, cp.dilation_w);
+  P.set_i(shaders::kPiConvStride, cp.stride_h, cp.stride_w, int32_t(CG), int32_t(OCG));
+  P.set_f(shaders::kPfAct, k.epilogue.alpha, k.epilogue.beta);
   const uint32_t lsx = env.caps.is_cpu() ? 8 : 64;  // one SIMD chunk per workgroup on llvmpipe
   d.set_local(lsx, 1, 1);
   const int64_t tiles = form == TexelForm::Flat ? (OH * OW + npx - 1) / npx : OH * ((OW + npx - 1) / npx);
@@ -177,29 +174,26 @@ void encode_conv(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out
     d.bind(5, as_nchw(*ga).broadcast_to(y.dims), al);
     d.bind(6, as_nchw(*gb).broadcast_to(y.dims), al);
   }
-  d.set_spec(1, int32_t(ep.activation));
-  d.set_spec(2, KH);
-  d.set_spec(3, KW);
-  d.set_spec(4, SH);
-  d.set_spec(5, SW);
-  d.set_spec(7, opt(2) ? 1 : 0);
-  d.set_spec(8, r ? 1 : 0);
-  d.set_spec(9, ga && gb ? 1 : 0);
+  d.set_spec(shaders::kSpecActivation, int32_t(ep.activation));
+  d.set_spec(shaders::kSpecKernelH, KH);
+  d.set_spec(shaders::kSpecKernelW, KW);
+  d.set_spec(shaders::kSpecStrideH, SH);
+  d.set_spec(shaders::kSpecStrideW, SW);
+  d.set_spec(shaders::kSpecHasBias, opt(2) ? 1 : 0);
+  d.set_spec(shaders::kSpecHasResidual, r ? 1 : 0);
+  d.set_spec(shaders::kSpecHasBlend, ga && gb ? 1 : 0);
   auto& P = d.params;
-  const int32_t ext[4][4] = {{int32_t(N), int32_t(C), int32_t(H), int32_t(W)},
-                             {int32_t(OC), int32_t(OH), int32_t(OW), int32_t(G)},
-                             {PT, PL, DH, DW},
-                             {SH, SW, int32_t(CG), int32_t(OCG)}};
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) P.i[kFirstExtra + i][j] = ext[i][j];
-  P.f[0][0] = ep.alpha;
-  P.f[0][1] = ep.beta;
+  P.set_i(shaders::kPiDims, int32_t(N), int32_t(C), int32_t(H), int32_t(W));
+  P.set_i(shaders::kPiConvOut, int32_t(OC), int32_t(OH), int32_t(OW), int32_t(G));
+  P.set_i(shaders::kPiConvPadDil, PT, PL, DH, DW);
+  P.set_i(shaders::kPiConvStride, SH, SW, int32_t(CG), int32_t(OCG));
+  P.set_f(shaders::kPfAct, ep.alpha, ep.beta);
   const bool cpu = env.caps.is_cpu();
   if (pointwise && cpu) {  // register-only path: no barriers, uniform weights (see conv1x1.comp)
     const int doc = OC >= 16 ? 16 : OC >= 8 ? 8 : 4;
-    d.set_spec(13, 0);
-    d.set_spec(14, doc);
-    d.set_spec(15, 1);
+    d.set_spec(shaders::kSpecConv1x1UseShared, 0);
+    d.set_spec(shaders::kSpecConv1x1Doc, doc);
+    d.set_spec(shaders::kSpecConv1x1Dpx, 1);
     d.set_local(16, 1, 1);
     d.groups = {div_up(H * W, 16), div_up(OC, doc), uint32_t(N)};
   } else if (pointwise) {
@@ -211,8 +205,8 @@ void encode_conv(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out
   } else {
     const int oct = G != 1 ? 1 : cpu ? (OC >= 16 ? 16 : OC >= 8 ? 8 : 4) : 4;
     const int owt = cpu && G == 1 ? 1 : 4;
-    d.set_spec(13, oct);
-    d.set_spec(14, owt);
+    d.set_spec(shaders::kSpecConvOct, oct);
+    d.set_spec(shaders::kSpecConvOwt, owt);
     d.set_local(16, 1, 1);
     d.groups = {div_up(div_up(OW, owt), 16), uint32_t(OH), uint32_t(N * div_up(OC, oct))};
   }

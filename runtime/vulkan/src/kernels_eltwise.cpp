@@ -14,7 +14,7 @@ namespace {
 using K = plan::KernelKind;
 
 void set_dims(Dispatch& d, const std::array<int64_t, 4>& dims) {
-  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(dims[size_t(i)]);
+  d.params.set_i(shaders::kPiDims, int32_t(dims[0]), int32_t(dims[1]), int32_t(dims[2]), int32_t(dims[3]));
 }
 
 void grid_nchw(Dispatch& d, const std::array<int64_t, 4>& dims, EncodeEnv& env, const plan::Kernel* k = nullptr) {
@@ -85,8 +85,8 @@ Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const
   if (texel_output(dst, copy_precision(dst.dtype), env.caps) && (tex_src || (src.dtype == dst.dtype && scalar_texels_ok(src, env.caps)))) {
     Dispatch d = new_dispatch("eltwise", copy_precision(dst.dtype), label);
     const bool tex = tex_src;
-    d.set_spec(14, 0);
-    d.set_spec(17, tex ? 1 : 2);
+    d.set_spec(shaders::kSpecEltwiseOp, 0);
+    d.set_spec(shaders::kSpecEltwiseTex, tex ? 1 : 2);
     d.bind(0, dst, al, true);
     if (tex) d.bind_texel(1, src); else d.bind_texel_scalar(1, src);
     set_dims(d, dst.dims);
@@ -97,7 +97,7 @@ Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const
   }
   if (src.dtype == dst.dtype) {
     Dispatch d = new_dispatch("eltwise", copy_precision(dst.dtype), label);
-    d.set_spec(14, 0);
+    d.set_spec(shaders::kSpecEltwiseOp, 0);
     d.bind(0, dst, al, true);
     d.bind(1, src, al);
     set_dims(d, dst.dims);
@@ -107,7 +107,7 @@ Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const
   if (!env.caps.fp16_storage) fail(ErrorCategory::Unsupported, "{}: FP16 tensors need storageBuffer16BitAccess", label);
   Dispatch d = new_dispatch("convert", shaders::Precision::F32, label);
   const bool to16 = dst.dtype == plan::DType::F16;
-  d.set_spec(14, to16 ? 0 : 1);
+  d.set_spec(shaders::kSpecConvertDir, to16 ? 0 : 1);
   d.bind(to16 ? 0 : 2, dst, al, true);
   d.bind(to16 ? 1 : 3, src, al);
   set_dims(d, dst.dims);
@@ -119,7 +119,7 @@ void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   const plan::Kernel& k = a.k;
   const int op = unary_op(k);
   Dispatch d = new_dispatch("eltwise", a.precision, k.name);
-  d.set_spec(14, op);
+  d.set_spec(shaders::kSpecEltwiseOp, op);
   const auto al = env.align();
   const size_t nin = op < 20 ? 1 : op < 30 ? 2 : 3;
   for (size_t i = 0; i < nin; ++i)
@@ -133,14 +133,13 @@ void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   bool scalar = tex_out && !tex;
   for (size_t i = 0; i < nin && scalar; ++i) scalar = a.in[i]->dtype == a.out.dtype && scalar_texels_ok(*a.in[i], env.caps);
   if (tex || scalar) {
-    d.set_spec(17, tex ? 1 : 2);
+    d.set_spec(shaders::kSpecEltwiseTex, tex ? 1 : 2);
     d.bind(0, a.out, al, true);
     for (size_t i = 0; i < nin; ++i) {
       const DTensor bt = a.in[i]->broadcast_to(a.out.dims);
       if (tex) d.bind_texel(uint32_t(1 + i), bt); else d.bind_texel_scalar(uint32_t(1 + i), bt);
     }
-    d.params.f[0][0] = attr_f(k, "alpha", 0.2f);
-    d.params.f[0][1] = attr_f(k, "beta", 0.5f);
+    d.params.set_f(shaders::kPfAct, attr_f(k, "alpha", 0.2f), attr_f(k, "beta", 0.5f));
     set_dims(d, a.out.dims);
     const uint32_t l = env.caps.is_cpu() ? 8 : 64;
     d.set_local(l, 1, 1);
@@ -150,8 +149,7 @@ void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   }
   d.bind(0, a.out, al, true);
   for (size_t i = 0; i < nin; ++i) d.bind(uint32_t(1 + i), a.in[i]->broadcast_to(a.out.dims), al);
-  d.params.f[0][0] = attr_f(k, "alpha", 0.2f);
-  d.params.f[0][1] = attr_f(k, "beta", 0.5f);
+  d.params.set_f(shaders::kPfAct, attr_f(k, "alpha", 0.2f), attr_f(k, "beta", 0.5f));
   set_dims(d, a.out.dims);
   grid_nchw(d, a.out.dims, env, &k);
   out.push_back(std::move(d));
@@ -176,7 +174,7 @@ void encode_batchnorm(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>
   d.bind(0, y, al, true);
   d.bind(1, x, al);
   for (uint32_t i = 1; i < 5; ++i) d.bind(1 + i, *a.in[i], al);
-  d.params.f[0][0] = attr_f(k, "epsilon", 1e-5f);
+  d.params.set_f(shaders::kPfEps, attr_f(k, "epsilon", 1e-5f));
   set_dims(d, y.dims);
   grid_nchw(d, y.dims, env, &k);
   out.push_back(std::move(d));

@@ -46,11 +46,9 @@ void encode_matmul(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& o
   d.bind(1, A, al);
   d.bind(2, B, al);
   if (Cp) d.bind(3, Cp->broadcast_to(Y.dims), al);
-  const int32_t ext[4] = {int32_t(batch), int32_t(M), int32_t(N), int32_t(K)};
-  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = ext[i];
-  d.params.i[kFirstExtra + 1][0] = Cp ? 1 : 0;
-  d.params.f[0][0] = alpha;
-  d.params.f[0][1] = beta;
+  d.params.set_i(shaders::kPiMatmulShape, int32_t(batch), int32_t(M), int32_t(N), int32_t(K));
+  d.params.set_i(shaders::kPiMatmulHasC, Cp ? 1 : 0);
+  d.params.set_f(shaders::kPfGemm, alpha, beta);
   d.set_local(64, 1, 1);
   d.groups = {div_up(N, 64), uint32_t(M), uint32_t(batch)};
   out.push_back(std::move(d));
@@ -77,15 +75,14 @@ void encode_resize(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& o
   const bool tex = tex_out || tex_in;
   d.bind(0, a.out, al, true);
   if (tex) d.bind_texel(1, x); else d.bind(1, x, al);
-  d.set_spec(17, tex_out ? 1 : tex_in ? 2 : 0);
-  d.set_spec(14, m);
-  d.set_spec(15, c);
-  d.set_spec(16, r);
-  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(x.dims[size_t(i)]);
-  d.params.i[kFirstExtra + 1][0] = int32_t(OH);
-  d.params.i[kFirstExtra + 1][1] = int32_t(OW);
-  d.params.f[0][0] = sc.size() == 4 ? sc[2] : float(double(OH) / double(H));
-  d.params.f[0][1] = sc.size() == 4 ? sc[3] : float(double(OW) / double(W));
+  d.set_spec(shaders::kSpecResizeTex, tex_out ? 1 : tex_in ? 2 : 0);
+  d.set_spec(shaders::kSpecResizeMode, m);
+  d.set_spec(shaders::kSpecResizeCoord, c);
+  d.set_spec(shaders::kSpecResizeNearest, r);
+  d.params.set_i(shaders::kPiDims, int32_t(x.dims[0]), int32_t(x.dims[1]), int32_t(x.dims[2]), int32_t(x.dims[3]));
+  d.params.set_i(shaders::kPiResizeOut, int32_t(OH), int32_t(OW));
+  d.params.set_f(shaders::kPfResizeScale, sc.size() == 4 ? sc[2] : float(double(OH) / double(H)),
+                 sc.size() == 4 ? sc[3] : float(double(OW) / double(W)));
   if (tex) {
     const uint32_t l = env.caps.is_cpu() ? 8 : 64;
     d.set_local(l, 1, 1);

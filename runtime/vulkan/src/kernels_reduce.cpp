@@ -51,6 +51,10 @@ shaders::Precision texel_precision(shaders::Precision p) {
   return p == shaders::Precision::F16Arith ? shaders::Precision::F16Storage : p;
 }
 uint32_t flat_local(const EncodeEnv& env) { return env.caps.is_cpu() ? 8 : 64; }
+// pi[kPiDims] = (N, C, H, W) of x.
+void set_dims(Dispatch& d, const DTensor& x) {
+  d.params.set_i(shaders::kPiDims, int32_t(x.dims[0]), int32_t(x.dims[1]), int32_t(x.dims[2]), int32_t(x.dims[3]));
+}
 
 Dispatch reduce_dispatch(const DTensor& x, const DTensor& y, bool rh, bool rw, bool f32_out, shaders::Precision p, EncodeEnv& env,
                          const std::string& label);
@@ -62,10 +66,10 @@ Dispatch pool4_dispatch(const DTensor& x, const DTensor& y, bool rh, bool rw, bo
   Dispatch d = new_dispatch("pool4", texel_precision(p), label);
   d.bind(f32_out ? 2 : 0, y, env.align(), true);
   d.bind_texel(1, x);
-  d.set_spec(14, rh);
-  d.set_spec(15, rw);
-  d.set_spec(16, f32_out);
-  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(x.dims[size_t(i)]);
+  d.set_spec(shaders::kSpecReduceH, rh);
+  d.set_spec(shaders::kSpecReduceW, rw);
+  d.set_spec(shaders::kSpecReduceOutF32, f32_out);
+  set_dims(d, x);
   const int64_t lines = rh ? (rw ? 1 : x.dims[3]) : x.dims[2];
   const uint32_t l = flat_local(env);
   d.set_local(l, 1, 1);
@@ -103,10 +107,10 @@ Dispatch reduce_dispatch(const DTensor& x, const DTensor& y, bool rh, bool rw, b
   const auto al = env.align();
   d.bind(f32_out ? 2 : 0, y, al, true);
   d.bind(1, x, al);
-  d.set_spec(14, rh);
-  d.set_spec(15, rw);
-  d.set_spec(16, f32_out);
-  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(x.dims[size_t(i)]);
+  d.set_spec(shaders::kSpecReduceH, rh);
+  d.set_spec(shaders::kSpecReduceW, rw);
+  d.set_spec(shaders::kSpecReduceOutF32, f32_out);
+  set_dims(d, x);
   d.set_local(64, 1, 1);
   d.groups = {rw ? 1u : uint32_t(x.dims[3]), rh ? 1u : uint32_t(x.dims[2]), uint32_t(x.dims[0] * x.dims[1])};
   return d;
@@ -125,9 +129,9 @@ Dispatch chanscale(const DTensor& x, const DTensor& y, const DTensor& s, int mod
     d.bind_texel(1, x);
     if (mode == 0) d.bind(2, s, env.align()); else d.bind_texel(2, s);
     const int npx = 8;
-    d.set_spec(13, npx);
-    d.set_spec(14, mode);
-    for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(x.dims[size_t(i)]);
+    d.set_spec(shaders::kSpecTexelNpx, npx);
+    d.set_spec(shaders::kSpecScaleMode, mode);
+    set_dims(d, x);
     const uint32_t l = flat_local(env);
     d.set_local(l, 1, 1);
     d.groups = {div_up(x.dims[0] * ((x.dims[1] + 3) / 4) * x.dims[2] * ((x.dims[3] + npx - 1) / npx), l), 1, 1};
@@ -138,8 +142,8 @@ Dispatch chanscale(const DTensor& x, const DTensor& y, const DTensor& s, int mod
   d.bind(0, y, al, true);
   d.bind(1, x, al);
   d.bind(2, s, al);
-  d.set_spec(14, mode);
-  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(x.dims[size_t(i)]);
+  d.set_spec(shaders::kSpecScaleMode, mode);
+  set_dims(d, x);
   d.set_local(64, 1, 1);
   d.groups = {div_up(x.dims[3], 64), uint32_t(x.dims[2]), uint32_t(x.dims[0] * x.dims[1])};
   return d;
@@ -187,9 +191,7 @@ void encode_softmax(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   const auto al = env.align();
   d.bind(0, yv, al, true);
   d.bind(1, xv, al);
-  d.params.i[kFirstExtra][0] = int32_t(outer);
-  d.params.i[kFirstExtra][1] = int32_t(inner);
-  d.params.i[kFirstExtra][2] = int32_t(len);
+  d.params.set_i(shaders::kPiSoftmaxShape, int32_t(outer), int32_t(inner), int32_t(len));
   d.set_local(128, 1, 1);
   d.groups = {uint32_t(inner), uint32_t(outer), 1};
   out.push_back(std::move(d));
@@ -214,11 +216,8 @@ void encode_layernorm(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>
   const bool sc = a.in.size() > 1 && a.in[1], bi = a.in.size() > 2 && a.in[2];
   if (sc) d.bind(2, *a.in[1], al);
   if (bi) d.bind(3, *a.in[2], al);
-  d.params.i[kFirstExtra][0] = int32_t(rows);
-  d.params.i[kFirstExtra][1] = int32_t(len);
-  d.params.i[kFirstExtra][2] = sc;
-  d.params.i[kFirstExtra][3] = bi;
-  d.params.f[0][0] = attr_f(k, "epsilon", 1e-5f);
+  d.params.set_i(shaders::kPiLayerNormShape, int32_t(rows), int32_t(len), sc, bi);
+  d.params.set_f(shaders::kPfEps, attr_f(k, "epsilon", 1e-5f));
   d.set_local(128, 1, 1);
   d.groups = {uint32_t(rows), 1, 1};
   out.push_back(std::move(d));
@@ -237,10 +236,7 @@ void encode_eca(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out)
   d.bind(0, s, al, true);
   d.bind(1, pooled, al);
   d.bind(2, w, al);
-  d.params.i[kFirstExtra][0] = int32_t(B);
-  d.params.i[kFirstExtra][1] = int32_t(C);
-  d.params.i[kFirstExtra][2] = int32_t(K);
-  d.params.i[kFirstExtra][3] = int32_t(pad);
+  d.params.set_i(shaders::kPiEcaShape, int32_t(B), int32_t(C), int32_t(K), int32_t(pad));
   d.set_local(64, 1, 1);
   d.groups = {div_up(C, 64), uint32_t(B), 1};
   out.push_back(std::move(d));
@@ -263,13 +259,10 @@ void encode_se(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) 
     auto it = k.attrs.find(name);
     return int32_t(plan::activation_from_name(it == k.attrs.end() ? def : std::get<std::string>(it->second)));
   };
-  d.set_spec(1, act_of("activation", "relu"));
-  d.set_spec(14, act_of("gate", "hardsigmoid"));
-  d.params.i[kFirstExtra][0] = int32_t(B);
-  d.params.i[kFirstExtra][1] = int32_t(C);
-  d.params.i[kFirstExtra][2] = int32_t(S);
-  d.params.f[0][0] = attr_f(k, "alpha", 0.2f);
-  d.params.f[0][1] = attr_f(k, "beta", 0.5f);
+  d.set_spec(shaders::kSpecActivation, act_of("activation", "relu"));
+  d.set_spec(shaders::kSpecSeGate, act_of("gate", "hardsigmoid"));
+  d.params.set_i(shaders::kPiSeShape, int32_t(B), int32_t(C), int32_t(S));
+  d.params.set_f(shaders::kPfAct, attr_f(k, "alpha", 0.2f), attr_f(k, "beta", 0.5f));
   d.set_local(64, 1, 1);
   d.groups = {uint32_t(B), 1, 1};
   out.push_back(std::move(d));
@@ -312,15 +305,11 @@ void encode_coordatt(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>&
       d.bind(4, need(a, 5), al);
       d.bind(5, need(a, 6), al);
     }
-    d.set_spec(1, act);
-    d.set_spec(14, mode);
-    if (mode) d.set_spec(15, packed_maps ? 1 : 0);
-    d.params.i[kFirstExtra][0] = int32_t(B);
-    d.params.i[kFirstExtra][1] = int32_t(C);
-    d.params.i[kFirstExtra][2] = int32_t(M);
-    d.params.i[kFirstExtra][3] = int32_t(P);
-    d.params.i[kFirstExtra + 1][0] = int32_t(H);
-    d.params.i[kFirstExtra + 1][1] = int32_t(W);
+    d.set_spec(shaders::kSpecActivation, act);
+    d.set_spec(shaders::kSpecCoordAttMode, mode);
+    if (mode) d.set_spec(shaders::kSpecCoordAttPackedMaps, packed_maps ? 1 : 0);
+    d.params.set_i(shaders::kPiCoordAttShape, int32_t(B), int32_t(C), int32_t(M), int32_t(P));
+    d.params.set_i(shaders::kPiCoordAttHw, int32_t(H), int32_t(W));
     d.set_local(64, 1, 1);
     d.groups = {div_up(P, 64), uint32_t(mode ? C : M), uint32_t(B)};
     out.push_back(std::move(d));
@@ -368,17 +357,16 @@ void encode_gqa(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out)
   d.bind(1, qv, al);
   d.bind(2, kv, al);
   d.bind(3, vv, al);
-  const int32_t ext[4] = {int32_t(B), int32_t(D), int32_t(N), int32_t(nwg)};
-  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = ext[i];
-  d.params.i[kFirstExtra + 1][0] = int32_t(kv.dims[3]);
-  d.params.f[0][0] = attr_f(k, "scale", 1.f);
+  d.params.set_i(shaders::kPiGqaShape, int32_t(B), int32_t(D), int32_t(N), int32_t(nwg));
+  d.params.set_i(shaders::kPiGqaWidth, int32_t(kv.dims[3]));
+  d.params.set_f(shaders::kPfGqaScale, attr_f(k, "scale", 1.f));
   d.set_local(nt, 1, 1);
   d.groups = {nwg, uint32_t(B), 1};
   out.push_back(std::move(d));
   Dispatch c = new_dispatch("gqa_combine", a.precision, k.name + ".combine");
   c.bind(0, yv, al, true);
   c.bind(1, part, al);
-  for (int i = 0; i < 4; ++i) c.params.i[kFirstExtra][i] = ext[i];
+  c.params.set_i(shaders::kPiGqaShape, int32_t(B), int32_t(D), int32_t(N), int32_t(nwg));
   c.set_local(64, 1, 1);
   c.groups = {uint32_t(B), 1, 1};
   out.push_back(std::move(c));

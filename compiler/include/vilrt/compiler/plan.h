@@ -98,12 +98,11 @@ struct SpecConstant {
   int32_t value = 0;
 };
 
-// Specialization-constant ids every kernel carries (docs/plan-format.md).
+// Specialization-constant ids every kernel carries (docs/plan-format.md): the VILRT_PLAN_SPEC entries
+// of the shader interface list, kSpecStorageF16 = 0 ... kSpecHasBlend = 9.
 enum SpecId : uint32_t {
-  kSpecStorageF16 = 0,  // 1: bindings written by this kernel are FP16
-  kSpecActivation = 1,  // Activation value (conv kinds)
-  kSpecKernelH = 2, kSpecKernelW = 3, kSpecStrideH = 4, kSpecStrideW = 5, kSpecGroups = 6,
-  kSpecHasBias = 7, kSpecHasResidual = 8, kSpecHasBlend = 9,
+#define VILRT_PLAN_SPEC(name, id) kSpec##name = id,
+#include "vilrt/shaders/interface.def"
 };
 
 struct Kernel {

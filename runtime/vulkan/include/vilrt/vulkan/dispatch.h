@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "vilrt/compiler/plan.h"
+#include "vilrt/shaders/interface.h"
 #include "vilrt/tensor.h"
 #include "vilrt/vulkan/pipelines.h"
 
@@ -48,14 +49,26 @@ DTensor binding_tensor(const plan::Binding& b, VkBuffer arena, VkDeviceSize aren
 std::array<int64_t, 4> pad4(const Shape& s);  // front-padded to rank 4; throws Unsupported above 4
 
 // The uniform parameter block (GLSL: shaders/common.glsl, `Params`). std140: ivec4 / vec4 arrays.
+// Slots are named in shaders/include/vilrt/shaders/interface.def (shaders::kPi* / kPf*): pi[0..15]
+// hold the eight tensor views (two slots each, view_slot()), pi[16..22] and pf[] family-specific
+// values; pi[kPiZero].w is the shaders' runtime zero and is never set.
 struct alignas(16) ParamBlock {
-  int32_t i[24][4] = {};
-  float f[8][4] = {};
+  int32_t i[shaders::kPiCount][4] = {};
+  float f[shaders::kPfCount][4] = {};
+
+  // Writes the four components of ivec4 slot s / vec4 slot s (components not given: 0).
+  void set_i(shaders::ParamISlot s, int32_t x, int32_t y = 0, int32_t z = 0, int32_t w = 0) {
+    i[s][0] = x, i[s][1] = y, i[s][2] = z, i[s][3] = w;
+  }
+  void set_f(shaders::ParamFSlot s, float x, float y = 0.f, float z = 0.f, float w = 0.f) {
+    f[s][0] = x, f[s][1] = y, f[s][2] = z, f[s][3] = w;
+  }
 };
 static_assert(sizeof(ParamBlock) == 512, "ParamBlock must match shaders/common.glsl Params (512 bytes)");
 inline constexpr uint32_t kMaxViews = 8;
-inline constexpr uint32_t kFirstExtra = 16;  // pi[16..23]: family-specific integers (not pi[23].w:
-                                             // the shaders' runtime zero, see common.glsl P_ZERO)
+static_assert(shaders::kPiViews + 2 * kMaxViews <= shaders::kPiDims, "the views overlap the family slots");
+// First of the two ivec4 slots of view k: (strides n, c, h, w), then (element offset, packshift, -, -).
+inline constexpr uint32_t view_slot(uint32_t k) { return shaders::kPiViews + 2 * k; }
 
 struct BufferRange {
   VkBuffer buffer = VK_NULL_HANDLE;
@@ -76,7 +89,7 @@ struct TexelRange {
 inline VkDeviceSize texel_bytes(const TexelRange& t) { return (t.scalar ? 1 : 4) * plan::dtype_size(t.dtype); }
 
 struct Dispatch {
-  PipelineKey key;                                 // family, precision, spec constants (local size: 10..12)
+  PipelineKey key;                                 // family, precision, spec constants (local size: kSpecLocalX..Z)
   std::array<BufferRange, kMaxBuffers> buffers{};  // binding i+1; empty = the dummy buffer
   std::array<TexelRange, kMaxBuffers> texels{};    // binding kFirstTexel+i; empty = the dummy view
   std::array<bool, kMaxBuffers> writes{};          // binding i+1 is written by this dispatch
@@ -96,7 +109,7 @@ struct Dispatch {
   void bind_texel_scalar(uint32_t slot, const DTensor& t);
   // Binds a raw range (no view) to storage binding slot + 1.
   void bind_raw(uint32_t slot, const BufferRange& r, bool written = false);
-  void set_spec(uint32_t id, int32_t value);  // keeps key.spec sorted
+  void set_spec(shaders::SpecId id, int32_t value);  // keeps key.spec sorted; ids: interface.def
   void set_local(uint32_t x, uint32_t y = 1, uint32_t z = 1);
   std::array<uint32_t, 3> local() const;
 };
