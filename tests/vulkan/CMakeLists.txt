@@ -5,6 +5,6 @@ vilrt_add_gtest(test_vulkan
   SOURCES harness.cpp test_device.cpp test_kernels.cpp test_texel.cpp
   LIBS vilrt_vulkan vilrt_reference)
 if(TARGET vilrt_models AND TARGET vilrt_compiler AND TARGET vilrt_runtime)
-  vilrt_add_gtest(test_vulkan_plan SOURCES harness.cpp test_plan.cpp
+  vilrt_add_gtest(test_vulkan_plan SOURCES harness.cpp test_plan.cpp test_attrs.cpp
     LIBS vilrt_runtime vilrt_vulkan vilrt_compiler vilrt_models vilrt_reference vilrt_plan_exec vilrt_test_litevilnet)
 endif()

@@ -154,7 +154,13 @@ std::vector<Dispatch> encode_plan_kernel(const plan::Plan& p, uint32_t k, const 
   const plan::Kernel& kn = p.kernels[k];
   std::vector<Dispatch> pre;
   const KernelArgs a = plan_kernel_args(p, k, caps, arena, arena_offset, weight_of, env, pre);
-  std::vector<Dispatch> ds = encode_kernel(a, env);
+  std::vector<Dispatch> ds;
+  try {
+    ds = encode_kernel(a, env);
+  } catch (const Error& e) {  // e.g. an attribute of the wrong kind: name the kernel by index too
+    if (e.category() != ErrorCategory::InvalidModel) throw;
+    fail(ErrorCategory::InvalidModel, "kernel {} {}", k, e.message());
+  }
   pre.insert(pre.end(), std::make_move_iterator(ds.begin()), std::make_move_iterator(ds.end()));
   for (const Dispatch& d : pre) {  // device limits, checked at load
     for (int i = 0; i < 3; ++i)

@@ -57,7 +57,9 @@ Dispatch new_dispatch(const std::string& family, shaders::Precision p, const std
 }
 
 void unsupported(const plan::Kernel& k, const std::string& why) {
-  throw Error(ErrorCategory::Unsupported, fmt::format("{} '{}': {}", plan::kernel_kind_name(k.kind), k.name, why));
+  throw Error(ErrorCategory::Unsupported, fmt::format("{}: {}", kernel_label(k), why));
 }
+
+std::string kernel_label(const plan::Kernel& k) { return fmt::format("{} '{}'", plan::kernel_kind_name(k.kind), k.name); }
 
 }  // namespace vilrt::vk

@@ -34,8 +34,7 @@ int unary_op(const plan::Kernel& k) {
     case K::HardSigmoid: return 3;
     case K::Sigmoid: return 4;
     case K::Gelu: {
-      auto it = k.attrs.find("approximate");
-      const std::string ap = it == k.attrs.end() ? "none" : std::get<std::string>(it->second);
+      const std::string ap = ir::attr_string(k.attrs, "approximate", "none", kernel_label(k));
       if (ap != "none" && ap != "tanh") unsupported(k, "Gelu approximate='" + ap + "'");
       return ap == "tanh" ? 6 : 5;
     }
@@ -49,26 +48,6 @@ int unary_op(const plan::Kernel& k) {
     case K::GateBlend: return 30;
     default: unsupported(k, "not an element-wise kind");
   }
-}
-
-float attr_f(const plan::Kernel& k, const char* name, float def) {
-  auto it = k.attrs.find(name);
-  if (it == k.attrs.end()) return def;
-  if (auto* f = std::get_if<float>(&it->second)) return *f;
-  if (auto* i = std::get_if<int64_t>(&it->second)) return float(*i);
-  return def;
-}
-int64_t attr_i(const plan::Kernel& k, const char* name, int64_t def) {
-  auto it = k.attrs.find(name);
-  if (it == k.attrs.end()) return def;
-  if (auto* i = std::get_if<int64_t>(&it->second)) return *i;
-  return def;
-}
-std::vector<int64_t> attr_is(const plan::Kernel& k, const char* name) {
-  auto it = k.attrs.find(name);
-  if (it == k.attrs.end()) return {};
-  if (auto* v = std::get_if<std::vector<int64_t>>(&it->second)) return *v;
-  return {};
 }
 
 shaders::Precision copy_precision(plan::DType dt) {
@@ -118,6 +97,8 @@ Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const
 void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
   const plan::Kernel& k = a.k;
   const int op = unary_op(k);
+  const float alpha = ir::attr_float(k.attrs, "alpha", 0.2f, kernel_label(k));
+  const float beta = ir::attr_float(k.attrs, "beta", 0.5f, kernel_label(k));
   Dispatch d = new_dispatch("eltwise", a.precision, k.name);
   d.set_spec(shaders::kSpecEltwiseOp, op);
   const auto al = env.align();
@@ -139,7 +120,7 @@ void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
       const DTensor bt = a.in[i]->broadcast_to(a.out.dims);
       if (tex) d.bind_texel(uint32_t(1 + i), bt); else d.bind_texel_scalar(uint32_t(1 + i), bt);
     }
-    d.params.set_f(shaders::kPfAct, attr_f(k, "alpha", 0.2f), attr_f(k, "beta", 0.5f));
+    d.params.set_f(shaders::kPfAct, alpha, beta);
     set_dims(d, a.out.dims);
     const uint32_t l = env.caps.is_cpu() ? 8 : 64;
     d.set_local(l, 1, 1);
@@ -149,7 +130,7 @@ void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   }
   d.bind(0, a.out, al, true);
   for (size_t i = 0; i < nin; ++i) d.bind(uint32_t(1 + i), a.in[i]->broadcast_to(a.out.dims), al);
-  d.params.set_f(shaders::kPfAct, attr_f(k, "alpha", 0.2f), attr_f(k, "beta", 0.5f));
+  d.params.set_f(shaders::kPfAct, alpha, beta);
   set_dims(d, a.out.dims);
   grid_nchw(d, a.out.dims, env, &k);
   out.push_back(std::move(d));
@@ -174,7 +155,7 @@ void encode_batchnorm(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>
   d.bind(0, y, al, true);
   d.bind(1, x, al);
   for (uint32_t i = 1; i < 5; ++i) d.bind(1 + i, *a.in[i], al);
-  d.params.set_f(shaders::kPfEps, attr_f(k, "epsilon", 1e-5f));
+  d.params.set_f(shaders::kPfEps, ir::attr_float(k.attrs, "epsilon", 1e-5f, kernel_label(k)));
   set_dims(d, y.dims);
   grid_nchw(d, y.dims, env, &k);
   out.push_back(std::move(d));
@@ -197,7 +178,7 @@ void encode_copy(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out
 
 void encode_concat(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
   const plan::Kernel& k = a.k;
-  int64_t axis = attr_i(k, "axis", 0);
+  int64_t axis = ir::attr_int(k.attrs, "axis", 0, kernel_label(k));
   if (axis < 0) axis += a.out.rank;
   const size_t ax = size_t(axis + (4 - a.out.rank));
   if (ax > 3) unsupported(k, "concat axis out of range");
@@ -246,7 +227,7 @@ void encode_transpose(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>
   const plan::Kernel& k = a.k;
   const DTensor& x = *a.in.at(0);
   if (x.packed || a.out.packed) unsupported(k, "transpose of a packed tensor");
-  auto perm = attr_is(k, "perm");
+  auto perm = ir::attr_ints(k.attrs, "perm", {}, kernel_label(k));
   const int r = x.rank;
   if (perm.empty())
     for (int i = r - 1; i >= 0; --i) perm.push_back(i);

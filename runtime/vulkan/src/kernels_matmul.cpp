@@ -6,16 +6,6 @@
 
 namespace vilrt::vk {
 
-namespace {
-template <typename T>
-T attr(const plan::Kernel& k, const char* name, T def) {
-  auto it = k.attrs.find(name);
-  if (it == k.attrs.end()) return def;
-  if (auto* v = std::get_if<T>(&it->second)) return *v;
-  return def;
-}
-}  // namespace
-
 void encode_matmul(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
   const plan::Kernel& k = a.k;
   if (a.in.size() < 2 || !a.in[0] || !a.in[1]) unsupported(k, "matmul without two inputs");
@@ -26,10 +16,10 @@ void encode_matmul(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& o
   int64_t M, N, K, batch = 1;
   if (k.kind == plan::KernelKind::Gemm) {
     if (A.rank != 2 || B.rank != 2) unsupported(k, "Gemm of rank != 2");
-    if (attr<int64_t>(k, "transA", 0)) std::swap(A.dims[2], A.dims[3]), std::swap(A.st[2], A.st[3]);
-    if (attr<int64_t>(k, "transB", 0)) std::swap(B.dims[2], B.dims[3]), std::swap(B.st[2], B.st[3]);
-    alpha = attr<float>(k, "alpha", 1.f);
-    beta = attr<float>(k, "beta", 1.f);
+    if (ir::attr_int(k.attrs, "transA", 0, kernel_label(k))) std::swap(A.dims[2], A.dims[3]), std::swap(A.st[2], A.st[3]);
+    if (ir::attr_int(k.attrs, "transB", 0, kernel_label(k))) std::swap(B.dims[2], B.dims[3]), std::swap(B.st[2], B.st[3]);
+    alpha = ir::attr_float(k.attrs, "alpha", 1.f, kernel_label(k));
+    beta = ir::attr_float(k.attrs, "beta", 1.f, kernel_label(k));
     M = A.dims[2], K = A.dims[3], N = B.dims[3];
     if (a.in.size() > 2 && a.in[2]) Cp = &*a.in[2];
   } else {
@@ -58,14 +48,15 @@ void encode_resize(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& o
   const plan::Kernel& k = a.k;
   const DTensor& x = *a.in.at(0);
   if (x.rank != 4) unsupported(k, "Resize of rank != 4");
-  const std::string mode = attr<std::string>(k, "mode", "linear");
-  const std::string ct = attr<std::string>(k, "coordinate_transformation_mode", "half_pixel");
-  const std::string nm = attr<std::string>(k, "nearest_mode", "round_prefer_floor");
+  const std::string owner = kernel_label(k);
+  const std::string mode = ir::attr_string(k.attrs, "mode", "linear", owner);
+  const std::string ct = ir::attr_string(k.attrs, "coordinate_transformation_mode", "half_pixel", owner);
+  const std::string nm = ir::attr_string(k.attrs, "nearest_mode", "round_prefer_floor", owner);
   int m = mode == "linear" ? 0 : mode == "nearest" ? 1 : -1;
   int c = ct == "half_pixel" ? 0 : ct == "pytorch_half_pixel" ? 1 : ct == "align_corners" ? 2 : ct == "asymmetric" ? 3 : -1;
   int r = nm == "round_prefer_floor" ? 0 : nm == "round_prefer_ceil" ? 1 : nm == "floor" ? 2 : nm == "ceil" ? 3 : -1;
   if (m < 0 || c < 0 || r < 0) unsupported(k, fmt::format("Resize mode '{}' / '{}' / '{}'", mode, ct, nm));
-  const auto sc = attr<std::vector<float>>(k, "scales", {});
+  const auto sc = ir::attr_floats(k.attrs, "scales", {}, owner);
   const int64_t H = x.dims[2], W = x.dims[3], OH = a.out.dims[2], OW = a.out.dims[3];
   Dispatch d = new_dispatch("resize", a.precision, k.name);
   const auto al = env.align();

@@ -9,25 +9,6 @@ namespace vilrt::vk {
 
 namespace {
 
-float attr_f(const plan::Kernel& k, const char* name, float def) {
-  auto it = k.attrs.find(name);
-  if (it == k.attrs.end()) return def;
-  if (auto* f = std::get_if<float>(&it->second)) return *f;
-  return def;
-}
-int64_t attr_i(const plan::Kernel& k, const char* name, int64_t def) {
-  auto it = k.attrs.find(name);
-  if (it == k.attrs.end()) return def;
-  if (auto* i = std::get_if<int64_t>(&it->second)) return *i;
-  return def;
-}
-std::vector<int64_t> attr_is(const plan::Kernel& k, const char* name) {
-  auto it = k.attrs.find(name);
-  if (it == k.attrs.end()) return {};
-  if (auto* v = std::get_if<std::vector<int64_t>>(&it->second)) return *v;
-  return {};
-}
-
 const DTensor& need(const KernelArgs& a, size_t i) {
   if (i >= a.in.size() || !a.in[i]) unsupported(a.k, fmt::format("input {} missing", i));
   return *a.in[i];
@@ -160,8 +141,8 @@ void encode_reduce(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& o
     rh = x0.rank == 4;
     rw = true;
   } else {
-    if (attr_i(k, "keepdims", 1) != 1) unsupported(k, "ReduceMean with keepdims=0");
-    auto axes = attr_is(k, "axes");
+    if (ir::attr_int(k.attrs, "keepdims", 1, kernel_label(k)) != 1) unsupported(k, "ReduceMean with keepdims=0");
+    auto axes = ir::attr_ints(k.attrs, "axes", {}, kernel_label(k));
     if (axes.empty()) unsupported(k, "ReduceMean over all axes");
     for (int64_t ax : axes) {
       const int64_t p = (ax < 0 ? ax + x0.rank : ax) + (4 - x0.rank);
@@ -177,7 +158,7 @@ void encode_softmax(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   const plan::Kernel& k = a.k;
   const DTensor& x = need(a, 0);
   if (!x.is_dense_plain() || !a.out.is_dense_plain()) unsupported(k, "softmax of a non-dense tensor");
-  int64_t axis = attr_i(k, "axis", -1);
+  int64_t axis = ir::attr_int(k.attrs, "axis", -1, kernel_label(k));
   if (axis < 0) axis += x.rank;
   const size_t ax = size_t(axis + 4 - x.rank);
   int64_t outer = 1, inner = 1;
@@ -201,7 +182,7 @@ void encode_layernorm(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>
   const plan::Kernel& k = a.k;
   const DTensor& x = need(a, 0);
   if (!x.is_dense_plain() || !a.out.is_dense_plain()) unsupported(k, "LayerNorm of a non-dense tensor");
-  int64_t axis = attr_i(k, "axis", -1);
+  int64_t axis = ir::attr_int(k.attrs, "axis", -1, kernel_label(k));
   if (axis < 0) axis += x.rank;
   int64_t rows = 1;
   for (size_t i = 0; i < size_t(axis + 4 - x.rank); ++i) rows *= x.dims[i];
@@ -217,7 +198,7 @@ void encode_layernorm(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>
   if (sc) d.bind(2, *a.in[1], al);
   if (bi) d.bind(3, *a.in[2], al);
   d.params.set_i(shaders::kPiLayerNormShape, int32_t(rows), int32_t(len), sc, bi);
-  d.params.set_f(shaders::kPfEps, attr_f(k, "epsilon", 1e-5f));
+  d.params.set_f(shaders::kPfEps, ir::attr_float(k.attrs, "epsilon", 1e-5f, kernel_label(k)));
   d.set_local(128, 1, 1);
   d.groups = {uint32_t(rows), 1, 1};
   out.push_back(std::move(d));
@@ -228,7 +209,7 @@ void encode_eca(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out)
   const DTensor x = nchw(need(a, 0));
   const DTensor& w = need(a, 1);
   const int64_t B = x.dims[0], C = x.dims[1], K = w.numel();
-  const int64_t pad = attr_i(k, "pad", (K - 1) / 2);
+  const int64_t pad = ir::attr_int(k.attrs, "pad", (K - 1) / 2, kernel_label(k));
   const DTensor pooled = f32_scratch(env, {B, C, 1, 1}), s = f32_scratch(env, {B, C});
   reduce_into(out, x, pooled, true, true, true, a.precision, env, k.name + ".pool");
   Dispatch d = new_dispatch("eca", a.precision, k.name + ".weights");
@@ -256,13 +237,13 @@ void encode_se(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) 
   d.bind(1, pooled, al);
   for (uint32_t i = 1; i <= 4; ++i) d.bind(1 + i, need(a, i), al);
   auto act_of = [&](const char* name, const char* def) {
-    auto it = k.attrs.find(name);
-    return int32_t(plan::activation_from_name(it == k.attrs.end() ? def : std::get<std::string>(it->second)));
+    return int32_t(plan::activation_from_name(ir::attr_string(k.attrs, name, def, kernel_label(k))));
   };
   d.set_spec(shaders::kSpecActivation, act_of("activation", "relu"));
   d.set_spec(shaders::kSpecSeGate, act_of("gate", "hardsigmoid"));
   d.params.set_i(shaders::kPiSeShape, int32_t(B), int32_t(C), int32_t(S));
-  d.params.set_f(shaders::kPfAct, attr_f(k, "alpha", 0.2f), attr_f(k, "beta", 0.5f));
+  d.params.set_f(shaders::kPfAct, ir::attr_float(k.attrs, "alpha", 0.2f, kernel_label(k)),
+                 ir::attr_float(k.attrs, "beta", 0.5f, kernel_label(k)));
   d.set_local(64, 1, 1);
   d.groups = {uint32_t(B), 1, 1};
   out.push_back(std::move(d));
@@ -286,10 +267,7 @@ void encode_coordatt(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>&
   pw.extent -= VkDeviceSize(H) * 4;
   reduce_into(out, x, ph, false, true, true, a.precision, env, k.name + ".pool_w");
   reduce_into(out, x, pw, true, false, true, a.precision, env, k.name + ".pool_h");
-  auto act = [&] {
-    auto it = k.attrs.find("activation");
-    return int32_t(plan::activation_from_name(it == k.attrs.end() ? "hardswish" : std::get<std::string>(it->second)));
-  }();
+  const auto act = int32_t(plan::activation_from_name(ir::attr_string(k.attrs, "activation", "hardswish", kernel_label(k))));
   // Maps in scale4's texel layout when the apply can read texels (the layout is internal to this kernel).
   DTensor probe = a.out;
   const bool packed_maps = texel_input(x, a.precision, env.caps) && probe.packed && texel_compatible(probe) &&
@@ -359,7 +337,7 @@ void encode_gqa(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out)
   d.bind(3, vv, al);
   d.params.set_i(shaders::kPiGqaShape, int32_t(B), int32_t(D), int32_t(N), int32_t(nwg));
   d.params.set_i(shaders::kPiGqaWidth, int32_t(kv.dims[3]));
-  d.params.set_f(shaders::kPfGqaScale, attr_f(k, "scale", 1.f));
+  d.params.set_f(shaders::kPfGqaScale, ir::attr_float(k.attrs, "scale", 1.f, kernel_label(k)));
   d.set_local(nt, 1, 1);
   d.groups = {nwg, uint32_t(B), 1};
   out.push_back(std::move(d));

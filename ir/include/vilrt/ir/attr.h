@@ -19,4 +19,13 @@ AttrKind kind_of(const AttrValue& v);
 // Ordered map: serialization and printing are deterministic.
 using Attrs = std::map<std::string, AttrValue>;
 
+// Typed lookups in an attribute map (a plan kernel's, for instance): the value of attribute k, or
+// def when absent. A value of another kind throws Error(InvalidModel) "<owner>: attribute 'k' has
+// kind <actual>, expected <expected>", where owner names the node or kernel (index, name, op).
+int64_t attr_int(const Attrs& a, const std::string& k, int64_t def, const std::string& owner);
+float attr_float(const Attrs& a, const std::string& k, float def, const std::string& owner);
+std::vector<int64_t> attr_ints(const Attrs& a, const std::string& k, std::vector<int64_t> def, const std::string& owner);
+std::vector<float> attr_floats(const Attrs& a, const std::string& k, std::vector<float> def, const std::string& owner);
+std::string attr_string(const Attrs& a, const std::string& k, std::string def, const std::string& owner);
+
 }  // namespace vilrt::ir

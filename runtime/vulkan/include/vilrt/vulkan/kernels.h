@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "vilrt/compiler/plan.h"
+#include "vilrt/ir/attr.h"
 #include "vilrt/shaders/spirv.h"
 #include "vilrt/vulkan/capabilities.h"
 #include "vilrt/vulkan/dispatch.h"
@@ -105,5 +106,9 @@ bool scalar_texels_ok(const DTensor& t, const Capabilities& caps);
 // Common helpers for encoders.
 Dispatch new_dispatch(const std::string& family, shaders::Precision p, const std::string& label);
 [[noreturn]] void unsupported(const plan::Kernel& k, const std::string& why);
+// "Conv2d 'name'": how errors name kernel k. Encoders read attributes through the ir accessors
+// (ir::attr_float(k.attrs, name, def, kernel_label(k)), ...), which throw Error(InvalidModel) on a
+// value of the wrong kind.
+std::string kernel_label(const plan::Kernel& k);
 
 }  // namespace vilrt::vk
