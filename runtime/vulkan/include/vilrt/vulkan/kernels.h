@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "vilrt/compiler/plan.h"
 #include "vilrt/ir/attr.h"
+#include "vilrt/plan/plan.h"
 #include "vilrt/shaders/spirv.h"
 #include "vilrt/vulkan/capabilities.h"
 #include "vilrt/vulkan/dispatch.h"
