@@ -21,35 +21,22 @@ const AttrValue& attr_default(OpType op, std::string_view name) {
 
 namespace {
 
-const AttrValue& value_or_default(OpType op, const Attrs& a, std::string_view name) {
-  auto it = a.find(std::string(name));
-  return it != a.end() ? it->second : attr_default(op, name);
-}
-
-[[noreturn]] void wrong_type(OpType op, std::string_view name, const AttrValue& v, const char* want) {
-  fail(ErrorCategory::InvalidModel, "op {}: attribute '{}' is {}, expected {}", op_name(op), name, to_string(kind_of(v)), want);
+// The attribute as T: present, of kind T (else InvalidModel naming the op, the attribute and both
+// kinds: the strict lookup of vilrt/ir/attr.h), or the op table's default.
+template <typename T>
+T typed_or_default(OpType op, const Attrs& a, std::string_view name) {
+  const std::string key(name);
+  if (a.count(key)) return typed_attr<T>(a, key, op_name(op));
+  const AttrValue& d = attr_default(op, name);
+  if (const T* v = std::get_if<T>(&d)) return *v;
+  fail(ErrorCategory::Internal, "op {}: the op table's default of '{}' is {}", op_name(op), name, to_string(kind_of(d)));
 }
 
 }  // namespace
 
-int64_t attr_int(OpType op, const Attrs& a, std::string_view name) {
-  const AttrValue& v = value_or_default(op, a, name);
-  if (auto* i = std::get_if<int64_t>(&v)) return *i;
-  wrong_type(op, name, v, "int");
-}
-
-float attr_float(OpType op, const Attrs& a, std::string_view name) {
-  const AttrValue& v = value_or_default(op, a, name);
-  if (auto* f = std::get_if<float>(&v)) return *f;
-  if (auto* i = std::get_if<int64_t>(&v)) return float(*i);
-  wrong_type(op, name, v, "float");
-}
-
-std::string attr_string(OpType op, const Attrs& a, std::string_view name) {
-  const AttrValue& v = value_or_default(op, a, name);
-  if (auto* s = std::get_if<std::string>(&v)) return *s;
-  wrong_type(op, name, v, "string");
-}
+int64_t attr_int(OpType op, const Attrs& a, std::string_view name) { return typed_or_default<int64_t>(op, a, name); }
+float attr_float(OpType op, const Attrs& a, std::string_view name) { return typed_or_default<float>(op, a, name); }
+std::string attr_string(OpType op, const Attrs& a, std::string_view name) { return typed_or_default<std::string>(op, a, name); }
 
 int64_t attr_int(const Node& n, std::string_view name) { return attr_int(n.op, n.attrs, name); }
 float attr_float(const Node& n, std::string_view name) { return attr_float(n.op, n.attrs, name); }

@@ -14,7 +14,7 @@ namespace {
 using K = plan::KernelKind;
 
 void set_dims(Dispatch& d, const std::array<int64_t, 4>& dims) {
-  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(dims[size_t(i)]);
+  d.params.set_i(shaders::kPiDims, int32_t(dims[0]), int32_t(dims[1]), int32_t(dims[2]), int32_t(dims[3]));
 }
 
 void grid_nchw(Dispatch& d, const std::array<int64_t, 4>& dims, EncodeEnv& env, const plan::Kernel* k = nullptr) {
@@ -42,26 +42,6 @@ std::array<float, 2> hardsigmoid_params(const plan::Kernel& k, int op) {
   return {ir::attr_float(ir::OpType::HardSigmoid, k.attrs, "alpha"), ir::attr_float(ir::OpType::HardSigmoid, k.attrs, "beta")};
 }
 
-float attr_f(const plan::Kernel& k, const char* name, float def) {
-  auto it = k.attrs.find(name);
-  if (it == k.attrs.end()) return def;
-  if (auto* f = std::get_if<float>(&it->second)) return *f;
-  if (auto* i = std::get_if<int64_t>(&it->second)) return float(*i);
-  return def;
-}
-int64_t attr_i(const plan::Kernel& k, const char* name, int64_t def) {
-  auto it = k.attrs.find(name);
-  if (it == k.attrs.end()) return def;
-  if (auto* i = std::get_if<int64_t>(&it->second)) return *i;
-  return def;
-}
-std::vector<int64_t> attr_is(const plan::Kernel& k, const char* name) {
-  auto it = k.attrs.find(name);
-  if (it == k.attrs.end()) return {};
-  if (auto* v = std::get_if<std::vector<int64_t>>(&it->second)) return *v;
-  return {};
-}
-
 shaders::Precision copy_precision(plan::DType dt) {
   return dt == plan::DType::F32 ? shaders::Precision::F32 : shaders::Precision::F16Storage;
 }
@@ -76,8 +56,8 @@ Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const
   if (texel_output(dst, copy_precision(dst.dtype), env.caps) && (tex_src || (src.dtype == dst.dtype && scalar_texels_ok(src, env.caps)))) {
     Dispatch d = new_dispatch("eltwise", copy_precision(dst.dtype), label);
     const bool tex = tex_src;
-    d.set_spec(14, 0);
-    d.set_spec(17, tex ? 1 : 2);
+    d.set_spec(shaders::kSpecEltwiseOp, 0);
+    d.set_spec(shaders::kSpecEltwiseTex, tex ? 1 : 2);
     d.bind(0, dst, al, true);
     if (tex) d.bind_texel(1, src); else d.bind_texel_scalar(1, src);
     set_dims(d, dst.dims);
@@ -88,7 +68,7 @@ Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const
   }
   if (src.dtype == dst.dtype) {
     Dispatch d = new_dispatch("eltwise", copy_precision(dst.dtype), label);
-    d.set_spec(14, 0);
+    d.set_spec(shaders::kSpecEltwiseOp, 0);
     d.bind(0, dst, al, true);
     d.bind(1, src, al);
     set_dims(d, dst.dims);
@@ -98,7 +78,7 @@ Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const
   if (!env.caps.fp16_storage) fail(ErrorCategory::Unsupported, "{}: FP16 tensors need storageBuffer16BitAccess", label);
   Dispatch d = new_dispatch("convert", shaders::Precision::F32, label);
   const bool to16 = dst.dtype == plan::DType::F16;
-  d.set_spec(14, to16 ? 0 : 1);
+  d.set_spec(shaders::kSpecConvertDir, to16 ? 0 : 1);
   d.bind(to16 ? 0 : 2, dst, al, true);
   d.bind(to16 ? 1 : 3, src, al);
   set_dims(d, dst.dims);
@@ -110,7 +90,7 @@ void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   const plan::Kernel& k = a.k;
   const int op = unary_op(k);
   Dispatch d = new_dispatch("eltwise", a.precision, k.name);
-  d.set_spec(14, op);
+  d.set_spec(shaders::kSpecEltwiseOp, op);
   const auto al = env.align();
   const size_t nin = op < ir::kEwFirstBinary ? 1 : op < ir::kEwFirstTernary ? 2 : 3;
   const auto hs = hardsigmoid_params(k, op);
@@ -125,14 +105,13 @@ void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   bool scalar = tex_out && !tex;
   for (size_t i = 0; i < nin && scalar; ++i) scalar = a.in[i]->dtype == a.out.dtype && scalar_texels_ok(*a.in[i], env.caps);
   if (tex || scalar) {
-    d.set_spec(17, tex ? 1 : 2);
+    d.set_spec(shaders::kSpecEltwiseTex, tex ? 1 : 2);
     d.bind(0, a.out, al, true);
     for (size_t i = 0; i < nin; ++i) {
       const DTensor bt = a.in[i]->broadcast_to(a.out.dims);
       if (tex) d.bind_texel(uint32_t(1 + i), bt); else d.bind_texel_scalar(uint32_t(1 + i), bt);
     }
-    d.params.f[0][0] = hs[0];
-    d.params.f[0][1] = hs[1];
+    d.params.set_f(shaders::kPfAct, hs[0], hs[1]);
     set_dims(d, a.out.dims);
     const uint32_t l = env.caps.is_cpu() ? 8 : 64;
     d.set_local(l, 1, 1);
@@ -142,8 +121,7 @@ void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   }
   d.bind(0, a.out, al, true);
   for (size_t i = 0; i < nin; ++i) d.bind(uint32_t(1 + i), a.in[i]->broadcast_to(a.out.dims), al);
-  d.params.f[0][0] = hs[0];
-  d.params.f[0][1] = hs[1];
+  d.params.set_f(shaders::kPfAct, hs[0], hs[1]);
   set_dims(d, a.out.dims);
   grid_nchw(d, a.out.dims, env, &k);
   out.push_back(std::move(d));
@@ -168,7 +146,7 @@ void encode_batchnorm(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>
   d.bind(0, y, al, true);
   d.bind(1, x, al);
   for (uint32_t i = 1; i < 5; ++i) d.bind(1 + i, *a.in[i], al);
-  d.params.f[0][0] = ir::attr_float(ir::OpType::BatchNorm, k.attrs, "epsilon");
+  d.params.set_f(shaders::kPfEps, ir::attr_float(ir::OpType::BatchNorm, k.attrs, "epsilon"));
   set_dims(d, y.dims);
   grid_nchw(d, y.dims, env, &k);
   out.push_back(std::move(d));
@@ -191,7 +169,7 @@ void encode_copy(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out
 
 void encode_concat(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
   const plan::Kernel& k = a.k;
-  int64_t axis = attr_i(k, "axis", 0);
+  int64_t axis = ir::attr_int(k.attrs, "axis", 0, kernel_label(k));
   if (axis < 0) axis += a.out.rank;
   const size_t ax = size_t(axis + (4 - a.out.rank));
   if (ax > 3) unsupported(k, "concat axis out of range");
@@ -240,7 +218,7 @@ void encode_transpose(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>
   const plan::Kernel& k = a.k;
   const DTensor& x = *a.in.at(0);
   if (x.packed || a.out.packed) unsupported(k, "transpose of a packed tensor");
-  auto perm = attr_is(k, "perm");
+  auto perm = ir::attr_ints(k.attrs, "perm", {}, kernel_label(k));
   const int r = x.rank;
   if (perm.empty())
     for (int i = r - 1; i >= 0; --i) perm.push_back(i);

@@ -9,25 +9,6 @@ namespace vilrt::vk {
 
 namespace {
 
-float attr_f(const plan::Kernel& k, const char* name, float def) {
-  auto it = k.attrs.find(name);
-  if (it == k.attrs.end()) return def;
-  if (auto* f = std::get_if<float>(&it->second)) return *f;
-  return def;
-}
-int64_t attr_i(const plan::Kernel& k, const char* name, int64_t def) {
-  auto it = k.attrs.find(name);
-  if (it == k.attrs.end()) return def;
-  if (auto* i = std::get_if<int64_t>(&it->second)) return *i;
-  return def;
-}
-std::vector<int64_t> attr_is(const plan::Kernel& k, const char* name) {
-  auto it = k.attrs.find(name);
-  if (it == k.attrs.end()) return {};
-  if (auto* v = std::get_if<std::vector<int64_t>>(&it->second)) return *v;
-  return {};
-}
-
 const DTensor& need(const KernelArgs& a, size_t i) {
   if (i >= a.in.size() || !a.in[i]) unsupported(a.k, fmt::format("input {} missing", i));
   return *a.in[i];
@@ -51,6 +32,10 @@ shaders::Precision texel_precision(shaders::Precision p) {
   return p == shaders::Precision::F16Arith ? shaders::Precision::F16Storage : p;
 }
 uint32_t flat_local(const EncodeEnv& env) { return env.caps.is_cpu() ? 8 : 64; }
+// pi[kPiDims] = (N, C, H, W) of x.
+void set_dims(Dispatch& d, const DTensor& x) {
+  d.params.set_i(shaders::kPiDims, int32_t(x.dims[0]), int32_t(x.dims[1]), int32_t(x.dims[2]), int32_t(x.dims[3]));
+}
 
 Dispatch reduce_dispatch(const DTensor& x, const DTensor& y, bool rh, bool rw, bool f32_out, shaders::Precision p, EncodeEnv& env,
                          const std::string& label);
@@ -62,10 +47,10 @@ Dispatch pool4_dispatch(const DTensor& x, const DTensor& y, bool rh, bool rw, bo
   Dispatch d = new_dispatch("pool4", texel_precision(p), label);
   d.bind(f32_out ? 2 : 0, y, env.align(), true);
   d.bind_texel(1, x);
-  d.set_spec(14, rh);
-  d.set_spec(15, rw);
-  d.set_spec(16, f32_out);
-  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(x.dims[size_t(i)]);
+  d.set_spec(shaders::kSpecReduceH, rh);
+  d.set_spec(shaders::kSpecReduceW, rw);
+  d.set_spec(shaders::kSpecReduceOutF32, f32_out);
+  set_dims(d, x);
   const int64_t lines = rh ? (rw ? 1 : x.dims[3]) : x.dims[2];
   const uint32_t l = flat_local(env);
   d.set_local(l, 1, 1);
@@ -103,10 +88,10 @@ Dispatch reduce_dispatch(const DTensor& x, const DTensor& y, bool rh, bool rw, b
   const auto al = env.align();
   d.bind(f32_out ? 2 : 0, y, al, true);
   d.bind(1, x, al);
-  d.set_spec(14, rh);
-  d.set_spec(15, rw);
-  d.set_spec(16, f32_out);
-  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(x.dims[size_t(i)]);
+  d.set_spec(shaders::kSpecReduceH, rh);
+  d.set_spec(shaders::kSpecReduceW, rw);
+  d.set_spec(shaders::kSpecReduceOutF32, f32_out);
+  set_dims(d, x);
   d.set_local(64, 1, 1);
   d.groups = {rw ? 1u : uint32_t(x.dims[3]), rh ? 1u : uint32_t(x.dims[2]), uint32_t(x.dims[0] * x.dims[1])};
   return d;
@@ -125,9 +110,9 @@ Dispatch chanscale(const DTensor& x, const DTensor& y, const DTensor& s, int mod
     d.bind_texel(1, x);
     if (mode == 0) d.bind(2, s, env.align()); else d.bind_texel(2, s);
     const int npx = 8;
-    d.set_spec(13, npx);
-    d.set_spec(14, mode);
-    for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(x.dims[size_t(i)]);
+    d.set_spec(shaders::kSpecTexelNpx, npx);
+    d.set_spec(shaders::kSpecScaleMode, mode);
+    set_dims(d, x);
     const uint32_t l = flat_local(env);
     d.set_local(l, 1, 1);
     d.groups = {div_up(x.dims[0] * ((x.dims[1] + 3) / 4) * x.dims[2] * ((x.dims[3] + npx - 1) / npx), l), 1, 1};
@@ -138,8 +123,8 @@ Dispatch chanscale(const DTensor& x, const DTensor& y, const DTensor& s, int mod
   d.bind(0, y, al, true);
   d.bind(1, x, al);
   d.bind(2, s, al);
-  d.set_spec(14, mode);
-  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(x.dims[size_t(i)]);
+  d.set_spec(shaders::kSpecScaleMode, mode);
+  set_dims(d, x);
   d.set_local(64, 1, 1);
   d.groups = {div_up(x.dims[3], 64), uint32_t(x.dims[2]), uint32_t(x.dims[0] * x.dims[1])};
   return d;
@@ -156,8 +141,8 @@ void encode_reduce(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& o
     rh = x0.rank == 4;
     rw = true;
   } else {
-    if (attr_i(k, "keepdims", 1) != 1) unsupported(k, "ReduceMean with keepdims=0");
-    auto axes = attr_is(k, "axes");
+    if (ir::attr_int(k.attrs, "keepdims", 1, kernel_label(k)) != 1) unsupported(k, "ReduceMean with keepdims=0");
+    auto axes = ir::attr_ints(k.attrs, "axes", {}, kernel_label(k));
     if (axes.empty()) unsupported(k, "ReduceMean over all axes");
     for (int64_t ax : axes) {
       const int64_t p = (ax < 0 ? ax + x0.rank : ax) + (4 - x0.rank);
@@ -173,7 +158,7 @@ void encode_softmax(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   const plan::Kernel& k = a.k;
   const DTensor& x = need(a, 0);
   if (!x.is_dense_plain() || !a.out.is_dense_plain()) unsupported(k, "softmax of a non-dense tensor");
-  int64_t axis = attr_i(k, "axis", -1);
+  int64_t axis = ir::attr_int(k.attrs, "axis", -1, kernel_label(k));
   if (axis < 0) axis += x.rank;
   const size_t ax = size_t(axis + 4 - x.rank);
   int64_t outer = 1, inner = 1;
@@ -187,9 +172,7 @@ void encode_softmax(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   const auto al = env.align();
   d.bind(0, yv, al, true);
   d.bind(1, xv, al);
-  d.params.i[kFirstExtra][0] = int32_t(outer);
-  d.params.i[kFirstExtra][1] = int32_t(inner);
-  d.params.i[kFirstExtra][2] = int32_t(len);
+  d.params.set_i(shaders::kPiSoftmaxShape, int32_t(outer), int32_t(inner), int32_t(len));
   d.set_local(128, 1, 1);
   d.groups = {uint32_t(inner), uint32_t(outer), 1};
   out.push_back(std::move(d));
@@ -199,7 +182,7 @@ void encode_layernorm(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>
   const plan::Kernel& k = a.k;
   const DTensor& x = need(a, 0);
   if (!x.is_dense_plain() || !a.out.is_dense_plain()) unsupported(k, "LayerNorm of a non-dense tensor");
-  int64_t axis = attr_i(k, "axis", -1);
+  int64_t axis = ir::attr_int(k.attrs, "axis", -1, kernel_label(k));
   if (axis < 0) axis += x.rank;
   int64_t rows = 1;
   for (size_t i = 0; i < size_t(axis + 4 - x.rank); ++i) rows *= x.dims[i];
@@ -214,11 +197,8 @@ void encode_layernorm(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>
   const bool sc = a.in.size() > 1 && a.in[1], bi = a.in.size() > 2 && a.in[2];
   if (sc) d.bind(2, *a.in[1], al);
   if (bi) d.bind(3, *a.in[2], al);
-  d.params.i[kFirstExtra][0] = int32_t(rows);
-  d.params.i[kFirstExtra][1] = int32_t(len);
-  d.params.i[kFirstExtra][2] = sc;
-  d.params.i[kFirstExtra][3] = bi;
-  d.params.f[0][0] = attr_f(k, "epsilon", 1e-5f);
+  d.params.set_i(shaders::kPiLayerNormShape, int32_t(rows), int32_t(len), sc, bi);
+  d.params.set_f(shaders::kPfEps, ir::attr_float(k.attrs, "epsilon", 1e-5f, kernel_label(k)));
   d.set_local(128, 1, 1);
   d.groups = {uint32_t(rows), 1, 1};
   out.push_back(std::move(d));
@@ -237,10 +217,7 @@ void encode_eca(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out)
   d.bind(0, s, al, true);
   d.bind(1, pooled, al);
   d.bind(2, w, al);
-  d.params.i[kFirstExtra][0] = int32_t(B);
-  d.params.i[kFirstExtra][1] = int32_t(C);
-  d.params.i[kFirstExtra][2] = int32_t(K);
-  d.params.i[kFirstExtra][3] = int32_t(pad);
+  d.params.set_i(shaders::kPiEcaShape, int32_t(B), int32_t(C), int32_t(K), int32_t(pad));
   d.set_local(64, 1, 1);
   d.groups = {div_up(C, 64), uint32_t(B), 1};
   out.push_back(std::move(d));
@@ -259,13 +236,11 @@ void encode_se(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) 
   d.bind(0, s, al, true);
   d.bind(1, pooled, al);
   for (uint32_t i = 1; i <= 4; ++i) d.bind(1 + i, need(a, i), al);
-  d.set_spec(1, int32_t(ir::activation_attr(ir::OpType::SqueezeExcite, k.attrs, "activation")));
-  d.set_spec(14, int32_t(ir::activation_attr(ir::OpType::SqueezeExcite, k.attrs, "gate")));
-  d.params.i[kFirstExtra][0] = int32_t(B);
-  d.params.i[kFirstExtra][1] = int32_t(C);
-  d.params.i[kFirstExtra][2] = int32_t(S);
-  d.params.f[0][0] = ir::attr_float(ir::OpType::SqueezeExcite, k.attrs, "alpha");
-  d.params.f[0][1] = ir::attr_float(ir::OpType::SqueezeExcite, k.attrs, "beta");
+  d.set_spec(shaders::kSpecActivation, int32_t(ir::activation_attr(ir::OpType::SqueezeExcite, k.attrs, "activation")));
+  d.set_spec(shaders::kSpecSeGate, int32_t(ir::activation_attr(ir::OpType::SqueezeExcite, k.attrs, "gate")));
+  d.params.set_i(shaders::kPiSeShape, int32_t(B), int32_t(C), int32_t(S));
+  d.params.set_f(shaders::kPfAct, ir::attr_float(ir::OpType::SqueezeExcite, k.attrs, "alpha"),
+                 ir::attr_float(ir::OpType::SqueezeExcite, k.attrs, "beta"));
   d.set_local(64, 1, 1);
   d.groups = {uint32_t(B), 1, 1};
   out.push_back(std::move(d));
@@ -305,15 +280,11 @@ void encode_coordatt(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>&
       d.bind(4, need(a, 5), al);
       d.bind(5, need(a, 6), al);
     }
-    d.set_spec(1, act);
-    d.set_spec(14, mode);
-    if (mode) d.set_spec(15, packed_maps ? 1 : 0);
-    d.params.i[kFirstExtra][0] = int32_t(B);
-    d.params.i[kFirstExtra][1] = int32_t(C);
-    d.params.i[kFirstExtra][2] = int32_t(M);
-    d.params.i[kFirstExtra][3] = int32_t(P);
-    d.params.i[kFirstExtra + 1][0] = int32_t(H);
-    d.params.i[kFirstExtra + 1][1] = int32_t(W);
+    d.set_spec(shaders::kSpecActivation, act);
+    d.set_spec(shaders::kSpecCoordAttMode, mode);
+    if (mode) d.set_spec(shaders::kSpecCoordAttPackedMaps, packed_maps ? 1 : 0);
+    d.params.set_i(shaders::kPiCoordAttShape, int32_t(B), int32_t(C), int32_t(M), int32_t(P));
+    d.params.set_i(shaders::kPiCoordAttHw, int32_t(H), int32_t(W));
     d.set_local(64, 1, 1);
     d.groups = {div_up(P, 64), uint32_t(mode ? C : M), uint32_t(B)};
     out.push_back(std::move(d));
@@ -361,17 +332,16 @@ void encode_gqa(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out)
   d.bind(1, qv, al);
   d.bind(2, kv, al);
   d.bind(3, vv, al);
-  const int32_t ext[4] = {int32_t(B), int32_t(D), int32_t(N), int32_t(nwg)};
-  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = ext[i];
-  d.params.i[kFirstExtra + 1][0] = int32_t(kv.dims[3]);
-  d.params.f[0][0] = attr_f(k, "scale", 1.f);
+  d.params.set_i(shaders::kPiGqaShape, int32_t(B), int32_t(D), int32_t(N), int32_t(nwg));
+  d.params.set_i(shaders::kPiGqaWidth, int32_t(kv.dims[3]));
+  d.params.set_f(shaders::kPfGqaScale, ir::attr_float(k.attrs, "scale", 1.f, kernel_label(k)));
   d.set_local(nt, 1, 1);
   d.groups = {nwg, uint32_t(B), 1};
   out.push_back(std::move(d));
   Dispatch c = new_dispatch("gqa_combine", a.precision, k.name + ".combine");
   c.bind(0, yv, al, true);
   c.bind(1, part, al);
-  for (int i = 0; i < 4; ++i) c.params.i[kFirstExtra][i] = ext[i];
+  c.params.set_i(shaders::kPiGqaShape, int32_t(B), int32_t(D), int32_t(N), int32_t(nwg));
   c.set_local(64, 1, 1);
   c.groups = {uint32_t(B), 1, 1};
   out.push_back(std::move(c));

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "vilrt/ir/attr.h"
 #include "vilrt/plan/plan.h"
 #include "vilrt/shaders/spirv.h"
 #include "vilrt/vulkan/capabilities.h"
@@ -105,5 +106,9 @@ bool scalar_texels_ok(const DTensor& t, const Capabilities& caps);
 // Common helpers for encoders.
 Dispatch new_dispatch(const std::string& family, shaders::Precision p, const std::string& label);
 [[noreturn]] void unsupported(const plan::Kernel& k, const std::string& why);
+// "Conv2d 'name'": how errors name kernel k. Encoders read attributes through the ir accessors
+// (ir::attr_float(k.attrs, name, def, kernel_label(k)), ...), which throw Error(InvalidModel) on a
+// value of the wrong kind.
+std::string kernel_label(const plan::Kernel& k);
 
 }  // namespace vilrt::vk
