@@ -1,5 +1,7 @@
-// Lowering: optimised graph -> plan. Kernel kinds, layout assignment with explicit reorders,
-// reshape views, concat elimination, precision assignment, memory planning, weight packing.
+// Lowering: optimised graph -> plan, as numbered phases run in order by lower() at the end of
+// this file: kernel kinds, layout assignment with explicit reorders, reshape views, concat
+// elimination, precision assignment (graph-level, on the Lowering state), then the kernel
+// schedule, memory planning, bindings, kernels with weight packing, I/O (the plan itself).
 #include <algorithm>
 #include <cstring>
 #include <numeric>
@@ -113,6 +115,8 @@ struct Lowering {
     return opts.layout == LayoutPolicy::Packed || (opts.layout == LayoutPolicy::Auto && opts.backend == plan::Backend::Vulkan);
   }
 
+  // Phase 1, build: one kernel per inference node (kind from the op and, for convs, the shapes),
+  // its inputs resolved to values or weights, one value per output; marks the graph outputs.
   void build() {
     for (const auto& in : g.inputs) {
       Value v{in.name, in.shape};
@@ -165,8 +169,8 @@ struct Lowering {
     }
   }
 
-  // Layouts: packed-capable kernels keep rank-4 activations in NC4HW4; everything else plain.
-  // Where a reader wants the other layout, a Reorder kernel (or a free view) converts.
+  // Phase 2, assign_layouts: packed-capable kernels keep rank-4 activations in NC4HW4, everything
+  // else plain; where a reader wants the other layout, a Reorder kernel (or a free view) converts.
   void assign_layouts() {
     for (auto& k : kernels) {
       k.packed = packed_policy() && plan::kernel_kind_info(k.kind).packed_ok && !k.is_reshape;
@@ -231,7 +235,8 @@ struct Lowering {
     }
   }
 
-  // Reshape / Flatten of a dense plain tensor: a view, no kernel. Otherwise a Copy kernel.
+  // Phase 3, make_views: a Reshape / Flatten of a dense plain tensor becomes a view (kernel
+  // removed); otherwise it stays a Copy kernel.
   void make_views() {
     for (auto& k : kernels) {
       if (!k.is_reshape || k.removed) continue;
@@ -255,7 +260,8 @@ struct Lowering {
     return r;
   }
 
-  // Producers write straight into their slice of the concat output.
+  // Phase 4, eliminate_concats: a Concat whose producers can write straight into their slice of
+  // its output is removed (the inputs become strided views of it).
   void eliminate_concats() {
     if (!opts.concat_elimination) return;
     std::vector<int> producer(values.size(), -1);
@@ -312,6 +318,8 @@ struct Lowering {
     return false;
   }
 
+  // Phase 5, assign_precision: with fp16, FP32 islands and --fp32-node kernels stay FP32; a root
+  // buffer is FP16 unless a writer is FP32, a reader needs FP32, or it is graph I/O.
   void assign_precision() {
     for (auto& k : kernels) {
       if (k.removed) continue;
@@ -344,198 +352,276 @@ struct Lowering {
       for (const auto& k : kernels)
         if (!k.removed && k.fp32) ++sum->fp32_kernels;
   }
-};
 
-}  // namespace
+  // ---- after the graph-level phases: the plan itself ----
 
-
-plan::Plan lower(const ir::Graph& g, const PassContext& ctx, const CompileOptions& opts, CompileSummary* sum) {
-  if (opts.arena_alignment == 0 || (opts.arena_alignment & (opts.arena_alignment - 1)))
-    fail(ErrorCategory::InvalidArgument, "arena alignment {} is not a power of two", opts.arena_alignment);
-  Lowering L{g, ctx, opts, sum, {}, {}, {}};
-  L.build();
-  L.assign_layouts();
-  L.make_views();
-  L.eliminate_concats();
-  L.assign_precision();
-
-  // final kernel order and value use
-  std::vector<LKernel> ks;
-  for (auto& k : L.kernels)
-    if (!k.removed) ks.push_back(std::move(k));
-  for (const auto& k : ks) {
-    L.values[size_t(k.out)].used = true;
-    for (const auto& in : k.ins)
-      if (in.t == LIn::T::Value) L.values[size_t(in.value)].used = true;
-  }
-  for (auto& v : L.values)
-    if (v.graph_input || v.graph_output) v.used = true;
-  // memory: one buffer per root, live from its first writer to its last reader
-  const int K = int(ks.size());
-  std::vector<int> first(L.values.size(), std::numeric_limits<int>::max()), last(L.values.size(), -1);
-  for (size_t i = 0; i < L.values.size(); ++i) {
-    if (!L.values[i].used) continue;
-    const int r = L.root(int(i));
-    if (L.values[i].graph_input) first[size_t(r)] = -1;
-    if (L.values[i].graph_output) last[size_t(r)] = K;
-  }
-  for (int k = 0; k < K; ++k) {
-    const int r = L.root(ks[size_t(k)].out);
-    first[size_t(r)] = std::min(first[size_t(r)], k);
-    last[size_t(r)] = std::max(last[size_t(r)], k);
-    for (const auto& in : ks[size_t(k)].ins)
-      if (in.t == LIn::T::Value) {
-        const int rr = L.root(in.value);
-        last[size_t(rr)] = std::max(last[size_t(rr)], k);
-        first[size_t(rr)] = std::min(first[size_t(rr)], k);
-      }
-  }
-  std::vector<int> roots;
-  std::vector<detail::Interval> intervals;
-  for (size_t i = 0; i < L.values.size(); ++i) {
-    if (!L.values[i].used || L.values[i].alias >= 0) continue;
-    const Value& v = L.values[i];
-    const uint64_t bytes = uint64_t(plan::dense_elements(v.layout, v.shape)) * plan::dtype_size(v.dtype);
-    roots.push_back(int(i));
-    intervals.push_back({align_up(std::max<uint64_t>(bytes, 1), opts.arena_alignment), first[i], std::max(first[i], last[i])});
-  }
-  const detail::MemoryAssignment mem = detail::plan_memory(intervals, opts.arena_alignment, opts.memory_reuse);
-
-  plan::Plan p;
-  p.compiler_version = compiler_version();
-  p.model_name = g.name;
-  p.backend = opts.backend;
-  p.fp16 = opts.fp16;
-  p.features.fp16_storage = opts.fp16;
-  p.features.fp16_arithmetic = false;
-  p.features.subgroup_size = 0;
-  p.memory.alignment = opts.arena_alignment;
-  p.memory.arena_bytes = mem.arena_bytes;
-  p.memory.no_reuse_bytes = mem.no_reuse_bytes;
-  std::vector<int> buffer_of(L.values.size(), -1);
-  for (size_t r = 0; r < roots.size(); ++r) {
-    buffer_of[size_t(roots[r])] = int(r);
-    p.memory.buffers.push_back({mem.offsets[r], intervals[r].size, intervals[r].first, intervals[r].last});
-  }
-  // bindings, in value order (deterministic)
-  std::vector<int> binding_of(L.values.size(), -1);
-  for (size_t i = 0; i < L.values.size(); ++i) {
-    if (!L.values[i].used) continue;
-    binding_of[i] = int(p.bindings.size());
-    p.bindings.emplace_back();
-  }
-  for (size_t i = 0; i < L.values.size(); ++i) {
-    if (binding_of[i] < 0) continue;
-    const Value& v = L.values[i];
-    plan::Binding& b = p.bindings[size_t(binding_of[i])];
-    b.name = v.name;
-    b.dtype = v.dtype;
-    b.layout = v.layout;
-    b.shape = v.shape;
-    b.strides = v.strides;
-    int64_t elem = 0;
-    for (int c = int(i); L.values[size_t(c)].alias >= 0; c = L.values[size_t(c)].alias) elem += L.values[size_t(c)].alias_offset;
-    const int r = L.root(int(i));
-    b.buffer = buffer_of[size_t(r)];
-    b.offset = p.memory.buffers[size_t(b.buffer)].offset + uint64_t(elem) * plan::dtype_size(v.dtype);
-    b.extent = b.span_bytes();
-    b.view_of = v.alias >= 0 ? binding_of[size_t(v.alias)] : -1;
-  }
-  // weights, packed in first-use order (blob sized once: no regrowth copies of ~50 MB)
-  {
-    uint64_t total = 0;
-    std::set<std::pair<std::string, int>> seen;
-    for (const auto& k : ks)
+  // Phase 6, schedule: drops removed kernels (what is left is the plan's kernel order) and marks
+  // as used every value a kept kernel reads or writes, and the graph inputs and outputs.
+  std::vector<LKernel> schedule() {
+    std::vector<LKernel> ks;
+    for (auto& k : kernels)
+      if (!k.removed) ks.push_back(std::move(k));
+    for (const auto& k : ks) {
+      values[size_t(k.out)].used = true;
       for (const auto& in : k.ins)
-        if (in.t == LIn::T::Weight) {
-          const Tensor& t = g.weights.at(in.weight);
-          const bool f16 = opts.fp16 && !k.fp32 && t.shape.size() >= 2;
-          if (seen.emplace(in.weight, int(f16)).second)
-            total = align_up(total, plan::kWeightAlignment) + t.data.size() * (f16 ? 2 : 4);
-        }
-    p.weights.reserve(total);
+        if (in.t == LIn::T::Value) values[size_t(in.value)].used = true;
+    }
+    for (auto& v : values)
+      if (v.graph_input || v.graph_output) v.used = true;
+    return ks;
   }
-  std::map<std::pair<std::string, int>, uint32_t> wref;
-  auto weight_ref = [&](const std::string& name, DType dt) {
-    auto key = std::make_pair(name, int(dt));
-    if (auto it = wref.find(key); it != wref.end()) return it->second;
-    const Tensor& t = g.weights.at(name);
-    plan::WeightRef r{name, dt, t.shape, align_up(p.weights.size(), plan::kWeightAlignment), t.data.size() * plan::dtype_size(dt)};
-    p.weights.resize(r.offset + r.size, 0);
-    uint8_t* dst = p.weights.data() + r.offset;
-    if (dt == DType::F32) {
-      std::memcpy(dst, t.data.data(), r.size);
-    } else {
-      for (size_t e = 0; e < t.data.size(); ++e) {
-        const uint16_t h = plan::float_to_half(t.data[e]);
-        std::memcpy(dst + 2 * e, &h, 2);
-      }
-    }
-    const uint32_t id = uint32_t(p.weight_refs.size());
-    p.weight_refs.push_back(std::move(r));
-    wref[key] = id;
-    return id;
+
+  struct Arena {
+    std::vector<int> roots;                    // value index of each buffer, in value order
+    std::vector<detail::Interval> intervals;   // per buffer: aligned size, first and last kernel
+    detail::MemoryAssignment mem;              // per buffer offset, arena size
   };
-  for (const auto& k : ks) {
-    plan::Kernel pk;
-    pk.kind = k.kind;
-    pk.name = k.node.name.empty() ? L.values[size_t(k.out)].name : k.node.name;
-    pk.fused_from = k.kind == KernelKind::Reorder ? std::vector<std::string>{} : ctx.origins_of(k.node.name);
-    const bool fp16_kernel = opts.fp16 && !k.fp32;
-    for (const auto& in : k.ins) {
-      plan::Operand o;
-      if (in.t == LIn::T::Value) { o.type = plan::Operand::Type::Binding; o.index = uint32_t(binding_of[size_t(in.value)]); }
-      else if (in.t == LIn::T::Weight) {
-        const Shape& ws = g.weights.at(in.weight).shape;
-        o.type = plan::Operand::Type::Weight;
-        o.index = weight_ref(in.weight, fp16_kernel && ws.size() >= 2 ? DType::F16 : DType::F32);
+
+  // Phase 7, plan_arena: one buffer per used root value, live from its first writer (graph input:
+  // before the first kernel) to its last reader (graph output: after the last), placed by plan_memory.
+  Arena plan_arena(const std::vector<LKernel>& ks) const {
+    const int K = int(ks.size());
+    std::vector<int> first(values.size(), std::numeric_limits<int>::max()), last(values.size(), -1);
+    for (size_t i = 0; i < values.size(); ++i) {
+      if (!values[i].used) continue;
+      const int r = root(int(i));
+      if (values[i].graph_input) first[size_t(r)] = -1;
+      if (values[i].graph_output) last[size_t(r)] = K;
+    }
+    for (int k = 0; k < K; ++k) {
+      const int r = root(ks[size_t(k)].out);
+      first[size_t(r)] = std::min(first[size_t(r)], k);
+      last[size_t(r)] = std::max(last[size_t(r)], k);
+      for (const auto& in : ks[size_t(k)].ins)
+        if (in.t == LIn::T::Value) {
+          const int rr = root(in.value);
+          last[size_t(rr)] = std::max(last[size_t(rr)], k);
+          first[size_t(rr)] = std::min(first[size_t(rr)], k);
+        }
+    }
+    Arena a;
+    for (size_t i = 0; i < values.size(); ++i) {
+      if (!values[i].used || values[i].alias >= 0) continue;
+      const Value& v = values[i];
+      const uint64_t bytes = uint64_t(plan::dense_elements(v.layout, v.shape)) * plan::dtype_size(v.dtype);
+      a.roots.push_back(int(i));
+      a.intervals.push_back({align_up(std::max<uint64_t>(bytes, 1), opts.arena_alignment), first[i], std::max(first[i], last[i])});
+    }
+    a.mem = detail::plan_memory(a.intervals, opts.arena_alignment, opts.memory_reuse);
+    return a;
+  }
+
+  // Phase 8, emit_memory: the plan header, its buffers and one binding per used value (in value
+  // order); a binding's offset adds up its alias chain, view_of names the binding it views.
+  // Returns the binding index of each value (-1: unused).
+  std::vector<int> emit_memory(const Arena& a, plan::Plan& p) const {
+    p.compiler_version = compiler_version();
+    p.model_name = g.name;
+    p.backend = opts.backend;
+    p.fp16 = opts.fp16;
+    p.features.fp16_storage = opts.fp16;
+    p.features.fp16_arithmetic = false;
+    p.features.subgroup_size = 0;
+    p.memory.alignment = opts.arena_alignment;
+    p.memory.arena_bytes = a.mem.arena_bytes;
+    p.memory.no_reuse_bytes = a.mem.no_reuse_bytes;
+    std::vector<int> buffer_of(values.size(), -1);
+    for (size_t r = 0; r < a.roots.size(); ++r) {
+      buffer_of[size_t(a.roots[r])] = int(r);
+      p.memory.buffers.push_back({a.mem.offsets[r], a.intervals[r].size, a.intervals[r].first, a.intervals[r].last});
+    }
+    std::vector<int> binding_of(values.size(), -1);
+    for (size_t i = 0; i < values.size(); ++i) {
+      if (!values[i].used) continue;
+      binding_of[i] = int(p.bindings.size());
+      p.bindings.emplace_back();
+    }
+    for (size_t i = 0; i < values.size(); ++i) {
+      if (binding_of[i] < 0) continue;
+      const Value& v = values[i];
+      plan::Binding& b = p.bindings[size_t(binding_of[i])];
+      b.name = v.name;
+      b.dtype = v.dtype;
+      b.layout = v.layout;
+      b.shape = v.shape;
+      b.strides = v.strides;
+      int64_t elem = 0;
+      for (int c = int(i); values[size_t(c)].alias >= 0; c = values[size_t(c)].alias) elem += values[size_t(c)].alias_offset;
+      b.buffer = buffer_of[size_t(root(int(i)))];
+      b.offset = p.memory.buffers[size_t(b.buffer)].offset + uint64_t(elem) * plan::dtype_size(v.dtype);
+      b.extent = b.span_bytes();
+      b.view_of = v.alias >= 0 ? binding_of[size_t(v.alias)] : -1;
+    }
+    return binding_of;
+  }
+
+  // Phase 9, emit_kernels: one plan kernel per scheduled kernel (operands, attributes, storage,
+  // conv parameters and epilogue, spec constants, dispatch); weights are packed as first used.
+  void emit_kernels(const std::vector<LKernel>& ks, const std::vector<int>& binding_of, plan::Plan& p) const {
+    WeightPacker weights(g, opts, p);
+    weights.reserve(ks);
+    for (const auto& k : ks) {
+      plan::Kernel pk;
+      pk.kind = k.kind;
+      pk.name = k.node.name.empty() ? values[size_t(k.out)].name : k.node.name;
+      pk.fused_from = k.kind == KernelKind::Reorder ? std::vector<std::string>{} : ctx.origins_of(k.node.name);
+      const bool fp16_kernel = opts.fp16 && !k.fp32;
+      for (const auto& in : k.ins) {
+        plan::Operand o;
+        if (in.t == LIn::T::Value) {
+          o.type = plan::Operand::Type::Binding;
+          o.index = uint32_t(binding_of[size_t(in.value)]);
+        } else if (in.t == LIn::T::Weight) {
+          const Shape& ws = g.weights.at(in.weight).shape;
+          o.type = plan::Operand::Type::Weight;
+          o.index = weights.ref(in.weight, fp16_kernel && ws.size() >= 2 ? DType::F16 : DType::F32);
+        }
+        pk.operands.push_back(o);
       }
-      pk.operands.push_back(o);
+      pk.outputs = {uint32_t(binding_of[size_t(k.out)])};
+      if (k.kind != KernelKind::Reorder && k.kind != KernelKind::Copy) pk.attrs = k.node.attrs;
+      const plan::Binding& ob = p.bindings[pk.outputs[0]];
+      pk.storage = ob.dtype;
+      pk.fp32_reason = k.fp32_reason;
+      pk.macs = k.macs;
+      pk.spec_constants.push_back({plan::kSpecStorageF16, ob.dtype == DType::F16 ? 1 : 0});
+      if (plan::is_conv_kind(k.kind)) set_conv(k.node, pk);
+      set_dispatch(ob, pk);
+      p.kernels.push_back(std::move(pk));
     }
-    pk.outputs = {uint32_t(binding_of[size_t(k.out)])};
-    if (k.kind != KernelKind::Reorder && k.kind != KernelKind::Copy) pk.attrs = k.node.attrs;
-    const plan::Binding& ob = p.bindings[pk.outputs[0]];
-    pk.storage = ob.dtype;
-    pk.fp32_reason = k.fp32_reason;
-    pk.macs = k.macs;
-    pk.spec_constants.push_back({plan::kSpecStorageF16, ob.dtype == DType::F16 ? 1 : 0});
-    if (plan::is_conv_kind(k.kind)) {
-      const auto& n = k.node;
-      const Shape& w = g.shape_of(n.inputs[1]);
-      const bool one_d = w.size() == 3;
-      const auto st = n.attr_ints("strides", std::vector<int64_t>(one_d ? 1 : 2, 1));
-      const auto dl = n.attr_ints("dilations", std::vector<int64_t>(one_d ? 1 : 2, 1));
-      const auto pd = n.attr_ints("pads", std::vector<int64_t>(one_d ? 2 : 4, 0));
-      pk.has_conv = true;
-      auto& c = pk.conv;
-      c.kernel_h = one_d ? 1 : int32_t(w[2]);
-      c.kernel_w = int32_t(w.back());
-      c.stride_h = one_d ? 1 : int32_t(st[0]);
-      c.stride_w = int32_t(st.back());
-      c.dilation_h = one_d ? 1 : int32_t(dl[0]);
-      c.dilation_w = int32_t(dl.back());
-      c.pad_top = one_d ? 0 : int32_t(pd[0]);
-      c.pad_left = one_d ? int32_t(pd[0]) : int32_t(pd[1]);
-      c.pad_bottom = one_d ? 0 : int32_t(pd[2]);
-      c.pad_right = one_d ? int32_t(pd[1]) : int32_t(pd[3]);
-      c.groups = int32_t(n.attr_int("group", 1));
-      auto& e = pk.epilogue;
-      e.activation = plan::activation_from_name(n.attr_string("activation", "none"));
-      e.alpha = n.attr_float("alpha", 0.2f);
-      e.beta = n.attr_float("beta", 0.5f);
-      e.has_bias = n.has_input(2);
-      e.has_residual = n.has_input(3);
-      e.has_blend = n.has_input(4) && n.has_input(5);
-      pk.spec_constants.push_back({plan::kSpecActivation, int32_t(e.activation)});
-      pk.spec_constants.push_back({plan::kSpecKernelH, c.kernel_h});
-      pk.spec_constants.push_back({plan::kSpecKernelW, c.kernel_w});
-      pk.spec_constants.push_back({plan::kSpecStrideH, c.stride_h});
-      pk.spec_constants.push_back({plan::kSpecStrideW, c.stride_w});
-      pk.spec_constants.push_back({plan::kSpecGroups, c.groups});
-      pk.spec_constants.push_back({plan::kSpecHasBias, e.has_bias});
-      pk.spec_constants.push_back({plan::kSpecHasResidual, e.has_residual});
-      pk.spec_constants.push_back({plan::kSpecHasBlend, e.has_blend});
+  }
+
+  // Phase 10, emit_io: the plan's inputs (with the graph's mean/std/layout metadata) and outputs
+  // (bound to the value carrying the output name), and the graph metadata.
+  void emit_io(const std::vector<int>& binding_of, plan::Plan& p) const {
+    auto meta = [&](const std::string& k) {
+      auto it = g.metadata.find(k);
+      return it == g.metadata.end() ? std::string() : it->second;
+    };
+    for (const auto& in : g.inputs) {
+      plan::IoTensor t;
+      t.name = in.name;
+      t.binding = uint32_t(binding_of[size_t(value_of.at(in.name))]);
+      t.shape = in.shape;
+      t.mean = parse_floats(meta("input." + in.name + ".mean"));
+      t.std = parse_floats(meta("input." + in.name + ".std"));
+      if (t.mean.size() != t.std.size()) t.mean.clear(), t.std.clear();
+      t.description = meta("input." + in.name + ".layout");
+      p.inputs.push_back(std::move(t));
     }
+    for (const auto& o : g.outputs) {
+      plan::IoTensor t;
+      t.name = o;
+      int id = -1;
+      for (size_t i = 0; i < values.size(); ++i)
+        if (values[i].graph_output && values[i].name == o) id = int(i);
+      if (id < 0) fail(ErrorCategory::Internal, "graph output '{}' lost in lowering", o);
+      t.binding = uint32_t(binding_of[size_t(id)]);
+      t.shape = values[size_t(id)].shape;
+      t.description = meta("output." + o);
+      p.outputs.push_back(std::move(t));
+    }
+    p.metadata = g.metadata;
+  }
+
+  // Phase 11, summarize: kernel counts by kind, weight and arena bytes into the compile summary.
+  void summarize(const plan::Plan& p) const {
+    if (!sum) return;
+    sum->kernels = p.kernels.size();
+    for (const auto& k : p.kernels) ++sum->kernels_by_kind[plan::kernel_kind_name(k.kind)];
+    sum->weight_bytes = p.weights.size();
+    sum->arena_bytes = p.memory.arena_bytes;
+    sum->no_reuse_bytes = p.memory.no_reuse_bytes;
+  }
+
+ private:
+  // The plan's weight blob: each (weight, dtype) packed once, at kWeightAlignment, in first-use order.
+  struct WeightPacker {
+    const ir::Graph& g;
+    const CompileOptions& opts;
+    plan::Plan& p;
+    std::map<std::pair<std::string, int>, uint32_t> ids;
+
+    WeightPacker(const ir::Graph& graph, const CompileOptions& o, plan::Plan& plan) : g(graph), opts(o), p(plan) {}
+
+    // Sizes the blob once (no regrowth copies of ~50 MB).
+    void reserve(const std::vector<LKernel>& ks) {
+      uint64_t total = 0;
+      std::set<std::pair<std::string, int>> seen;
+      for (const auto& k : ks)
+        for (const auto& in : k.ins)
+          if (in.t == LIn::T::Weight) {
+            const Tensor& t = g.weights.at(in.weight);
+            const bool f16 = opts.fp16 && !k.fp32 && t.shape.size() >= 2;
+            if (seen.emplace(in.weight, int(f16)).second)
+              total = align_up(total, plan::kWeightAlignment) + t.data.size() * (f16 ? 2 : 4);
+          }
+      p.weights.reserve(total);
+    }
+
+    // The weight_refs index of `name` stored as `dt`, appending it on first use.
+    uint32_t ref(const std::string& name, DType dt) {
+      auto key = std::make_pair(name, int(dt));
+      if (auto it = ids.find(key); it != ids.end()) return it->second;
+      const Tensor& t = g.weights.at(name);
+      plan::WeightRef r{name, dt, t.shape, align_up(p.weights.size(), plan::kWeightAlignment), t.data.size() * plan::dtype_size(dt)};
+      p.weights.resize(r.offset + r.size, 0);
+      uint8_t* dst = p.weights.data() + r.offset;
+      if (dt == DType::F32) {
+        std::memcpy(dst, t.data.data(), r.size);
+      } else {
+        for (size_t e = 0; e < t.data.size(); ++e) {
+          const uint16_t h = plan::float_to_half(t.data[e]);
+          std::memcpy(dst + 2 * e, &h, 2);
+        }
+      }
+      const uint32_t id = uint32_t(p.weight_refs.size());
+      p.weight_refs.push_back(std::move(r));
+      ids[key] = id;
+      return id;
+    }
+  };
+
+  // Conv geometry, epilogue and their spec constants from a (Fused)Conv node.
+  void set_conv(const ir::Node& n, plan::Kernel& pk) const {
+    const Shape& w = g.shape_of(n.inputs[1]);
+    const bool one_d = w.size() == 3;
+    const auto st = n.attr_ints("strides", std::vector<int64_t>(one_d ? 1 : 2, 1));
+    const auto dl = n.attr_ints("dilations", std::vector<int64_t>(one_d ? 1 : 2, 1));
+    const auto pd = n.attr_ints("pads", std::vector<int64_t>(one_d ? 2 : 4, 0));
+    pk.has_conv = true;
+    auto& c = pk.conv;
+    c.kernel_h = one_d ? 1 : int32_t(w[2]);
+    c.kernel_w = int32_t(w.back());
+    c.stride_h = one_d ? 1 : int32_t(st[0]);
+    c.stride_w = int32_t(st.back());
+    c.dilation_h = one_d ? 1 : int32_t(dl[0]);
+    c.dilation_w = int32_t(dl.back());
+    c.pad_top = one_d ? 0 : int32_t(pd[0]);
+    c.pad_left = one_d ? int32_t(pd[0]) : int32_t(pd[1]);
+    c.pad_bottom = one_d ? 0 : int32_t(pd[2]);
+    c.pad_right = one_d ? int32_t(pd[1]) : int32_t(pd[3]);
+    c.groups = int32_t(n.attr_int("group", 1));
+    auto& e = pk.epilogue;
+    e.activation = plan::activation_from_name(n.attr_string("activation", "none"));
+    e.alpha = n.attr_float("alpha", 0.2f);
+    e.beta = n.attr_float("beta", 0.5f);
+    e.has_bias = n.has_input(2);
+    e.has_residual = n.has_input(3);
+    e.has_blend = n.has_input(4) && n.has_input(5);
+    pk.spec_constants.push_back({plan::kSpecActivation, int32_t(e.activation)});
+    pk.spec_constants.push_back({plan::kSpecKernelH, c.kernel_h});
+    pk.spec_constants.push_back({plan::kSpecKernelW, c.kernel_w});
+    pk.spec_constants.push_back({plan::kSpecStrideH, c.stride_h});
+    pk.spec_constants.push_back({plan::kSpecStrideW, c.stride_w});
+    pk.spec_constants.push_back({plan::kSpecGroups, c.groups});
+    pk.spec_constants.push_back({plan::kSpecHasBias, e.has_bias});
+    pk.spec_constants.push_back({plan::kSpecHasResidual, e.has_residual});
+    pk.spec_constants.push_back({plan::kSpecHasBlend, e.has_blend});
+  }
+
+  // Rank-4 outputs: one invocation per (W, H, N x channel slices) in 8x8 groups; else one per element.
+  static void set_dispatch(const plan::Binding& ob, plan::Kernel& pk) {
     const Shape& os = ob.shape;
     if (os.size() == 4) {
       const int64_t cz = ob.layout == Layout::NC4HW4 ? (os[1] + 3) / 4 : os[1];
@@ -545,44 +631,32 @@ plan::Plan lower(const ir::Graph& g, const PassContext& ctx, const CompileOption
       pk.dispatch = {uint32_t(numel(os)), 1, 1};
       pk.workgroup = {64, 1, 1};
     }
-    p.kernels.push_back(std::move(pk));
   }
-  // I/O with normalisation metadata
-  auto meta = [&](const std::string& k) {
-    auto it = g.metadata.find(k);
-    return it == g.metadata.end() ? std::string() : it->second;
-  };
-  for (const auto& in : g.inputs) {
-    plan::IoTensor t;
-    t.name = in.name;
-    t.binding = uint32_t(binding_of[size_t(L.value_of.at(in.name))]);
-    t.shape = in.shape;
-    t.mean = parse_floats(meta("input." + in.name + ".mean"));
-    t.std = parse_floats(meta("input." + in.name + ".std"));
-    if (t.mean.size() != t.std.size()) t.mean.clear(), t.std.clear();
-    t.description = meta("input." + in.name + ".layout");
-    p.inputs.push_back(std::move(t));
-  }
-  for (const auto& o : g.outputs) {
-    plan::IoTensor t;
-    t.name = o;
-    int id = -1;
-    for (size_t i = 0; i < L.values.size(); ++i)
-      if (L.values[i].graph_output && L.values[i].name == o) id = int(i);
-    if (id < 0) fail(ErrorCategory::Internal, "graph output '{}' lost in lowering", o);
-    t.binding = uint32_t(binding_of[size_t(id)]);
-    t.shape = L.values[size_t(id)].shape;
-    t.description = meta("output." + o);
-    p.outputs.push_back(std::move(t));
-  }
-  p.metadata = g.metadata;
-  if (sum) {
-    sum->kernels = p.kernels.size();
-    for (const auto& k : p.kernels) ++sum->kernels_by_kind[plan::kernel_kind_name(k.kind)];
-    sum->weight_bytes = p.weights.size();
-    sum->arena_bytes = p.memory.arena_bytes;
-    sum->no_reuse_bytes = p.memory.no_reuse_bytes;
-  }
+};
+
+// Phase 0, check_options: options lower() cannot honour are InvalidArgument.
+void check_options(const CompileOptions& opts) {
+  if (opts.arena_alignment == 0 || (opts.arena_alignment & (opts.arena_alignment - 1)))
+    fail(ErrorCategory::InvalidArgument, "arena alignment {} is not a power of two", opts.arena_alignment);
+}
+
+}  // namespace
+
+plan::Plan lower(const ir::Graph& g, const PassContext& ctx, const CompileOptions& opts, CompileSummary* sum) {
+  check_options(opts);
+  Lowering L{g, ctx, opts, sum, {}, {}, {}};
+  L.build();
+  L.assign_layouts();
+  L.make_views();
+  L.eliminate_concats();
+  L.assign_precision();
+  const std::vector<LKernel> ks = L.schedule();
+  const Lowering::Arena arena = L.plan_arena(ks);
+  plan::Plan p;
+  const std::vector<int> binding_of = L.emit_memory(arena, p);
+  L.emit_kernels(ks, binding_of, p);
+  L.emit_io(binding_of, p);
+  L.summarize(p);
   return p;
 }
 
