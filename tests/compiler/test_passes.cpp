@@ -119,6 +119,36 @@ TEST(Canonicalize, HardSwishGeluAndLayerNorm) {
     if (n.op == OpType::LayerNorm) EXPECT_EQ(n.inputs.size(), 3u);
 }
 
+TEST(Canonicalize, GammaAndBetaAfterAnExistingLayerNorm) {
+  G b;
+  b.g.add_input("x", {2, 3, 8});
+  b.g.add_input("y", {2, 3, 8});
+  const ir::Attrs ln{{"axis", int64_t(-1)}, {"epsilon", 1e-5f}};
+  // LayerNorm(x) * gamma + beta -> LayerNorm(x, gamma, beta)
+  std::string t = b.g.add_node(OpType::LayerNorm, "ln1", {"x"}, ln);
+  t = b.op(OpType::Mul, "ln1.scale", {b.w("ln1.gamma", {8}, 0.5f, 1.5f), t});
+  b.g.add_output(b.op(OpType::Add, "ln1.shift", {t, b.w("ln1.beta", {8})}));
+  // LayerNorm(y) + beta -> LayerNorm(y, ones, beta)
+  t = b.g.add_node(OpType::LayerNorm, "ln2", {"y"}, ln);
+  b.g.add_output(b.op(OpType::Add, "ln2.shift", {t, b.w("ln2.beta", {8})}));
+  // a gamma that is not shaped like the normalised dims stays a Mul
+  t = b.g.add_node(OpType::LayerNorm, "ln3", {"y"}, ln);
+  b.g.add_output(b.op(OpType::Mul, "ln3.scale", {t, b.w("ln3.gamma", {3, 8})}));
+  int n = 0;
+  ir::Graph g = check_pass(b.g, canonicalize_ops, &n);
+  EXPECT_EQ(n, 3);
+  EXPECT_EQ(count_op(g, OpType::LayerNorm), 3);
+  EXPECT_EQ(count_op(g, OpType::Add), 0);
+  EXPECT_EQ(count_op(g, OpType::Mul), 1);
+  for (const auto& nd : g.nodes) {
+    if (nd.name == "ln1.shift") EXPECT_EQ(nd.inputs, (std::vector<std::string>{"x", "ln1.gamma", "ln1.beta"}));
+    if (nd.name == "ln2.shift") {
+      ASSERT_EQ(nd.inputs.size(), 3u);
+      EXPECT_EQ(g.weights.at(nd.inputs[1]).data, std::vector<float>(8, 1.f));
+    }
+  }
+}
+
 TEST(BatchNormFolding, PrecedingConvGemmFollowingConvAndStandalone) {
   G b;
   b.g.add_input("x", {1, 6, 7, 7});

@@ -1,6 +1,8 @@
 // Dead-code elimination, no-op removal, constant folding, CSE, reshape-chain collapsing.
 #include <cstring>
 #include <functional>
+#include <optional>
+#include <set>
 #include <string_view>
 #include <unordered_map>
 
@@ -13,6 +15,34 @@ namespace vilrt::compiler {
 using ir::OpType;
 using namespace detail;
 
+int remove_unreachable(ir::Graph& g, PassContext& ctx) {
+  std::set<std::string> live(g.outputs.begin(), g.outputs.end());
+  live.insert(g.training_outputs.begin(), g.training_outputs.end());
+  std::vector<bool> keep(g.nodes.size(), false);
+  for (size_t i = g.nodes.size(); i-- > 0;) {  // reverse topological order: readers before producers
+    const ir::Node& nd = g.nodes[i];
+    keep[i] = std::any_of(nd.outputs.begin(), nd.outputs.end(), [&](const std::string& o) { return live.count(o) != 0; });
+    if (keep[i]) live.insert(nd.inputs.begin(), nd.inputs.end());
+  }
+  std::vector<ir::Node> nodes;
+  for (size_t i = 0; i < g.nodes.size(); ++i)
+    if (keep[i]) nodes.push_back(std::move(g.nodes[i]));
+  const size_t removed = g.nodes.size() - nodes.size();
+  g.nodes = std::move(nodes);
+  if (removed) ctx.note(fmt::format("removed {} nodes whose outputs nothing reads", removed));
+  int n = int(removed);
+  for (auto it = g.weights.begin(); it != g.weights.end();) {
+    if (live.count(it->first)) {
+      ++it;
+      continue;
+    }
+    ctx.note(fmt::format("removed unused weight '{}' ({})", it->first, shape_str(it->second.shape)));
+    it = g.weights.erase(it);
+    ++n;
+  }
+  return n;
+}
+
 int eliminate_dead_code(ir::Graph& g, PassContext& ctx) {
   int n = 0;
   std::vector<bool> dead(g.nodes.size(), false);
@@ -24,23 +54,8 @@ int eliminate_dead_code(ir::Graph& g, PassContext& ctx) {
     }
   for (const auto& t : g.training_outputs) ctx.note(fmt::format("dropped training output '{}'", t));
   g.training_outputs.clear();
-  std::vector<std::string> before;
-  for (const auto& x : g.nodes) before.push_back(x.name);
   compact(g, dead);
-  const size_t swept = sweep(g);
-  if (swept) ctx.note(fmt::format("removed {} nodes whose outputs nothing reads", swept));
-  n += int(swept);
-  std::set<std::string> used;
-  for (const auto& x : g.nodes) used.insert(x.inputs.begin(), x.inputs.end());
-  for (auto it = g.weights.begin(); it != g.weights.end();) {
-    if (!used.count(it->first) && std::find(g.outputs.begin(), g.outputs.end(), it->first) == g.outputs.end()) {
-      ctx.note(fmt::format("removed unused weight '{}' ({})", it->first, shape_str(it->second.shape)));
-      it = g.weights.erase(it);
-      ++n;
-    } else {
-      ++it;
-    }
-  }
+  n += remove_unreachable(g, ctx);
   ir::infer_shapes(g);
   return n;
 }
@@ -88,35 +103,57 @@ int eliminate_noops(ir::Graph& g, PassContext& ctx) {
   });
 }
 
-int fold_constants(ir::Graph& g, PassContext& ctx) {
-  constexpr int64_t kMaxElements = int64_t(1) << 24;
-  return fixpoint(g, [&](ir::Graph& gr) {
-    Index ix(gr);
-    std::vector<bool> dead(gr.nodes.size(), false);
-    int n = 0;
-    for (size_t i = 0; i < gr.nodes.size(); ++i) {
-      const auto& nd = gr.nodes[i];
-      if (nd.training_only || nd.outputs.size() != 1 || ix.outputs.count(nd.outputs[0])) continue;
-      bool all_const = false;
-      std::vector<const Tensor*> ins;
-      for (const auto& in : nd.inputs) {
-        if (in.empty()) { ins.push_back(nullptr); continue; }
-        auto w = gr.weights.find(in);
-        if (w == gr.weights.end()) { all_const = false; ins.clear(); break; }
-        all_const = true;
-        ins.push_back(&w->second);
-      }
-      if (!all_const || numel(gr.shape_of(nd.outputs[0])) > kMaxElements) continue;
-      auto out = ref::run_node(nd, ins);
-      ctx.note(fmt::format("folded {} '{}' into constant '{}' {}", ir::op_name(nd.op), nd.name, nd.outputs[0], shape_str(out[0].shape)));
-      dead[i] = true;
-      gr.weights[nd.outputs[0]] = std::move(out[0]);
-      ++n;
-    }
-    compact(gr, dead);
-    return n;
-  });
+namespace {
+
+// Element count of s, or -1 when it exceeds `limit` (or int64).
+int64_t bounded_numel(const Shape& s, int64_t limit) {
+  int64_t n = 1;
+  for (int64_t d : s) {
+    if (d < 0 || (d > 0 && n > limit / d)) return -1;
+    n *= d;
+  }
+  return n;
 }
+
+}  // namespace
+
+int fold_constants(ir::Graph& g, PassContext& ctx, const FoldOptions& opts) {
+  std::set<std::string> outputs(g.outputs.begin(), g.outputs.end());
+  outputs.insert(g.training_outputs.begin(), g.training_outputs.end());
+  std::vector<ir::Node> kept;
+  kept.reserve(g.nodes.size());
+  int n = 0;
+  for (auto& nd : g.nodes) {  // graph order: a folded output is a weight for the nodes after it
+    bool all_const = !nd.training_only && nd.outputs.size() == 1 && (opts.fold_graph_outputs || !outputs.count(nd.outputs[0]));
+    bool any = false;
+    std::vector<const Tensor*> ins;
+    for (const auto& in : nd.inputs) {
+      if (!all_const) break;
+      if (in.empty()) { ins.push_back(nullptr); continue; }
+      auto w = g.weights.find(in);
+      if (w == g.weights.end()) all_const = false;
+      else { ins.push_back(&w->second); any = true; }
+    }
+    if (!all_const || !any) { kept.push_back(std::move(nd)); continue; }
+    std::vector<std::optional<Shape>> shapes;
+    for (const Tensor* t : ins) shapes.emplace_back(t ? std::optional<Shape>(t->shape) : std::nullopt);
+    const auto& schema = ir::op_schema(nd.op);
+    const auto os = schema.infer(nd, shapes);
+    if (bounded_numel(os.at(0), opts.max_elements) < 0 || (opts.max_macs > 0 && schema.macs && schema.macs(nd, shapes, os) > opts.max_macs)) {
+      kept.push_back(std::move(nd));
+      continue;
+    }
+    auto out = ref::run_node(nd, ins);
+    ctx.note(fmt::format("folded {} '{}' into constant '{}' {}", ir::op_name(nd.op), nd.name, nd.outputs[0], shape_str(out[0].shape)));
+    g.weights[nd.outputs[0]] = std::move(out[0]);
+    ++n;
+  }
+  g.nodes = std::move(kept);
+  ir::infer_shapes(g);
+  return n;
+}
+
+int fold_constants(ir::Graph& g, PassContext& ctx) { return fold_constants(g, ctx, FoldOptions{}); }
 
 namespace {
 

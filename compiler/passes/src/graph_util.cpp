@@ -69,8 +69,6 @@ bool scalar_weight(const ir::Graph& g, const std::string& t, float* v) {
   return true;
 }
 
-bool near(float a, float b, float tol) { return std::fabs(a - b) <= tol * std::max(1.f, std::fabs(b)); }
-
 std::string fresh_weight(const ir::Graph& g, const std::string& base) {
   if (!g.weights.count(base) && !g.is_input(base)) return base;
   for (int i = 1;; ++i) {

@@ -30,7 +30,6 @@ struct Index {
 
 // Scalar (single-element) weight value.
 bool scalar_weight(const ir::Graph& g, const std::string& t, float* v);
-bool near(float a, float b, float tol = 1e-6f);
 // A weight name not yet in the graph, derived from base.
 std::string fresh_weight(const ir::Graph& g, const std::string& base);
 // A node name not used by another node.

@@ -12,6 +12,8 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -52,8 +54,9 @@ int eliminate_common_subexpressions(ir::Graph& g, PassContext& ctx);
 // Collapses Reshape/Flatten chains into one Reshape, drops shape-preserving reshapes, and turns a
 // Transpose that only moves size-1 dims into a Reshape.
 int collapse_reshapes(ir::Graph& g, PassContext& ctx);
-// Recognises decomposed ops: x*HardSigmoid(x) -> HardSwish, erf-form GELU -> Gelu, the
-// ReduceMean/Sub/Pow/Sqrt/Div form of LayerNorm -> LayerNorm.
+// Recognises decomposed ops through the pattern table in canonicalize.cpp: x*HardSigmoid(x) ->
+// HardSwish, erf-form GELU -> Gelu, the ReduceMean/Sub/Pow/Sqrt/Div form of LayerNorm (with its
+// Mul gamma / Add beta) -> LayerNorm, and a gamma / beta after an existing LayerNorm into it.
 int canonicalize_ops(ir::Graph& g, PassContext& ctx);
 // Folds BatchNorm into the preceding Conv / Gemm, else into a following 1x1 unpadded Conv, else
 // rewrites it as a per-channel affine (depthwise 1x1 Conv).
@@ -67,6 +70,37 @@ int fuse_gate_blend(ir::Graph& g, PassContext& ctx);
 // Conv -> FusedConv, then folds into it a following activation, a GateBlend whose gate it
 // produces, and a residual Add.
 int fuse_conv_epilogue(ir::Graph& g, PassContext& ctx);
+
+// ---- the same passes with caller options (the ONNX frontend runs these at import) ----
+
+// Relative tolerance for every constant a pattern compares against (1/sqrt 2, 0.5, 1, the
+// HardSigmoid 1/6 and 1/2, the exponent 2): |v - want| <= kPatternTolerance * max(1, |want|).
+// One order below the 1e-5 the passes keep outputs within.
+inline constexpr double kPatternTolerance = 1e-6;
+
+struct FoldOptions {
+  int64_t max_elements = int64_t(1) << 24;  // a larger result stays a node
+  double max_macs = 0;                      // > 0: a node needing more MACs stays (naive reference loops)
+  bool fold_graph_outputs = false;          // a graph output may become a weight
+};
+// fold_constants with limits: one pass in graph order (a chain of constant nodes folds at once).
+int fold_constants(ir::Graph& g, PassContext& ctx, const FoldOptions& opts);
+
+// Names the node a recognised pattern becomes, from the pattern's scope node (the node whose name
+// says where the pattern sits in the model) and the op it becomes.
+using FusedNameFn = std::function<std::string(const std::string& scope_node, ir::OpType fused)>;
+struct CanonicalizeOptions {
+  FusedNameFn name_fused;  // empty: the rewritten (last) node keeps its name
+};
+// canonicalize_ops with options; `per_pattern` (optional) receives rewrites by pattern name
+// ("layernorm", "gelu", "hardswish", "layernorm-scale", "layernorm-shift").
+int canonicalize_ops(ir::Graph& g, PassContext& ctx, const CanonicalizeOptions& opts,
+                     std::map<std::string, int>* per_pattern = nullptr);
+
+// Drops nodes whose outputs reach no graph or training output and weights nothing reads (and that
+// are not outputs); training-only nodes that feed a training output stay. Keeps the node order.
+// Returns the number of nodes and weights removed.
+int remove_unreachable(ir::Graph& g, PassContext& ctx);
 
 // The default pipeline, in order.
 const std::vector<Pass>& default_pipeline();
