@@ -8,5 +8,7 @@ add_library(vilrt_onnx STATIC
   src/const.cpp src/proto.cpp src/passes.cpp)
 target_include_directories(vilrt_onnx PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
-target_link_libraries(vilrt_onnx PUBLIC vilrt_ir PRIVATE vilrt_reference onnx_proto protobuf::libprotobuf)
+# The IR clean-up after the import runs compiler/passes' folding, pattern and dead-code passes
+# (vilrt_compiler does not depend on the frontend: no cycle).
+target_link_libraries(vilrt_onnx PUBLIC vilrt_ir PRIVATE vilrt_compiler vilrt_reference onnx_proto protobuf::libprotobuf)
 target_compile_options(vilrt_onnx PRIVATE -Wall -Wextra)

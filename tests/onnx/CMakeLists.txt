@@ -51,6 +51,10 @@ add_dependencies(test_onnx_ops onnx_op_cases)
 vilrt_add_gtest(test_onnx_errors SOURCES test_onnx_errors.cpp
   LIBS vilrt_onnx vilrt_reference vilrt_ir onnx_proto protobuf::libprotobuf)
 
+# The importer and the native compile path fuse HardSwish / GELU / LayerNorm through the same pass.
+vilrt_add_gtest(test_onnx_patterns SOURCES test_onnx_patterns.cpp
+  LIBS vilrt_onnx vilrt_compiler vilrt_reference vilrt_ir onnx_proto protobuf::libprotobuf)
+
 vilrt_add_gtest(test_onnx_fuzz_corpus SOURCES test_onnx_fuzz_corpus.cpp LIBS vilrt_onnx vilrt_ir)
 
 # libFuzzer target (clang only): cmake -DVILRT_FUZZ=ON -DCMAKE_CXX_COMPILER=clang++

@@ -303,15 +303,7 @@ ir::Graph import_model(const ::onnx::ModelProto& m, const std::string& origin, c
 
   try {
     ir::topo_sort(g);
-    if (opts.fold_constants) fold_weight_nodes(g);
-    if (opts.fuse_patterns) {
-      ir::infer_shapes(g);
-      const FuseStats st = fuse_patterns(g);
-      g.metadata["onnx.fused.layernorm"] = std::to_string(st.layernorm);
-      g.metadata["onnx.fused.gelu"] = std::to_string(st.gelu);
-      g.metadata["onnx.fused.hardswish"] = std::to_string(st.hardswish);
-    }
-    remove_dead(g);
+    clean_up(g, opts.fold_constants, opts.fuse_patterns);
     if (opts.name_anonymous_weights) name_anonymous_weights(g);
     ir::verify(g);
   } catch (const Error& e) {
