@@ -72,6 +72,8 @@ int fuse_gate_blend(ir::Graph& g, PassContext& ctx);
 int fuse_conv_epilogue(ir::Graph& g, PassContext& ctx);
 
 // ---- the same passes with caller options (the ONNX frontend runs these at import) ----
+// These three need only a topologically ordered graph (canonicalize_ops also inferred shapes), not
+// a verified one; fold_constants and canonicalize_ops re-infer shapes when done.
 
 // Relative tolerance for every constant a pattern compares against (1/sqrt 2, 0.5, 1, the
 // HardSigmoid 1/6 and 1/2, the exponent 2): |v - want| <= kPatternTolerance * max(1, |want|).
