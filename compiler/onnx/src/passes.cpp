@@ -88,11 +88,10 @@ void clean_up(ir::Graph& g, bool fold_constants, bool fuse_patterns) {
     ir::infer_shapes(g);
     compiler::CanonicalizeOptions co;
     co.name_fused = [](const std::string& scope, OpType op) { return scope_of(scope) + "/" + ir::op_name(op); };
-    std::map<std::string, int> n;
+    // Counts by pattern: these three always (0 included), any other pattern when it matched.
+    std::map<std::string, int> n{{"layernorm", 0}, {"gelu", 0}, {"hardswish", 0}};
     compiler::canonicalize_ops(g, ctx, co, &n);
-    g.metadata["onnx.fused.layernorm"] = std::to_string(n["layernorm"]);
-    g.metadata["onnx.fused.gelu"] = std::to_string(n["gelu"]);
-    g.metadata["onnx.fused.hardswish"] = std::to_string(n["hardswish"]);
+    for (const auto& [pattern, count] : n) g.metadata["onnx.fused." + pattern] = std::to_string(count);
   }
   compiler::remove_unreachable(g, ctx);
 }
