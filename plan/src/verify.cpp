@@ -245,10 +245,10 @@ void check_conv_agreement(const Plan& p, const Kernel& kn, const ir::Node& n, co
   if (kind != kn.kind) bad(fmt::format("{}: kind disagrees with its weight shape and attributes (they make it {})", ctx, kernel_kind_name(kind)));
   const Epilogue& e = kn.epilogue;
   const auto present = [&](size_t j) { return j < kn.operands.size() && kn.operands[j].type != Operand::Type::None; };
-  const Activation act = activation_from_name(n.attr_string("activation", "none"));
-  if (uint8_t(e.activation) > uint8_t(Activation::GeluTanh) || e.activation != act)
+  const Activation act = ir::activation_attr(ir::OpType::FusedConv, n.attrs, "activation");
+  if (size_t(e.activation) >= ir::all_activations().size() || e.activation != act)
     bad(fmt::format("{}: field epilogue.activation #{} disagrees with attribute 'activation' = '{}'", ctx, unsigned(e.activation), to_string(act)));
-  const float alpha = n.attr_float("alpha", 0.2f), beta = n.attr_float("beta", 0.5f);
+  const float alpha = ir::attr_float(ir::OpType::FusedConv, n.attrs, "alpha"), beta = ir::attr_float(ir::OpType::FusedConv, n.attrs, "beta");
   if (std::memcmp(&e.alpha, &alpha, 4) != 0 || std::memcmp(&e.beta, &beta, 4) != 0)
     bad(fmt::format("{}: fields epilogue.alpha/beta {}/{} disagree with the attributes {}/{}", ctx, e.alpha, e.beta, alpha, beta));
   if (e.has_bias != present(2) || e.has_residual != present(3) || e.has_blend != (present(4) && present(5)))

@@ -89,8 +89,8 @@ int fuse_squeeze_excite(ir::Graph& g, PassContext& ctx) {
         ir::Attrs a{{"activation", std::string(act->op == OpType::Relu ? "relu" : "hardswish")},
                     {"gate", std::string(gate->op == OpType::HardSigmoid ? "hardsigmoid" : "sigmoid")}};
         if (gate->op == OpType::HardSigmoid) {
-          a["alpha"] = gate->attr_float("alpha", 0.2f);
-          a["beta"] = gate->attr_float("beta", 0.5f);
+          a["alpha"] = ir::attr_float(*gate, "alpha");
+          a["beta"] = ir::attr_float(*gate, "beta");
         }
         const auto pattern = names_of(ix, {fc1->inputs[0], act->inputs[0], fc2->inputs[0], gate->inputs[0], st, nd.outputs[0]});
         std::vector<std::string> ins{x, fc1->inputs[1], fc1->inputs[2], fc2->inputs[1], fc2->inputs[2]};

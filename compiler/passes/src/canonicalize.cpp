@@ -131,7 +131,7 @@ bool match_hardswish(Matcher& m, Node& mul) {
   for (size_t k = 0; k < 2; ++k) {
     Node* h = m.producer(mul.inputs[k], OpType::HardSigmoid);
     if (!h || h->inputs[0] != mul.inputs[1 - k] || m.uses(h->outputs[0]) != 1) continue;
-    if (!Matcher::close(h->attr_float("alpha", 0.2f), 1.0 / 6.0) || !Matcher::close(h->attr_float("beta", 0.5f), 0.5)) continue;
+    if (!Matcher::close(ir::attr_float(*h, "alpha"), 1.0 / 6.0) || !Matcher::close(ir::attr_float(*h, "beta"), 0.5)) continue;
     m.fuse("hardswish", mul, OpType::HardSwish, {h->inputs[0]}, {}, {h}, mul.name);
     return true;
   }

@@ -603,9 +603,9 @@ struct Lowering {
     c.pad_right = one_d ? int32_t(pd[1]) : int32_t(pd[3]);
     c.groups = int32_t(n.attr_int("group", 1));
     auto& e = pk.epilogue;
-    e.activation = plan::activation_from_name(n.attr_string("activation", "none"));
-    e.alpha = n.attr_float("alpha", 0.2f);
-    e.beta = n.attr_float("beta", 0.5f);
+    e.activation = ir::activation_attr(ir::OpType::FusedConv, n.attrs, "activation");
+    e.alpha = ir::attr_float(ir::OpType::FusedConv, n.attrs, "alpha");
+    e.beta = ir::attr_float(ir::OpType::FusedConv, n.attrs, "beta");
     e.has_bias = n.has_input(2);
     e.has_residual = n.has_input(3);
     e.has_blend = n.has_input(4) && n.has_input(5);
