@@ -51,6 +51,7 @@ vilrt_add_stage(models)
 vilrt_add_stage(pipeline)    # sensor preprocessing and postprocessing
 vilrt_add_stage(api)         # embedding API (vilrt/vilrt.h)
 vilrt_add_stage(cli)
+vilrt_add_stage(python)      # the `vilrt` Python module (pybind11)
 if(VILRT_BUILD_BENCH)
   vilrt_add_stage(bench)
 endif()

@@ -19,6 +19,8 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # Python reference model and exports (run with /usr/bin/python3)
   python3 python3-numpy python3-torch python3-torchvision python3-onnx
+  # the Python module (python/) and its tests
+  pybind11-dev python3-pytest
 )
 
 missing=()

@@ -7,31 +7,31 @@
 #include "vilrt/error.h"
 #include "vilrt/ir/serialize.h"
 #ifdef VILRT_HAVE_ONNX
-#include "vilrt/onnx/importer.h"
+#include "vilrt/onnx/model_file.h"
 #endif
 
 namespace vilrt::cli {
 
 bool is_plan_file(const std::filesystem::path& file) {
+#ifdef VILRT_HAVE_ONNX
+  return onnx::is_plan_file(file);
+#else
   std::ifstream in(file, std::ios::binary);
   char magic[sizeof(plan::kMagic)] = {};
   return in.read(magic, sizeof(magic)) && std::memcmp(magic, plan::kMagic, sizeof(magic)) == 0;
+#endif
 }
 
 ir::Graph load_model(const std::filesystem::path& file, const std::string& shapes) {
+#ifdef VILRT_HAVE_ONNX
+  return onnx::load_model_file(file, shapes);
+#else
   const auto bytes = ir::read_file_bytes(file);
   if (ir::looks_like_vgraph(bytes)) {
     if (!shapes.empty())
       fail(ErrorCategory::InvalidArgument, "--shapes applies to ONNX models; '{}' is a .vgraph with static shapes", file.string());
     return ir::deserialize(bytes, file.string());
   }
-  if (bytes.size() >= sizeof(plan::kMagic) && std::memcmp(bytes.data(), plan::kMagic, sizeof(plan::kMagic)) == 0)
-    fail(ErrorCategory::InvalidArgument, "'{}' is a compiled plan; this command takes a model (.vgraph or .onnx)", file.string());
-#ifdef VILRT_HAVE_ONNX
-  onnx::ImportOptions o;
-  if (!shapes.empty()) o.input_shapes = onnx::parse_shapes(shapes);
-  return onnx::import_onnx_bytes(bytes, file.string(), o);
-#else
   fail(ErrorCategory::InvalidModel, "'{}': not a .vgraph file (this build has no ONNX frontend)", file.string());
 #endif
 }

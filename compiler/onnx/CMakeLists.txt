@@ -5,8 +5,8 @@ find_package(ONNX CONFIG REQUIRED)
 
 add_library(vilrt_onnx STATIC
   src/importer.cpp src/op_table.cpp src/ops_nn.cpp src/ops_shape.cpp src/context.cpp
-  src/const.cpp src/proto.cpp src/passes.cpp)
+  src/const.cpp src/proto.cpp src/passes.cpp src/model_file.cpp)
 target_include_directories(vilrt_onnx PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
-target_link_libraries(vilrt_onnx PUBLIC vilrt_ir PRIVATE vilrt_reference onnx_proto protobuf::libprotobuf)
+target_link_libraries(vilrt_onnx PUBLIC vilrt_ir PRIVATE vilrt_reference vilrt_plan onnx_proto protobuf::libprotobuf)
 target_compile_options(vilrt_onnx PRIVATE -Wall -Wextra)
