@@ -1,5 +1,5 @@
 // The geometry encoders on numpy arrays: ADI (altitude difference image) from a LiDAR scan and
-// depth3 from a depth image (pipeline/adi.h, depth3.h), plus the KITTI readers they need.
+// depth3 from a depth image (pipeline/adi.h, depth3.h), plus the file readers / PNG writer they need.
 
 #include <array>
 #include <filesystem>
@@ -9,7 +9,9 @@
 #include "vilrt/pipeline/adi.h"
 #include "vilrt/pipeline/calib.h"
 #include "vilrt/pipeline/depth3.h"
+#include "vilrt/pipeline/image.h"
 #include "vilrt/pipeline/lidar.h"
+#include "vilrt/pipeline/postprocess.h"
 #include "vilrt/api/frame_io.h"
 
 namespace vilrt::py {
@@ -140,6 +142,16 @@ void register_encoders(pyb::module_& m) {
         },
         pyb::arg("depth_mm"), pyb::arg("input_size"), pyb::kw_only(), pyb::arg("max_depth_mm") = 12000.0,
         "The geo network input (3 x h x w float32) of a depth image: nearest resize, then depth3.");
+
+  m.def("read_image", [](const std::filesystem::path& p) { return mat_to_array(pipeline::read_image_bgr(p)); },
+        pyb::arg("path"), "An 8-bit colour image file as an H x W x 3 uint8 BGR array (as cv2.imread).");
+
+  m.def("write_png", [](const std::filesystem::path& p, const pyb::array& image) {
+        auto c = pyb::array::ensure(image, pyb::array::c_style);
+        if (!c) fail(ErrorCategory::InvalidArgument, "write_png: expected a numpy array");
+        pipeline::write_png(p, array_to_mat(c, "write_png"));
+      }, pyb::arg("path"), pyb::arg("image"),
+      "Writes an H x W (grey) or H x W x 3 (BGR) uint8 / uint16 array as a PNG file.");
 
   m.def("read_depth", [](const std::filesystem::path& p, const std::string& format) {
         const cv::Mat d = parse_depth_format(format) == DepthFormat::OrfdDense ? pipeline::read_orfd_dense_depth(p)

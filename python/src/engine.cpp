@@ -44,12 +44,6 @@ pyb::tuple shape_tuple(const Shape& s) {
   return t;
 }
 
-std::string shape_str(const Shape& s) {
-  std::string r;
-  for (size_t i = 0; i < s.size(); ++i) r += (i ? "x" : "") + std::to_string(s[i]);
-  return r;
-}
-
 Shape array_shape(const pyb::array& a) {
   Shape s;
   for (pyb::ssize_t i = 0; i < a.ndim(); ++i) s.push_back(a.shape(i));

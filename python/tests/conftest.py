@@ -44,6 +44,12 @@ def lv_plan(work):
     return pathlib.Path(vilrt.compile(graph, work / "lv96x320.plan"))
 
 
+@pytest.fixture(scope="session")
+def lv_engine(lv_plan):
+    """One CPU engine (1 thread per context) of lv_plan, shared by the tests that only run it."""
+    return vilrt.Engine(lv_plan, backend="cpu", threads=1)
+
+
 def _tiny_onnx(path):
     """y = relu(a + b) * a - b on 1 x 4 x 8 x 8 inputs: elementwise ops only, so every backend and the
     reference compute the same floats (no reassociation)."""

@@ -108,6 +108,10 @@ def read_kitti_velodyne(path: PathLike) -> np.ndarray:
     """A KITTI velodyne .bin as an N x 4 float32 array (x, y, z, reflectance)."""
 def read_velo_to_image(calib_path: PathLike) -> np.ndarray:
     """P2 * R0_rect * Tr_velo_to_cam of a KITTI calib file (3 x 4 float64)."""
+def read_image(path: PathLike) -> np.ndarray:
+    """An 8-bit colour image file as an H x W x 3 uint8 BGR array (as cv2.imread)."""
+def write_png(path: PathLike, image: np.ndarray) -> None:
+    """Writes an H x W (grey) or H x W x 3 (BGR) uint8 / uint16 array as a PNG file."""
 def read_depth(path: PathLike, format: str = "kitti") -> np.ndarray:
     """A 16-bit depth PNG as H x W float32 millimetres."""
 def compute_adi(points: np.ndarray, velo_to_image: np.ndarray, image_size: Tuple[int, int], *,
