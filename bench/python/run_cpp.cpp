@@ -1,12 +1,14 @@
-// bench_python_run_cpp PLAN [ITERATIONS] [THREADS] — the C++ side of the Python overhead bench: the
+// bench_python_run_cpp PLAN [ITERATIONS] [THREADS] [--all] — the C++ side of the Python overhead bench: the
 // median wall time of one ExecutionContext::run() with the inputs and outputs bound per call exactly
-// as vilrt.Context.run() binds them (set_input / set_output of caller buffers, then run()).
+// as vilrt.Context.run() binds them (set_input / set_output of caller buffers, then run()); --all
+// also prints every timed run ("times_ms v1 v2 ...", in run order).
 #include <fmt/core.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <random>
+#include <string_view>
 #include <vector>
 
 #include "vilrt/error.h"
@@ -47,8 +49,14 @@ int main(int argc, char** argv) try {
     once();
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
+  const std::vector<double> in_order = ms;
   std::sort(ms.begin(), ms.end());
   fmt::print("cpp median_ms {:.6f} iterations {}\n", ms[ms.size() / 2], iters);
+  if (argc > 4 && std::string_view(argv[4]) == "--all") {
+    fmt::print("times_ms");
+    for (double v : in_order) fmt::print(" {:.6f}", v);
+    fmt::print("\n");
+  }
   return 0;
 } catch (const vilrt::Error& e) {
   fmt::print(stderr, "bench_python_run_cpp: {}\n", e.what());

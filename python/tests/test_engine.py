@@ -220,3 +220,14 @@ def test_no_leak_over_10000_runs(tiny_plan):
     # Bound: 1 MiB over 10,000 runs (a leak of one 1 KiB output per run would be 10 MiB).
     assert growth < 1 << 20, f"RSS grew {growth} bytes over 10,000 runs"
     assert out["y"].shape == (1, 4, 8, 8)
+
+
+def test_vulkan_backend(tiny_plan, work):
+    """The tiny plan compiled for Vulkan runs on the Vulkan backend (lavapipe here) under the strict
+    fallback policy and matches numpy within 2 ulp-scale (the device may contract a*b-c into an FMA)."""
+    plan = vilrt.compile(work / "tiny.onnx", work / "tiny_vk.plan", backend="vulkan")
+    e = vilrt.Engine(plan, backend="vulkan", fallback="strict")
+    assert e.backend == "vulkan" and e.fallback_report()["on_cpu"] == []
+    a, b = seeded((1, 4, 8, 8), 18), seeded((1, 4, 8, 8), 19)
+    out = e.create_context().run({"a": a, "b": b})["y"]
+    np.testing.assert_allclose(out, np.maximum(a + b, 0) * a - b, rtol=0, atol=1e-6)
