@@ -73,7 +73,7 @@ void check(const OneNode& o, rt::CpuIsa isa, const std::string& what) {
   rt::EngineOptions eo;
   eo.backend = "cpu";
   eo.threads = 2;
-  eo.cpu_isa = isa;
+  eo.cpu.isa = isa;
   eo.log_config = false;
   auto engine = rt::Engine::create(std::move(plan), eo);
   auto ctx = engine->create_context();
