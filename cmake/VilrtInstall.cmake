@@ -49,7 +49,7 @@ endif()
 
 # Public headers: those the installed libraries' headers include.
 set(_inc_dst ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY ${CMAKE_SOURCE_DIR}/ir/include/vilrt DESTINATION ${_inc_dst} FILES_MATCHING PATTERN "*.h")
+install(DIRECTORY ${CMAKE_SOURCE_DIR}/ir/include/vilrt DESTINATION ${_inc_dst} FILES_MATCHING PATTERN "*.h" PATTERN "*.def")
 install(FILES ${CMAKE_SOURCE_DIR}/shaders/include/vilrt/shaders/interface.def DESTINATION ${_inc_dst}/vilrt/shaders)
 foreach(d plan runtime/core runtime/cpu runtime/reference runtime/plan_exec pipeline api)
   install(DIRECTORY ${CMAKE_SOURCE_DIR}/${d}/include/vilrt DESTINATION ${_inc_dst} FILES_MATCHING PATTERN "*.h")

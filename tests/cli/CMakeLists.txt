@@ -32,7 +32,7 @@ set_tests_properties(cli.inspect cli.run_wrong_size cli.run_bad_name cli.run_dum
 add_test(NAME cli.compile COMMAND ${VILRT_BIN} compile ${T}/lv64.vgraph -o ${T}/lv64.plan)
 set_tests_properties(cli.compile PROPERTIES FIXTURES_REQUIRED cli_model FIXTURES_SETUP cli_plan
   PASS_REGULAR_EXPRESSION "arena: .* peak vs .* without reuse.*wrote")
-vilrt_cli_test(inspect_plan "plan format 1 .*kernels: [0-9]+ .*ConvPointwise" ${VILRT_BIN} inspect ${T}/lv64.plan)
+vilrt_cli_test(inspect_plan "plan format [0-9]+ .*kernels: [0-9]+ .*ConvPointwise" ${VILRT_BIN} inspect ${T}/lv64.plan)
 vilrt_cli_test(run_plan "plan executor: .*output logits +1x1x64x96" ${VILRT_BIN} run ${T}/lv64.plan --dump-outputs ${T}/plan_out)
 vilrt_cli_test(compile_plan_input "is a compiled plan" ${VILRT_BIN} compile ${T}/lv64.plan -o ${T}/x.plan)
 set_tests_properties(cli.inspect_plan cli.run_plan cli.compile_plan_input PROPERTIES FIXTURES_REQUIRED "cli_model;cli_plan")

@@ -194,7 +194,12 @@ std::vector<Spec> specs() {
                  return b.done(OpType::GateBlend, {b.in({1, 13, 7, 11}, 0.f, 1.f), b.in({1, 13, 7, 11}), b.in({1, 13, 1, 1})});
                }});
   // reductions / normalisation
-  v.push_back({"GlobalAveragePool", [] { Builder b; return b.done(OpType::GlobalAveragePool, {b.in({1, 24, 7, 11})}); }});
+  // Packed: the pooled 1x24x1x1 output is a plain view of NC4HW4 storage, which the whole-plan
+  // relayout to plain refuses (runtime/cpu/src/ops/relayout.cpp), so the one-op plan stays packed
+  // and its reorder and pool run on the reference (CPU plans default to the plain layout).
+  const auto packed = [](const Param& p) { return p.layout == compiler::LayoutPolicy::Packed; };
+  v.push_back({"GlobalAveragePool", [] { Builder b; return b.done(OpType::GlobalAveragePool, {b.in({1, 24, 7, 11})}); },
+               {{packed, "NC4HW4 reorder"}, {packed, "has layout nc4hw4"}}});
   v.push_back({"ReduceMean_axis3", [] {
                  Builder b;
                  return b.done(OpType::ReduceMean, {b.in({1, 13, 7, 11})}, {{"axes", std::vector<int64_t>{3}}, {"keepdims", int64_t(1)}});

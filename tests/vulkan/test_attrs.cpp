@@ -33,7 +33,8 @@ uint32_t kernel_of(const plan::Plan& p, plan::KernelKind kind) {
   return 0;
 }
 
-// Engine creation on "vulkan" must fail with InvalidModel and a message containing every `want`.
+// Engine creation on "vulkan" must fail with InvalidModel and a message containing every `want` (plan::verify
+// checks attribute kinds against the op table first; the encoders' typed lookups stand behind it).
 void expect_refused(plan::Plan p, const std::vector<std::string>& want) {
   rt::EngineOptions eo;
   eo.backend = "vulkan";
@@ -53,7 +54,7 @@ TEST(VulkanPlanAttrs, FloatAttributeGivenAsIntIsRefused) {
   plan::Plan p = one_op_plan(ir::OpType::HardSigmoid, {{"alpha", 0.25f}, {"beta", 0.5f}});
   const uint32_t k = kernel_of(p, plan::KernelKind::HardSigmoid);
   p.kernels[k].attrs["alpha"] = int64_t(1);  // was the float 0.25: formerly encoded as 1.0 without a word
-  expect_refused(std::move(p), {"kernel " + std::to_string(k) + " HardSigmoid 'act'", "attribute 'alpha'", "has kind int",
+  expect_refused(std::move(p), {"kernel " + std::to_string(k), "'act'", "HardSigmoid", "attribute 'alpha'", "has kind int",
                                 "expected float"});
 }
 
@@ -62,7 +63,7 @@ TEST(VulkanPlanAttrs, StringAttributeGivenAsFloatIsRefused) {
   plan::Plan p = one_op_plan(ir::OpType::Gelu, {{"approximate", std::string("tanh")}});
   const uint32_t k = kernel_of(p, plan::KernelKind::Gelu);
   p.kernels[k].attrs["approximate"] = 1.f;  // formerly std::bad_variant_access out of the encoder
-  expect_refused(std::move(p), {"kernel " + std::to_string(k) + " Gelu 'act'", "attribute 'approximate'", "has kind float",
+  expect_refused(std::move(p), {"kernel " + std::to_string(k), "'act'", "Gelu", "attribute 'approximate'", "has kind float",
                                 "expected string"});
 }
 
