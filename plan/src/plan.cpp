@@ -69,4 +69,29 @@ Tensor Plan::weight(uint32_t index) const {
   return t;
 }
 
+ConvParams conv_params_from(const ir::Attrs& attrs, const Shape& w, const std::string& owner) {
+  if (w.size() != 3 && w.size() != 4) fail(ErrorCategory::InvalidModel, "{}: conv weight has rank {}, expected 3 or 4", owner, w.size());
+  const bool one_d = w.size() == 3;
+  const size_t sp = one_d ? 1 : 2;
+  const auto st = ir::attr_ints(attrs, "strides", std::vector<int64_t>(sp, 1), owner);
+  const auto dl = ir::attr_ints(attrs, "dilations", std::vector<int64_t>(sp, 1), owner);
+  const auto pd = ir::attr_ints(attrs, "pads", std::vector<int64_t>(2 * sp, 0), owner);
+  if (st.size() != sp || dl.size() != sp || pd.size() != 2 * sp)
+    fail(ErrorCategory::InvalidModel, "{}: strides / dilations / pads have {} / {} / {} values, expected {} / {} / {}", owner, st.size(), dl.size(),
+         pd.size(), sp, sp, 2 * sp);
+  ConvParams c;
+  c.kernel_h = one_d ? 1 : int32_t(w[2]);
+  c.kernel_w = int32_t(w.back());
+  c.stride_h = one_d ? 1 : int32_t(st[0]);
+  c.stride_w = int32_t(st.back());
+  c.dilation_h = one_d ? 1 : int32_t(dl[0]);
+  c.dilation_w = int32_t(dl.back());
+  c.pad_top = one_d ? 0 : int32_t(pd[0]);
+  c.pad_left = one_d ? int32_t(pd[0]) : int32_t(pd[1]);
+  c.pad_bottom = one_d ? 0 : int32_t(pd[2]);
+  c.pad_right = one_d ? int32_t(pd[1]) : int32_t(pd[3]);
+  c.groups = int32_t(ir::attr_int(attrs, "group", 1, owner));
+  return c;
+}
+
 }  // namespace vilrt::plan

@@ -203,22 +203,8 @@ void check_conv_agreement(const Plan& p, const Kernel& kn, const ir::Node& n, co
   const Shape& x = p.bindings[kn.operands[0].index].shape;
   const Shape& w = operand_shape(p, kn.operands[1]);
   const bool one_d = w.size() == 3;
-  const auto st = n.attr_ints("strides", std::vector<int64_t>(one_d ? 1 : 2, 1));
-  const auto dl = n.attr_ints("dilations", std::vector<int64_t>(one_d ? 1 : 2, 1));
-  const auto pd = n.attr_ints("pads", std::vector<int64_t>(one_d ? 2 : 4, 0));
   const int64_t group = n.attr_int("group", 1);
-  ConvParams c;
-  c.kernel_h = one_d ? 1 : int32_t(w[2]);
-  c.kernel_w = int32_t(w.back());
-  c.stride_h = one_d ? 1 : int32_t(st[0]);
-  c.stride_w = int32_t(st.back());
-  c.dilation_h = one_d ? 1 : int32_t(dl[0]);
-  c.dilation_w = int32_t(dl.back());
-  c.pad_top = one_d ? 0 : int32_t(pd[0]);
-  c.pad_left = one_d ? int32_t(pd[0]) : int32_t(pd[1]);
-  c.pad_bottom = one_d ? 0 : int32_t(pd[2]);
-  c.pad_right = one_d ? int32_t(pd[1]) : int32_t(pd[3]);
-  c.groups = int32_t(group);
+  const ConvParams c = conv_params_from(n.attrs, w, ctx);
   const ConvParams& h = kn.conv;
   const std::pair<const char*, std::pair<int32_t, int32_t>> fields[] = {
       {"kernel_h", {h.kernel_h, c.kernel_h}},       {"kernel_w", {h.kernel_w, c.kernel_w}},

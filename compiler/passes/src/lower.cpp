@@ -585,23 +585,9 @@ struct Lowering {
   // Conv geometry, epilogue and their spec constants from a (Fused)Conv node.
   void set_conv(const ir::Node& n, plan::Kernel& pk) const {
     const Shape& w = g.shape_of(n.inputs[1]);
-    const bool one_d = w.size() == 3;
-    const auto st = n.attr_ints("strides", std::vector<int64_t>(one_d ? 1 : 2, 1));
-    const auto dl = n.attr_ints("dilations", std::vector<int64_t>(one_d ? 1 : 2, 1));
-    const auto pd = n.attr_ints("pads", std::vector<int64_t>(one_d ? 2 : 4, 0));
     pk.has_conv = true;
-    auto& c = pk.conv;
-    c.kernel_h = one_d ? 1 : int32_t(w[2]);
-    c.kernel_w = int32_t(w.back());
-    c.stride_h = one_d ? 1 : int32_t(st[0]);
-    c.stride_w = int32_t(st.back());
-    c.dilation_h = one_d ? 1 : int32_t(dl[0]);
-    c.dilation_w = int32_t(dl.back());
-    c.pad_top = one_d ? 0 : int32_t(pd[0]);
-    c.pad_left = one_d ? int32_t(pd[0]) : int32_t(pd[1]);
-    c.pad_bottom = one_d ? 0 : int32_t(pd[2]);
-    c.pad_right = one_d ? int32_t(pd[1]) : int32_t(pd[3]);
-    c.groups = int32_t(n.attr_int("group", 1));
+    pk.conv = plan::conv_params_from(n.attrs, w, fmt::format("node '{}' ({})", n.name, ir::op_name(n.op)));
+    const plan::ConvParams& c = pk.conv;
     auto& e = pk.epilogue;
     e.activation = ir::activation_attr(ir::OpType::FusedConv, n.attrs, "activation");
     e.alpha = ir::attr_float(ir::OpType::FusedConv, n.attrs, "alpha");

@@ -101,6 +101,12 @@ struct ConvParams {
   int32_t dilation_h = 1, dilation_w = 1, groups = 1;
 };
 
+// The conv geometry that a (Fused)Conv's attributes (strides, dilations, pads, group) and its weight
+// shape [Cout, Cin/group, (kh,) kw] say; a 1-D conv is 1 x kw. The compiler writes it into
+// Kernel::conv, verify() checks that the two agree, and the backends read Kernel::conv alone.
+// Throws InvalidModel (naming `owner`) when an attribute's count does not fit the weight's rank.
+ConvParams conv_params_from(const ir::Attrs& attrs, const Shape& weight, const std::string& owner);
+
 struct Epilogue {
   Activation activation = Activation::None;
   float alpha = ir::attr_float(ir::OpType::FusedConv, {}, "alpha");  // the op table's defaults

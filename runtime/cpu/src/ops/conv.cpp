@@ -5,7 +5,6 @@ namespace vilrt::cpu {
 
 
 std::unique_ptr<Op> make_conv(const Plan& p, const Kernel& kn, const KernelTable& t) {
-  const ir::Node n = node_of(kn);
   auto op = std::make_unique<ConvOp>();
   op->t = &t;
   op->x = operand_planes(p, kn, 0);
@@ -14,16 +13,13 @@ std::unique_ptr<Op> make_conv(const Plan& p, const Kernel& kn, const KernelTable
   if (has_operand(kn, 4) != has_operand(kn, 5)) no_fast("blend needs both A and B");
   op->ga = operand_planes(p, kn, 4);
   op->gb = operand_planes(p, kn, 5);
-  const Shape ws = weight_shape(p, kn, 1);
   const std::vector<float> w = weight_of(p, kn, 1);
   const bool one_d = p.bindings[kn.operands[0].index].shape.size() == 3;
   const auto& xs = p.bindings[kn.operands[0].index].shape;
   const auto& ys = p.bindings[kn.outputs[0]].shape;
   if (xs.size() != 4 && !one_d) no_fast("conv input rank");
-  const int sp = one_d ? 1 : 2;
-  const auto strides = n.attr_ints("strides", std::vector<int64_t>(size_t(sp), 1));
-  const auto dil = n.attr_ints("dilations", std::vector<int64_t>(size_t(sp), 1));
-  const auto pads = n.attr_ints("pads", std::vector<int64_t>(size_t(2 * sp), 0));
+  // The typed conv fields and epilogue, which plan::verify checked against the attributes.
+  const plan::ConvParams& c = kn.conv;
   ConvDesc& d = op->d;
   d.n = xs[0];
   d.cin = xs[1];
@@ -32,16 +28,17 @@ std::unique_ptr<Op> make_conv(const Plan& p, const Kernel& kn, const KernelTable
   d.cout = ys[1];
   d.oh = one_d ? 1 : ys[2];
   d.ow = ys.back();
-  d.kh = one_d ? 1 : int(ws[2]);
-  d.kw = int(ws.back());
-  d.sh = one_d ? 1 : int(strides[0]);
-  d.sw = int(strides.back());
-  d.dh = one_d ? 1 : int(dil[0]);
-  d.dw = int(dil.back());
-  d.pt = one_d ? 0 : int(pads[0]);
-  d.pl = one_d ? int(pads[0]) : int(pads[1]);
-  d.groups = int(n.attr_int("group", 1));
-  d.act = act_of(n);
+  if (!kn.has_conv) no_fast("conv kernel without conv parameters");
+  d.kh = c.kernel_h;
+  d.kw = c.kernel_w;
+  d.sh = c.stride_h;
+  d.sw = c.stride_w;
+  d.dh = c.dilation_h;
+  d.dw = c.dilation_w;
+  d.pt = c.pad_top;
+  d.pl = c.pad_left;
+  d.groups = c.groups;
+  d.act = {kn.epilogue.activation, kn.epilogue.alpha, kn.epilogue.beta};
   d.has_res = op->res.valid;
   d.has_blend = op->ga.valid;
   std::vector<float> b(size_t(d.cout), 0.f);
