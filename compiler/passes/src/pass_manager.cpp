@@ -12,6 +12,7 @@ const std::vector<Pass>& default_pipeline() {
       {"constant-folding", "nodes over constants only", fold_constants},
       {"cse", "duplicate nodes and weights", eliminate_common_subexpressions},
       {"reshape-chains", "reshape/flatten chains, no-op reshapes, size-1 transposes", collapse_reshapes},
+      {"equivalent-forms", "equivalent writings of a block normalised to one form (see equivalent_forms.cpp)", normalize_equivalent_forms},
       {"canonicalize", "HardSwish, GELU and LayerNorm written out in primitives", canonicalize_ops},
       {"batchnorm-folding", "BatchNorm into Conv/Gemm weights", fold_batchnorm},
       {"squeeze-excite", "GAP-FC-act-FC-gate-scale -> SqueezeExcite", fuse_squeeze_excite},

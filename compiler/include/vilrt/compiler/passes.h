@@ -54,6 +54,10 @@ int eliminate_common_subexpressions(ir::Graph& g, PassContext& ctx);
 // Collapses Reshape/Flatten chains into one Reshape, drops shape-preserving reshapes, and turns a
 // Transpose that only moves size-1 dims into a Reshape.
 int collapse_reshapes(ir::Graph& g, PassContext& ctx);
+// Normalises equivalent writings of the same computation to the one form the matchers below
+// recognise (transposes and reshapes, scale position, Linear/Gemm vs 1x1 conv, kept dims, the gate
+// blend written b + s*(a - b)); the rule list heads equivalent_forms.cpp.
+int normalize_equivalent_forms(ir::Graph& g, PassContext& ctx);
 // Recognises decomposed ops through the pattern table in canonicalize.cpp: x*HardSigmoid(x) ->
 // HardSwish, erf-form GELU -> Gelu, the ReduceMean/Sub/Pow/Sqrt/Div form of LayerNorm (with its
 // Mul gamma / Add beta) -> LayerNorm, and a gamma / beta after an existing LayerNorm into it.
