@@ -82,8 +82,8 @@ class AttnMatMulQuery(nn.Module):
 
     def __init__(self, d: int) -> None:
         super().__init__()
-        self.wq = nn.Parameter(torch.empty(d, d))
-        self.bq = nn.Parameter(torch.empty(d))
+        self.wq = nn.Parameter(torch.zeros(d, d))  # seeded by init_block / networks._seeded
+        self.bq = nn.Parameter(torch.zeros(d))
         self.wk = nn.Conv2d(d, d, 1)
         self.wv = nn.Conv2d(d, d, 1)
         self.wo = nn.Linear(d, d)

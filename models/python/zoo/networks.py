@@ -125,8 +125,23 @@ class NetB(NetA):
     GELU = staticmethod(_erf_gelu_mul)
 
 
+@torch.no_grad()
 def _seeded(m: nn.Module) -> nn.Module:
-    return L.init_seeded(m, L.DEFAULT_SEED).eval()
+    """init_seeded by module type, then the bare parameters a module type does not cover (the
+    MatMul query's weight / bias, written-out LayerNorm affines) from one more seeded generator."""
+    L.init_seeded(m, L.DEFAULT_SEED)
+    g = torch.Generator().manual_seed(L.DEFAULT_SEED + 1)
+    for mod in m.modules():
+        if isinstance(mod, B.AttnMatMulQuery):
+            d = mod.wq.shape[1]
+            mod.wq.copy_(torch.randn(mod.wq.shape, generator=g) / math.sqrt(d))
+            mod.bq.copy_((torch.rand(mod.bq.shape, generator=g) * 2 - 1) / math.sqrt(d))
+            mod.gamma.copy_(torch.rand(mod.gamma.shape, generator=g) + 0.5)
+            mod.beta.copy_((torch.rand(mod.beta.shape, generator=g) - 0.5) * 0.4)
+    for name, p in m.named_parameters():
+        if not torch.isfinite(p).all():
+            raise RuntimeError(f"parameter {name} left uninitialised")
+    return m.eval()
 
 
 VARIANTS = {
