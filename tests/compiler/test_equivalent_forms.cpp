@@ -105,6 +105,22 @@ TEST(EquivalentForms, TokenLinearAttentionBecomesGlobalQueryAttention) {
   EXPECT_EQ(count_op(g, OpType::Softmax) + count_op(g, OpType::MatMul), 0);
 }
 
+// scores as a column: softmax(bmm(K^T, q) * s, dim 1), ctx = bmm(V, attn)
+TEST(EquivalentForms, ColumnScoresBecomeGlobalQueryAttention) {
+  G b;
+  b.g.add_input("q", {1, 8, 1});
+  b.g.add_input("k", {1, 8, 12});
+  b.g.add_input("v", {1, 8, 12});
+  std::string kt = b.op(OpType::Transpose, "kt", {"k"}, {{"perm", std::vector<int64_t>{0, 2, 1}}});
+  std::string s = b.op(OpType::Mul, "scale", {b.op(OpType::MatMul, "scores", {kt, "q"}), b.scalar("c", 0.35f)});
+  std::string a = b.op(OpType::Softmax, "softmax", {s}, {{"axis", int64_t(1)}});
+  b.g.add_output(b.op(OpType::MatMul, "ctx", {"v", a}));
+  check_pass(b.g, normalize_equivalent_forms);
+  ir::Graph g = pipeline(b.g);
+  EXPECT_EQ(count_op(g, OpType::GlobalQueryAttention), 1);
+  EXPECT_EQ(count_op(g, OpType::Softmax) + count_op(g, OpType::MatMul) + count_op(g, OpType::Transpose), 0);
+}
+
 // the scale on K: MatMul(q, K * s) -> MatMul(q * s, K)
 TEST(EquivalentForms, ScaleOnKeysMovesToTheQuery) {
   G b;

@@ -15,6 +15,8 @@
 //   token-fc-conv    MatMul(Transpose(Flatten(x (B,C,H,W))), W) + b -> Transpose(Flatten(Conv1x1(x)))
 //   rowvec-matmul    MatMul(a (B,1,N), Transpose(v (B,d,N))) -> Reshape(MatMul(v, Reshape(a (B,N,1))))
 //                    when a is a softmax row (attention weights times V^T)
+//   column-scores    MatMul(Transpose(K (B,d,N)), q (B,d,1)) -> Reshape(MatMul(Reshape(q (B,1,d)), K));
+//                    Softmax(axis 1) of (B,N,1) -> Reshape(Softmax(axis 2) of (B,1,N))
 //   scale-to-query   MatMul(a, b) * c and MatMul(a, Mul(b, c)) -> MatMul(Mul(a, c), b)
 //   conv-kx1-1d      Conv2d (k x 1 or 1 x k, one channel, no bias) on (B,1,L,1) -> Conv1d over L
 //   gate-lerp        b + s*(a - b) -> s*a + (1 - s)*b
@@ -61,7 +63,7 @@ class Round {
       if (touched_[i] || g_.nodes[i].training_only) continue;
       const bool hit = constant_first(i) || div_const(i) || scalar_merge(i) || mean_keepdims(i) || reshape_sink(i) ||
                        transpose_pair(i) || linear_gemm(i) || pooled_fc_conv(i) || token_fc_conv(i) || rowvec_matmul(i) ||
-                       scale_to_query(i) || conv_kx1_1d(i) || gate_lerp(i);
+                       column_scores(i) || column_softmax(i) || scale_to_query(i) || conv_kx1_1d(i) || gate_lerp(i);
       if (hit) ++n_;
     }
     for (auto& nd : added_) g_.nodes.push_back(std::move(nd));
@@ -408,6 +410,59 @@ class Round {
     added_.push_back(std::move(rs));
     note("rowvec-matmul", fmt::format("MatMul '{}' of a row vector by a transposed matrix: the matrix times a column", mm.name));
     touch({int64_t(i), t});
+    return true;
+  }
+
+  // MatMul(Transpose(k (B,d,N)) (B,N,d), q (B,d,1)) -> Reshape(MatMul(Reshape(q) (B,1,d), k) (B,1,N)) (B,N,1)
+  bool column_scores(size_t i) {
+    Node& mm = node(i);
+    if (mm.op != OpType::MatMul || g_.is_weight(mm.inputs[1])) return false;
+    const Shape& qs = shape(mm.inputs[1]);
+    if (qs.size() != 3 || qs[2] != 1) return false;
+    const int64_t t = prod(mm.inputs[0], OpType::Transpose);
+    if (t < 0) return false;
+    const Node& tr = node(size_t(t));
+    const Shape& ks = shape(tr.inputs[0]);
+    if (ks.size() != 3 || perm_of(tr, 3) != std::vector<int64_t>{0, 2, 1} || ks[0] != qs[0] || ks[1] != qs[1]) return false;
+    const std::string qr = emit(OpType::Reshape, mm.name + ".query_row", {mm.inputs[1]}, {{"shape", Shape{qs[0], 1, qs[1]}}});
+    const std::string out = mm.outputs[0];
+    const Shape os = shape(out);
+    mm.inputs = {qr, tr.inputs[0]};
+    mm.outputs[0] = tensor(out + ".row");
+    Node rs;
+    rs.name = node_name(mm.name + ".column");
+    rs.op = OpType::Reshape;
+    rs.inputs = {mm.outputs[0]};
+    rs.attrs = {{"shape", os}};
+    rs.outputs = {out};
+    added_.push_back(std::move(rs));
+    note("column-scores", fmt::format("MatMul '{}' of transposed keys by a query column: the query row times the keys", mm.name));
+    touch({int64_t(i), t});
+    return true;
+  }
+
+  // Softmax over axis 1 of (B,N,1) -> Reshape(Softmax over the last axis of (B,1,N))
+  bool column_softmax(size_t i) {
+    Node& sm = node(i);
+    if (sm.op != OpType::Softmax) return false;
+    const Shape& xs = shape(sm.inputs[0]);
+    int64_t axis = sm.attr_int("axis", -1);
+    if (axis < 0) axis += int64_t(xs.size());
+    if (xs.size() != 3 || xs[2] != 1 || axis != 1 || xs[1] == 1) return false;
+    const std::string row = emit(OpType::Reshape, sm.name + ".row", {sm.inputs[0]}, {{"shape", Shape{xs[0], 1, xs[1]}}});
+    const std::string out = sm.outputs[0];
+    sm.inputs = {row};
+    sm.attrs = {{"axis", int64_t(2)}};
+    sm.outputs[0] = tensor(out + ".row");
+    Node rs;
+    rs.name = node_name(sm.name + ".column");
+    rs.op = OpType::Reshape;
+    rs.inputs = {sm.outputs[0]};
+    rs.attrs = {{"shape", xs}};
+    rs.outputs = {out};
+    added_.push_back(std::move(rs));
+    note("column-scores", fmt::format("Softmax '{}' over a column is a Softmax over a row", sm.name));
+    touch({int64_t(i)});
     return true;
   }
 

@@ -106,6 +106,28 @@ class AttnMatMulQuery(nn.Module):
         return rgb + y.reshape(b, d, 1, 1)
 
 
+class AttnColumn(nn.Module):
+    """Scores as a column: bmm(K^T, q) (B,N,1), softmax over dim 1, ctx = bmm(V, attn)."""
+
+    def __init__(self, d: int) -> None:
+        super().__init__()
+        self.to_q = nn.Linear(d, d)
+        self.to_k = nn.Conv2d(d, d, kernel_size=1)
+        self.to_v = nn.Conv2d(d, d, kernel_size=1)
+        self.to_out = nn.Linear(d, d)
+        self.ln = nn.LayerNorm(d, eps=1e-5)
+        self.scale = d ** -0.5
+
+    def forward(self, rgb: torch.Tensor, geo: torch.Tensor) -> torch.Tensor:
+        b, d = rgb.shape[:2]
+        q = self.to_q(F.adaptive_avg_pool2d(rgb, 1).view(b, d)).view(b, d, 1)
+        k = self.to_k(geo).view(b, d, -1)
+        v = self.to_v(geo).view(b, d, -1)
+        attn = torch.softmax(torch.bmm(k.transpose(1, 2), q) * self.scale, dim=1)   # B,N,1
+        ctx = torch.bmm(v, attn).view(b, d)
+        return rgb + self.ln(self.to_out(ctx)).view(b, d, 1, 1)
+
+
 # --------------------------------------------------------------------------- ECA
 
 
@@ -436,6 +458,7 @@ FAMILIES: Dict[str, Tuple[List[str], Dict[str, Callable[[int], nn.Module]]]] = {
         "linear_tokens": AttnLinearTokens,
         "scale_on_k": AttnScaleOnK,
         "matmul_query": AttnMatMulQuery,
+        "column": AttnColumn,
     }),
     "eca": (["x"], {
         "canonical": L.ECA,
