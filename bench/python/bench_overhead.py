@@ -6,6 +6,14 @@ Runs ITERATIONS (default 1,000) timed run() calls of each side on the same plan,
 thread count, inputs and outputs bound per call, and prints both medians and their difference.
 The two sides alternate in ROUNDS blocks (default 10) so that a change of machine load hits both.
 A fresh output array is allocated per Python call (what run() returns).
+
+Two figures of overhead are printed:
+- paired, same process: per call, run()'s wall time minus Context.last_run_ms (the time the C++
+  ExecutionContext::run() took inside that very call), median over all calls. This is the binding's own
+  cost: argument checks, array views, output allocation, GIL release and re-acquire.
+- across processes: the Python median minus the median of the separate C++ program. It also contains
+  whatever differs between the two processes (heap layout, cache and frequency state), so on a
+  millisecond-scale model it is noisier than the paired figure.
 """
 import argparse
 import statistics
@@ -27,12 +35,15 @@ class PythonSide:
             self.ctx.run(self.inputs)
 
     def times_ms(self, iterations):
-        ms = []
+        """Wall ms per call, and per call the wall ms minus the C++ run() ms of that call."""
+        ms, over = [], []
         for _ in range(iterations):
             t0 = time.perf_counter()
             self.ctx.run(self.inputs)
-            ms.append((time.perf_counter() - t0) * 1e3)
-        return ms
+            wall = (time.perf_counter() - t0) * 1e3
+            ms.append(wall)
+            over.append(wall - self.ctx.last_run_ms)
+        return ms, over
 
 
 def main():
@@ -45,17 +56,20 @@ def main():
     a = ap.parse_args()
     side = PythonSide(a.plan, a.threads)
     per = max(1, a.iterations // a.rounds)
-    cpp_ms, py_ms = [], []
+    cpp_ms, py_ms, paired = [], [], []
     for _ in range(a.rounds):
         out = subprocess.run([a.cpp, a.plan, str(per), str(a.threads), "--all"], check=True, capture_output=True,
                              text=True).stdout
         cpp_ms += [float(v) for v in out.split("times_ms", 1)[1].split()]
-        py_ms += side.times_ms(per)
+        wall, over = side.times_ms(per)
+        py_ms += wall
+        paired += over
     cpp, py = statistics.median(cpp_ms), statistics.median(py_ms)
     print(f"plan {a.plan}: cpu, {a.threads} thread(s), median of {len(py_ms)} each, {a.rounds} alternating rounds")
     print(f"  C++ ExecutionContext::run  {cpp:9.4f} ms")
     print(f"  Python Context.run         {py:9.4f} ms")
-    print(f"  overhead                   {py - cpp:9.4f} ms")
+    print(f"  overhead, paired in-process {statistics.median(paired):8.4f} ms  (median of run() wall - C++ run())")
+    print(f"  overhead, across processes {py - cpp:9.4f} ms")
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@
 // input views (zero-copy), writes the outputs straight into fresh numpy arrays, and releases the GIL
 // while the model runs, so contexts on several Python threads run in parallel.
 
+#include <chrono>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -36,6 +37,7 @@ struct PyContext {
   std::unique_ptr<rt::ExecutionContext> ctx;
   std::vector<pyb::object> bound;  // per engine input: the array bound by set_input, or None
   std::mutex busy;
+  double last_run_ms = 0;  // wall time of the last ExecutionContext::run() alone (written under `busy`)
 };
 
 pyb::tuple shape_tuple(const Shape& s) {
@@ -133,7 +135,9 @@ pyb::dict run_context(PyContext& c, const std::optional<pyb::dict>& inputs) {
       c.ctx->set_input(e.inputs()[i].name, rt::ConstTensorView(views[i].data(), e.inputs()[i].shape));
     for (size_t i = 0; i < outs.size(); ++i)
       c.ctx->set_output(e.outputs()[i].name, rt::TensorView(outs[i].mutable_data(), e.outputs()[i].shape));
+    const auto t0 = std::chrono::steady_clock::now();
     c.ctx->run();
+    c.last_run_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   }
   for (size_t i = 0; i < outs.size(); ++i) out[pyb::str(e.outputs()[i].name)] = outs[i];
   return out;
@@ -225,6 +229,14 @@ void register_engine(pyb::module_& m) {
           },
           pyb::arg("name"), pyb::arg("array"),
           "Binds an array as an input for the following run() calls (read in place when C-contiguous float32).")
+      .def_property_readonly(
+          "last_run_ms",
+          [](PyContext& c) {
+            std::lock_guard<std::mutex> lock(c.busy);
+            return c.last_run_ms;
+          },
+          "Milliseconds the last run() spent in the C++ ExecutionContext::run() alone (0 before the first run); "
+          "run()'s wall time minus this is the Python call overhead.")
       .def_property_readonly("engine", [](const PyContext& c) { return PyEngine{c.engine}; });
 }
 

@@ -52,6 +52,18 @@ def test_litevilnet_shapes_and_repeatability(lv_engine):
     np.testing.assert_array_equal(out, e.create_context().run(inputs)["logits"])
 
 
+def test_last_run_ms_is_the_cpp_share_of_the_call(lv_engine):
+    ctx = lv_engine.create_context()
+    assert ctx.last_run_ms == 0.0
+    inputs = {"rgb": seeded((1, 3, 96, 320), 3), "geo": seeded((1, 3, 96, 320), 4)}
+    for _ in range(3):
+        t0 = time.perf_counter()
+        ctx.run(inputs)
+        wall_ms = (time.perf_counter() - t0) * 1e3
+        # the C++ run() of a 96x320 LiteViLNet takes milliseconds, and is part of the call's wall time
+        assert 0.1 < ctx.last_run_ms <= wall_ms
+
+
 def test_describe_and_fallback(lv_engine):
     e = lv_engine
     assert "backend cpu" in e.describe() and "LiteViLNet" in e.describe()

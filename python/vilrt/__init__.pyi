@@ -68,6 +68,10 @@ class Context:
     """One inference stream of an Engine, used by one Python thread at a time."""
     @property
     def engine(self) -> Engine: ...
+    @property
+    def last_run_ms(self) -> float:
+        """Milliseconds the last run() spent in the C++ ExecutionContext::run() alone (0 before the first
+        run); run()'s wall time minus this is the Python call overhead."""
     def run(self, inputs: Optional[Dict[str, npt.ArrayLike]] = None) -> Dict[str, np.ndarray]:
         """Runs the model; returns {output name: float32 array}. C-contiguous float32 inputs are read in
         place; others are converted once with a ConversionWarning. The GIL is released while it runs.
