@@ -80,6 +80,10 @@ class AttnMatMulQuery(nn.Module):
     """q from ReduceMean + MatMul with explicit weight and bias parameters; scores divided by
     sqrt(d); ctx = MatMul(attn, V^T); LayerNorm written out."""
 
+    # state_dict keys in the canonical block's order (bare parameters come first in a state_dict)
+    CANONICAL_ORDER = ("wq", "bq", "wk.weight", "wk.bias", "wv.weight", "wv.bias", "wo.weight", "wo.bias",
+                       "gamma", "beta")
+
     def __init__(self, d: int) -> None:
         super().__init__()
         self.wq = nn.Parameter(torch.zeros(d, d))  # seeded by init_block / networks._seeded
@@ -361,6 +365,8 @@ class LnTorch(LnBase):
 class LnPow(LnBase):
     """mean / (x-mu)**2 / sqrt / div, affine after."""
 
+    CANONICAL_ORDER = ("proj.weight", "proj.bias", "weight", "bias")
+
     def __init__(self, d):
         super().__init__(d)
         self.weight = nn.Parameter(torch.ones(d))
@@ -376,6 +382,8 @@ class LnPow(LnBase):
 
 class LnRsqrt(LnBase):
     """d * d for the variance, multiplied by rsqrt, affine as weight * y + bias."""
+
+    CANONICAL_ORDER = ("proj.weight", "proj.bias", "g", "b")
 
     def __init__(self, d):
         super().__init__(d)
