@@ -150,6 +150,23 @@ TEST(EquivalentForms, LerpGateBecomesGateBlend) {
   }
 }
 
+// x * y.expand_as(x): the frontend's Add of zeros goes where the Mul broadcasts y itself
+TEST(EquivalentForms, ExpandBeforeABroadcastIsDropped) {
+  G b;
+  b.g.add_input("x", {1, 12, 5, 6});
+  std::string p = b.op(OpType::GlobalAveragePool, "pool", {"x"});
+  p = b.reshape("line", p, {1, 1, 12});
+  std::string c = b.op(OpType::Conv, "conv", {p, b.w("conv.w", {1, 1, 3})}, {{"pads", std::vector<int64_t>{1, 1}}});
+  std::string s = b.op(OpType::Sigmoid, "sig", {b.reshape("back", c, {1, 12, 1, 1})});
+  std::string e = b.op(OpType::Add, "expand", {s, b.g.add_weight("zeros", Tensor({1, 12, 5, 6}, 0.f))});
+  b.g.add_output(b.op(OpType::Mul, "scale", {"x", e}));
+  check_pass(b.g, normalize_equivalent_forms);
+  ir::Graph g = pipeline(b.g);
+  ASSERT_EQ(g.nodes.size(), 1u);
+  EXPECT_EQ(g.nodes[0].op, OpType::Eca);
+  EXPECT_FALSE(g.is_weight("zeros"));
+}
+
 // What the rules leave alone: a query times transposed keys, a Gemm that feeds no activation, a
 // multi-channel k x 1 conv.
 TEST(EquivalentForms, LeavesOtherFormsAlone) {

@@ -60,7 +60,7 @@ const std::vector<OpEntry>& op_table() {
       {"Cast", 1, {"to"}, nullptr, import_cast, "constants: folded; data: to float32 only"},
       {"ConstantOfShape", 9, {"value"}, nullptr, import_constant_of_shape, "folded"},
       {"Range", 11, {}, nullptr, import_range, "constants only"},
-      {"Expand", 8, {}, nullptr, import_expand, "constants only"},
+      {"Expand", 8, {}, nullptr, import_expand, "constant shape; data: as Add of zeros (broadcast)"},
       {"Where", 9, {}, nullptr, import_where, "constants only"},
       {"Equal", 1, {}, nullptr, import_binary, "constants only"},
       {"Less", 1, {}, nullptr, import_binary, "constants only"},

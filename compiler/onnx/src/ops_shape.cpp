@@ -150,7 +150,12 @@ void import_where(NodeCtx& n) { n.set_const(0, where(n.constant(0), n.constant(1
 void import_expand(NodeCtx& n) {
   const auto s = n.const_ints(1);
   if (n.is_const(0)) { n.set_const(0, expand(n.constant(0), s)); return; }
-  unsupported("Expand of a data tensor is not supported");
+  // data (x * y.expand_as(x)): y + zeros of the broadcast shape; the compiler's equivalent-forms
+  // pass drops the zeros where the reader broadcasts y anyway
+  const Shape out = ir::broadcast_shapes(n.shape(0), Shape(s.begin(), s.end()));
+  const std::string z = n.ctx.fresh(n.name + "/zeros");
+  n.ctx.graph().add_weight(z, Tensor(out, 0.f));
+  n.emit(ir::OpType::Add, {n.data(0), z});
 }
 
 void import_concat(NodeCtx& n) {

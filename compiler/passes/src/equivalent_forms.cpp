@@ -20,6 +20,8 @@
 //   scale-to-query   MatMul(a, b) * c and MatMul(a, Mul(b, c)) -> MatMul(Mul(a, c), b)
 //   conv-kx1-1d      Conv2d (k x 1 or 1 x k, one channel, no bias) on (B,1,L,1) -> Conv1d over L
 //   gate-lerp        b + s*(a - b) -> s*a + (1 - s)*b
+//   broadcast-noop   Add(y, zeros) (an ONNX Expand of data) read only by element-wise ops whose other
+//                    operand has the broadcast shape -> those ops read y
 // Thread-safety: none (mutates the graph). Failure: none beyond the pass manager's verification.
 #include <algorithm>
 #include <cmath>
@@ -63,7 +65,8 @@ class Round {
       if (touched_[i] || g_.nodes[i].training_only) continue;
       const bool hit = constant_first(i) || div_const(i) || scalar_merge(i) || mean_keepdims(i) || reshape_sink(i) ||
                        transpose_pair(i) || linear_gemm(i) || pooled_fc_conv(i) || token_fc_conv(i) || rowvec_matmul(i) ||
-                       column_scores(i) || column_softmax(i) || scale_to_query(i) || conv_kx1_1d(i) || gate_lerp(i);
+                       column_scores(i) || column_softmax(i) || scale_to_query(i) || conv_kx1_1d(i) || gate_lerp(i) ||
+                       broadcast_noop(i);
       if (hit) ++n_;
     }
     for (auto& nd : added_) g_.nodes.push_back(std::move(nd));
@@ -580,6 +583,34 @@ class Round {
       }
     }
     return false;
+  }
+
+  // Add(y, zeros W) whose readers are all binary element-wise ops with the other operand shaped like
+  // the Add: they broadcast y themselves, so they read y
+  bool broadcast_noop(size_t i) {
+    Node& add = node(i);
+    if (add.op != OpType::Add || add.inputs.size() != 2 || !g_.is_weight(add.inputs[1]) || ix_.outputs.count(add.outputs[0]))
+      return false;
+    const Tensor& z = g_.weights.at(add.inputs[1]);
+    const Shape& os = shape(add.outputs[0]);
+    if (z.shape != os || std::any_of(z.data.begin(), z.data.end(), [](float v) { return v != 0.f; })) return false;
+    const auto it = ix_.consumers.find(add.outputs[0]);
+    if (it == ix_.consumers.end()) return false;
+    for (size_t c : it->second) {
+      const Node& r = node(c);
+      const bool ew = r.op == OpType::Add || r.op == OpType::Sub || r.op == OpType::Mul || r.op == OpType::Div;
+      if (touched_[c] || !ew || r.inputs.size() != 2 || r.inputs[0] == r.inputs[1]) return false;
+      const std::string& other = r.inputs[0] == add.outputs[0] ? r.inputs[1] : r.inputs[0];
+      if (shape(other) != os) return false;
+    }
+    for (size_t c : it->second) {
+      for (auto& in : node(c).inputs)
+        if (in == add.outputs[0]) in = add.inputs[0];
+      touched_[c] = true;
+    }
+    note("broadcast-noop", fmt::format("Add '{}' of zeros only broadcasts: its readers read '{}'", add.name, add.inputs[0]));
+    touch({int64_t(i)});
+    return true;
   }
 
   std::set<std::string> fresh_names_, fresh_nodes_;

@@ -136,7 +136,8 @@ class AttnColumn(nn.Module):
 
 
 class EcaOfficial(nn.Module):
-    """The ECA-Net form: Conv1d over squeeze(-1).transpose(-1, -2), sigmoid after the way back."""
+    """The ECA-Net code: Conv1d over squeeze(-1).transpose(-1, -2), sigmoid after the way back,
+    x * y.expand_as(x) (an ONNX Expand of data)."""
 
     def __init__(self, d: int) -> None:
         super().__init__()
@@ -148,7 +149,8 @@ class EcaOfficial(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         y = self.avg_pool(x)
         y = self.conv(y.squeeze(-1).transpose(-1, -2)).transpose(-1, -2).unsqueeze(-1)
-        return x * self.sigmoid(y)
+        y = self.sigmoid(y)
+        return x * y.expand_as(x)
 
 
 class EcaConv2d(nn.Module):
