@@ -13,8 +13,8 @@ BUF_RO(6, Va)
 
 void main() {
   const int C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w;
-  const int w = int(gl_GlobalInvocationID.x), h = int(gl_WorkGroupID.y);  // local y = z = 1
-  const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
+  const int w = int(GLOBAL_ID.x), h = int(GROUP_ID.y);  // local y = z = 1
+  const int nc = int(GROUP_ID.z), n = nc / C, c = nc - n * C;
   if (w >= W || h >= H) return;
   const float inv = inversesqrt(float(Va[VOFF(5) + c]) + PF(PF_EPS).x);
   const float x = float(Xb[vat(1, n, c, h, w)]);

@@ -11,8 +11,8 @@ BUF_F32_RO(3, Sb)
 
 void main() {
   const int C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w;
-  const int w = int(gl_GlobalInvocationID.x), h = int(gl_WorkGroupID.y);  // local y = z = 1
-  const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
+  const int w = int(GLOBAL_ID.x), h = int(GROUP_ID.y);  // local y = z = 1
+  const int nc = int(GROUP_ID.z), n = nc / C, c = nc - n * C;
   if (w >= W || h >= H) return;
   const int so = VOFF(2);
   const afp x = afp(Xb[vat(1, n, c, h, w)]);

@@ -14,13 +14,17 @@ bad=$(
   for f in shaders/*.comp shaders/*.glsl; do
     sed 's://.*$::' "$f" | grep -nE "$glsl" | sed "s|^|$f:|" || true
   done
+  # workgroup / invocation ids through common.glsl's GROUP_ID / GLOBAL_ID (tiled grids add an offset)
+  for f in shaders/*.comp; do
+    sed 's://.*$::' "$f" | grep -nE 'gl_WorkGroupID|gl_GlobalInvocationID' | sed "s|^|$f:|" || true
+  done
   for f in runtime/vulkan/src/kernels_*.cpp runtime/vulkan/src/dispatch.cpp runtime/vulkan/src/node_runner.cpp \
            runtime/vulkan/src/weight_pack.cpp runtime/vulkan/include/vilrt/vulkan/dispatch.h; do
     sed 's://.*$::' "$f" | grep -nE "$cpp" | sed "s|^|$f:|" || true
   done
 )
 if [ -n "$bad" ]; then
-  echo "literal spec-constant ids or parameter slots (use the names in shaders/include/vilrt/shaders/interface.def):"
+  echo "literal spec-constant ids or parameter slots (use the names in shaders/include/vilrt/shaders/interface.def), or raw gl_WorkGroupID / gl_GlobalInvocationID (use GROUP_ID / GLOBAL_ID):"
   echo "$bad"
   exit 1
 fi

@@ -45,6 +45,13 @@ layout(std140, binding = 0) uniform Params {
 #define P_ZERO pi[PI_ZERO].w
 #define PI(i) pi[P_ZERO + (i)]
 #define PF(i) pf[P_ZERO + (i)]
+// Workgroup / global invocation ids of the whole grid. A grid larger than the device's
+// maxComputeWorkGroupCount runs as several dispatches (tiles); each tile's workgroup offset is
+// pi[PI_GROUP_BASE].xyz (0 for an untiled dispatch). Shaders use these, never gl_WorkGroupID /
+// gl_GlobalInvocationID directly.
+#define GROUP_BASE uvec3(PI(PI_GROUP_BASE).xyz)
+#define GROUP_ID (gl_WorkGroupID + GROUP_BASE)
+#define GLOBAL_ID (gl_GlobalInvocationID + GROUP_BASE * gl_WorkGroupSize)
 
 // Element index of logical (n, c, h, w) in view k. packshift 2 = NC4HW4 (c >> 2 blocks, c & 3 lane),
 // 0 = plain strides. Broadcast dims have stride 0.

@@ -15,9 +15,9 @@ void main() {
   const int C = P_C, H = P_H, W = P_W, OC = P_OC, OH = P_OH, OW = P_OW, CG = P_CG, OCG = P_OCG;
   // Row and channel tile from the workgroup id (local size y = z = 1): provably uniform, so the
   // compiler keeps weight loads and row bounds checks scalar.
-  const int ow0 = int(gl_GlobalInvocationID.x) * OWT, oh = int(gl_WorkGroupID.y);
+  const int ow0 = int(GLOBAL_ID.x) * OWT, oh = int(GROUP_ID.y);
   const int tiles = (OC + OCT - 1) / OCT;
-  const int n = int(gl_WorkGroupID.z) / tiles, oc0 = (int(gl_WorkGroupID.z) % tiles) * OCT;
+  const int n = int(GROUP_ID.z) / tiles, oc0 = (int(GROUP_ID.z) % tiles) * OCT;
   if (ow0 >= OW || oh >= OH) return;
   const int g = oc0 / OCG;  // OCT == 1 when groups > 1, so the tile lies in one group
   afp acc[OCT][OWT];

@@ -22,7 +22,7 @@ shared afp sX[TK][TN];
 
 void main_direct() {
   const int C = P_C, OC = P_OC, HW = P_H * P_W, OW = P_OW;
-  const int p0 = int(gl_GlobalInvocationID.x) * DPX, oc0 = int(gl_WorkGroupID.y) * DOC, n = int(gl_WorkGroupID.z);
+  const int p0 = int(GLOBAL_ID.x) * DPX, oc0 = int(GROUP_ID.y) * DOC, n = int(GROUP_ID.z);
   if (p0 >= HW) return;
   const ivec4 xs = VST(1);
   const int xsh = VSH(1), xm = (1 << xsh) - 1;
@@ -55,7 +55,7 @@ void main() {
   const int C = P_C, OC = P_OC, HW = P_H * P_W, OW = P_OW;
   const int tx = int(gl_LocalInvocationID.x), ty = int(gl_LocalInvocationID.y);
   const int lid = ty * 8 + tx;
-  const int p0 = int(gl_WorkGroupID.x) * TN, oc0 = int(gl_WorkGroupID.y) * TM, n = int(gl_WorkGroupID.z);
+  const int p0 = int(GROUP_ID.x) * TN, oc0 = int(GROUP_ID.y) * TM, n = int(GROUP_ID.z);
   const ivec4 xs = VST(1);
   const int xsh = VSH(1), xm = (1 << xsh) - 1;
   const int xbase = VOFF(1) + n * xs.x;

@@ -23,7 +23,7 @@ void tap_row(int c4, int kh, int xc, bvec4 lanes, int p0, int oh, int ow0, inout
   const ivec4 xs = TST(1);
   const int wb = TOFF(2);
   const int tiles = (OC4 + NOC4 - 1) / NOC4;
-  const int o0 = (int(gl_WorkGroupID.z) % tiles) * NOC4;
+  const int o0 = (int(GROUP_ID.z) % tiles) * NOC4;
   vec4 seg[SEG];
   if (FLAT != 0) {
     const int HW = OH * OW;
@@ -55,8 +55,8 @@ void main() {
   const int C = P_C, H = P_H, W = P_W, OC = P_OC, OH = P_OH, OW = P_OW;
   const int C4 = (C + 3) / 4, OC4 = (OC + 3) / 4;
   const int tiles = (OC4 + NOC4 - 1) / NOC4;
-  const int n = int(gl_WorkGroupID.z) / tiles, o0 = (int(gl_WorkGroupID.z) % tiles) * NOC4;
-  const int t = int(gl_GlobalInvocationID.x);
+  const int n = int(GROUP_ID.z) / tiles, o0 = (int(GROUP_ID.z) % tiles) * NOC4;
+  const int t = int(GLOBAL_ID.x);
   int oh, ow0, p0;
   if (FLAT != 0) {
     p0 = t * NPX;

@@ -13,8 +13,8 @@ layout(std430, binding = 4) readonly buffer X16_ { float16_t X16[]; };
 
 void main() {
   const int C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w;
-  const int w = int(gl_GlobalInvocationID.x), h = int(gl_WorkGroupID.y);  // local y = z = 1
-  const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
+  const int w = int(GLOBAL_ID.x), h = int(GROUP_ID.y);  // local y = z = 1
+  const int nc = int(GROUP_ID.z), n = nc / C, c = nc - n * C;
   if (w >= W || h >= H) return;
   if (DIR == 0) Y16[vat(0, n, c, h, w)] = float16_t(clamp(X32[vat(1, n, c, h, w)], -65504.0, 65504.0));
   else Y32[vat(2, n, c, h, w)] = float(X16[vat(3, n, c, h, w)]);

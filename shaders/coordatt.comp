@@ -18,7 +18,7 @@ BUF_RO(6, Bc)
 
 void main() {
   const int C = PI(PI_COORD_ATT_SHAPE).y, M = PI(PI_COORD_ATT_SHAPE).z, P = PI(PI_COORD_ATT_SHAPE).w, H = PI(PI_COORD_ATT_HW).x;
-  const int p = int(gl_GlobalInvocationID.x), r = int(gl_GlobalInvocationID.y), n = int(gl_GlobalInvocationID.z);
+  const int p = int(GLOBAL_ID.x), r = int(GLOBAL_ID.y), n = int(GLOBAL_ID.z);
   if (p >= P) return;
   if (MODE == 0) {
     if (r >= M) return;

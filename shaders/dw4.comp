@@ -14,8 +14,8 @@ const int SEG = (NPX - 1) * SW + (KW - 1) * DILW + 1;
 void main() {
   const int C = P_C, H = P_H, W = P_W, OH = P_OH, OW = P_OW;
   const int C4 = (C + 3) / 4;
-  const int n = int(gl_WorkGroupID.z) / C4, c4 = int(gl_WorkGroupID.z) % C4;
-  const int t = int(gl_GlobalInvocationID.x);
+  const int n = int(GROUP_ID.z) / C4, c4 = int(GROUP_ID.z) % C4;
+  const int t = int(GLOBAL_ID.x);
   const int owt = (OW + NPX - 1) / NPX;
   const int oh = t / owt, ow0 = (t - oh * owt) * NPX;
   if (oh >= OH) return;

@@ -8,8 +8,8 @@
 
 void main() {
   const int C = P_C, H = P_H, W = P_W, OH = P_OH, OW = P_OW;
-  const int ow0 = int(gl_GlobalInvocationID.x) * 4, oh = int(gl_WorkGroupID.y);  // local y = z = 1
-  const int n = int(gl_WorkGroupID.z) / C, c = int(gl_WorkGroupID.z) % C;
+  const int ow0 = int(GLOBAL_ID.x) * 4, oh = int(GROUP_ID.y);  // local y = z = 1
+  const int n = int(GROUP_ID.z) / C, c = int(GROUP_ID.z) % C;
   if (ow0 >= OW || oh >= OH) return;
   const ivec4 xs = VST(1);
   const int xsh = VSH(1);

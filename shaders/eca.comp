@@ -10,7 +10,7 @@ BUF_RO(3, Wb)
 
 void main() {
   const int C = PI(PI_ECA_SHAPE).y, K = PI(PI_ECA_SHAPE).z, pad = PI(PI_ECA_SHAPE).w;
-  const int c = int(gl_GlobalInvocationID.x), n = int(gl_GlobalInvocationID.y);
+  const int c = int(GLOBAL_ID.x), n = int(GLOBAL_ID.y);
   if (c >= C || n >= PI(PI_ECA_SHAPE).x) return;
   float acc = 0.0;
   for (int k = 0; k < K; ++k) {

@@ -48,7 +48,7 @@ vec4 load4(samplerBuffer T, int k, int n, int c4, int h, int w, int C) {
 
 void main_texel() {
   const int N = PI(PI_DIMS).x, C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w, C4 = (C + 3) / 4;
-  const int t = int(gl_GlobalInvocationID.x);
+  const int t = int(GLOBAL_ID.x);
   if (t >= N * C4 * H * W) return;
   const int w = t % W, r = t / W, h = r % H, nq = r / H, n = nq / C4, c4 = nq - n * C4;
   const vec4 a = load4(TA, 1, n, c4, h, w, C);
@@ -73,8 +73,8 @@ void main_texel() {
 void main() {
   if (TEX != 0) { main_texel(); return; }
   const int C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w;
-  const int w = int(gl_GlobalInvocationID.x), h = int(gl_WorkGroupID.y);  // local y = z = 1
-  const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
+  const int w = int(GLOBAL_ID.x), h = int(GROUP_ID.y);  // local y = z = 1
+  const int nc = int(GROUP_ID.z), n = nc / C, c = nc - n * C;
   if (w >= W || h >= H) return;
   const int yi = vat(0, n, c, h, w);
   if (OP == 0) { Yb[yi] = Ab[vat(1, n, c, h, w)]; return; }

@@ -19,7 +19,7 @@ shared float red[256];
 
 void main() {
   const int D = PI(PI_GQA_SHAPE).y, N = PI(PI_GQA_SHAPE).z, NWG = PI(PI_GQA_SHAPE).w;
-  const int j = int(gl_WorkGroupID.x), b = int(gl_WorkGroupID.y);
+  const int j = int(GROUP_ID.x), b = int(GROUP_ID.y);
   const int tid = int(gl_LocalInvocationIndex), nt = int(gl_WorkGroupSize.x);
   const int CH = PPT * nt, p0 = j * CH, cnt = min(CH, N - p0);
   for (int d = tid; d < D; d += nt) sq[d] = float(Qb[vat(1, b, d, 0, 0)]) * PF(PF_GQA_SCALE).x;

@@ -8,7 +8,7 @@ BUF_WO(1, Yb)
 BUF_F32_RO(2, Pt)
 
 void main() {
-  const int D = PI(PI_GQA_SHAPE).y, NWG = PI(PI_GQA_SHAPE).w, b = int(gl_WorkGroupID.x);
+  const int D = PI(PI_GQA_SHAPE).y, NWG = PI(PI_GQA_SHAPE).w, b = int(GROUP_ID.x);
   const int tid = int(gl_LocalInvocationIndex), nt = int(gl_WorkGroupSize.x);
   const int base = VOFF(1) + b * NWG * (D + 2);
   float M = -3.402823e38;

@@ -11,7 +11,7 @@ BUF_RO(4, Bi)
 shared float red[256];
 
 void main() {
-  const int len = PI(PI_LAYER_NORM_SHAPE).y, r = int(gl_WorkGroupID.x);
+  const int len = PI(PI_LAYER_NORM_SHAPE).y, r = int(GROUP_ID.x);
   const int tid = int(gl_LocalInvocationIndex), nt = int(gl_WorkGroupSize.x);
   float s = 0.0;
   for (int k = tid; k < len; k += nt) s += float(Xb[vat(1, 0, 0, r, k)]);

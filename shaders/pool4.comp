@@ -18,7 +18,7 @@ layout(binding = 10) uniform samplerBuffer TX;
 void main() {
   const int N = PI(PI_DIMS).x, C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w, C4 = (C + 3) / 4;
   const int L = RED_H != 0 ? (RED_W != 0 ? 1 : W) : H;  // output lines per quad
-  const int t = int(gl_GlobalInvocationID.x);
+  const int t = int(GLOBAL_ID.x);
   if (t >= N * C4 * L) return;
   const int line = t % L, nq = t / L, n = nq / C4, c4 = nq - n * C4;
   const int RH = RED_H != 0 ? H : 1, RW = RED_W != 0 ? W : 1;

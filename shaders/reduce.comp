@@ -15,8 +15,8 @@ shared float red[256];
 
 void main() {
   const int C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w;
-  const int ow = int(gl_WorkGroupID.x), oh = int(gl_WorkGroupID.y);
-  const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
+  const int ow = int(GROUP_ID.x), oh = int(GROUP_ID.y);
+  const int nc = int(GROUP_ID.z), n = nc / C, c = nc - n * C;
   const int RH = RED_H != 0 ? H : 1, RW = RED_W != 0 ? W : 1;
   const int tid = int(gl_LocalInvocationIndex), nt = int(gl_WorkGroupSize.x * gl_WorkGroupSize.y);
   float s = 0.0;

@@ -35,7 +35,7 @@ int nearest_index(float x, int in_len) {
 
 void main_texel() {
   const int N = PI(PI_DIMS).x, C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w, OH = PI(PI_RESIZE_OUT).x, OW = PI(PI_RESIZE_OUT).y, C4 = (C + 3) / 4;
-  const int t = int(gl_GlobalInvocationID.x);
+  const int t = int(GLOBAL_ID.x);
   if (t >= N * C4 * OH * OW) return;
   const int ox = t % OW, r = t / OW, oy = r % OH, nq = r / OH, n = nq / C4, c4 = nq - n * C4;
   const float fy = src_coord(oy, H, OH, PF(PF_RESIZE_SCALE).x), fx = src_coord(ox, W, OW, PF(PF_RESIZE_SCALE).y);
@@ -62,8 +62,8 @@ void main_texel() {
 void main() {
   if (TEX != 0) { main_texel(); return; }
   const int C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w, OH = PI(PI_RESIZE_OUT).x, OW = PI(PI_RESIZE_OUT).y;
-  const int ox = int(gl_GlobalInvocationID.x), oy = int(gl_WorkGroupID.y);  // local y = z = 1
-  const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
+  const int ox = int(GLOBAL_ID.x), oy = int(GROUP_ID.y);  // local y = z = 1
+  const int nc = int(GROUP_ID.z), n = nc / C, c = nc - n * C;
   if (ox >= OW || oy >= OH) return;
   const float fy = src_coord(oy, H, OH, PF(PF_RESIZE_SCALE).x), fx = src_coord(ox, W, OW, PF(PF_RESIZE_SCALE).y);
   if (MODE == 1) {

@@ -16,7 +16,7 @@ layout(binding = 11) uniform samplerBuffer TA;
 void main() {
   const int N = PI(PI_DIMS).x, C = PI(PI_DIMS).y, H = PI(PI_DIMS).z, W = PI(PI_DIMS).w, C4 = (C + 3) / 4;
   const int WT = (W + NPX - 1) / NPX;
-  const int t = int(gl_GlobalInvocationID.x);
+  const int t = int(GLOBAL_ID.x);
   if (t >= N * C4 * H * WT) return;
   const int wt = t % WT, r = t / WT, h = r % H, nq = r / H, n = nq / C4, c4 = nq - n * C4;
   const int w0 = wt * NPX;

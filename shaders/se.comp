@@ -15,7 +15,7 @@ BUF_RO(6, B2)
 shared float hid[1024];
 
 void main() {
-  const int C = PI(PI_SE_SHAPE).y, S = PI(PI_SE_SHAPE).z, n = int(gl_WorkGroupID.x);
+  const int C = PI(PI_SE_SHAPE).y, S = PI(PI_SE_SHAPE).z, n = int(GROUP_ID.x);
   const int tid = int(gl_LocalInvocationIndex), nt = int(gl_WorkGroupSize.x);
   for (int j = tid; j < S; j += nt) {
     float acc = float(B1[VOFF(3) + j]);

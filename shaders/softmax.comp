@@ -11,7 +11,7 @@ shared float red[256];
 
 void main() {
   const int len = PI(PI_SOFTMAX_SHAPE).z;
-  const int i = int(gl_WorkGroupID.x), o = int(gl_WorkGroupID.y);
+  const int i = int(GROUP_ID.x), o = int(GROUP_ID.y);
   const int tid = int(gl_LocalInvocationIndex), nt = int(gl_WorkGroupSize.x);
   float mx = -3.402823e38;
   for (int k = tid; k < len; k += nt) mx = max(mx, float(Xb[vat(1, 0, o, i, k)]));

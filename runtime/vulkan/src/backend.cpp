@@ -164,6 +164,7 @@ std::vector<Dispatch> encode_plan_kernel(const plan::Plan& p, uint32_t k, const 
     fail(ErrorCategory::InvalidModel, "kernel {} {}", k, e.message());
   }
   pre.insert(pre.end(), std::make_move_iterator(ds.begin()), std::make_move_iterator(ds.end()));
+  tile_grid(pre, caps.max_workgroup_count);  // the input conversions too
   for (const Dispatch& d : pre) {  // device limits, checked at load
     for (int i = 0; i < 3; ++i)
       if (d.groups[size_t(i)] == 0 || d.groups[size_t(i)] > caps.max_workgroup_count[size_t(i)])

@@ -138,4 +138,32 @@ std::array<uint32_t, 3> Dispatch::local() const {
   return l;
 }
 
+void tile_grid(std::vector<Dispatch>& ds, const std::array<uint32_t, 3>& max_groups) {
+  std::vector<Dispatch> out;
+  out.reserve(ds.size());
+  for (Dispatch& d : ds) {
+    const auto& g = d.groups;
+    bool fits = true;
+    for (size_t i = 0; i < 3; ++i) {
+      if (g[i] == 0 || max_groups[i] == 0) fail(ErrorCategory::Internal, "dispatch '{}': empty grid or workgroup limit in dim {}", d.label, i);
+      if (g[i] > uint32_t(INT32_MAX)) fail(ErrorCategory::Unsupported, "dispatch '{}': {} workgroups in dim {}", d.label, g[i], i);
+      fits = fits && g[i] <= max_groups[i];
+    }
+    if (fits) {  // (a tile always fits)
+      out.push_back(std::move(d));
+      continue;
+    }
+    const std::array<uint32_t, 3> total = g;
+    for (uint32_t z = 0; z < total[2]; z += max_groups[2])
+      for (uint32_t y = 0; y < total[1]; y += max_groups[1])
+        for (uint32_t x = 0; x < total[0]; x += max_groups[0]) {
+          Dispatch t = d;
+          t.groups = {std::min(max_groups[0], total[0] - x), std::min(max_groups[1], total[1] - y), std::min(max_groups[2], total[2] - z)};
+          t.params.set_i(shaders::kPiGroupBase, int32_t(x), int32_t(y), int32_t(z));  // .w: the shaders' zero
+          out.push_back(std::move(t));
+        }
+  }
+  ds = std::move(out);
+}
+
 }  // namespace vilrt::vk

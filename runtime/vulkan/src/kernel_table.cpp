@@ -50,9 +50,10 @@ std::vector<Dispatch> encode_kernel(const KernelArgs& a, EncodeEnv& env) {
   if (r->fp32_math_only && a.precision == shaders::Precision::F16Arith) {  // no f16a build: f16 storage, f32 math
     KernelArgs b{a.k, shaders::Precision::F16Storage, a.in, a.out};
     r->encode(b, env, out);
-    return out;
+  } else {
+    r->encode(a, env, out);
   }
-  r->encode(a, env, out);
+  tile_grid(out, env.caps.max_workgroup_count);  // grids beyond maxComputeWorkGroupCount: several dispatches
   return out;
 }
 
@@ -62,6 +63,11 @@ Dispatch new_dispatch(const std::string& family, shaders::Precision p, const std
   d.key.precision = p;
   d.label = label;
   return d;
+}
+
+void check_loop(const plan::Kernel& k, int64_t iterations, const std::string& what) {
+  if (iterations > kMaxInvocationLoop)
+    unsupported(k, fmt::format("{}: {} loop iterations per invocation (at most {})", what, iterations, kMaxInvocationLoop));
 }
 
 void unsupported(const plan::Kernel& k, const std::string& why) {

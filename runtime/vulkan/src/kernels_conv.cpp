@@ -137,6 +137,11 @@ void encode_conv(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out
   const plan::Kernel& k = a.k;
   if (!k.has_conv) unsupported(k, "conv kernel without conv parameters");
   if (!a.in.at(0) || !a.in.at(1)) unsupported(k, "conv without input or weight");
+  {  // every conv shader loops over (a quad of) the group's input channels and the taps at most
+    const plan::ConvParams& c = k.conv;
+    const int64_t cg = as_nchw(*a.in[0]).dims[1] / std::max<int64_t>(c.groups, 1);
+    check_loop(k, cg * c.kernel_h * c.kernel_w, "conv reduction");
+  }
   if (const TexelForm tf = texel_form(a, env.caps); tf != TexelForm::None) {
     encode_conv_texel(a, tf, env, out);
     return;

@@ -17,12 +17,9 @@ void set_dims(Dispatch& d, const std::array<int64_t, 4>& dims) {
   d.params.set_i(shaders::kPiDims, int32_t(dims[0]), int32_t(dims[1]), int32_t(dims[2]), int32_t(dims[3]));
 }
 
-void grid_nchw(Dispatch& d, const std::array<int64_t, 4>& dims, EncodeEnv& env, const plan::Kernel* k = nullptr) {
+// Grid (w / 64, h, n * c); one beyond maxComputeWorkGroupCount is tiled by tile_grid.
+void grid_nchw(Dispatch& d, const std::array<int64_t, 4>& dims) {
   const int64_t nc = dims[0] * dims[1];
-  if (dims[2] > env.caps.max_workgroup_count[1] || nc > env.caps.max_workgroup_count[2]) {
-    if (k) unsupported(*k, fmt::format("grid {}x{} exceeds the device's workgroup count", dims[2], nc));
-    fail(ErrorCategory::Unsupported, "{}: grid exceeds the device's workgroup count", d.label);
-  }
   d.set_local(64, 1, 1);
   d.groups = {div_up(dims[3], 64), uint32_t(dims[2]), uint32_t(nc)};
 }
@@ -72,7 +69,7 @@ Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const
     d.bind(0, dst, al, true);
     d.bind(1, src, al);
     set_dims(d, dst.dims);
-    grid_nchw(d, dst.dims, env);
+    grid_nchw(d, dst.dims);
     return d;
   }
   if (!env.caps.fp16_storage) fail(ErrorCategory::Unsupported, "{}: FP16 tensors need storageBuffer16BitAccess", label);
@@ -82,7 +79,7 @@ Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const
   d.bind(to16 ? 0 : 2, dst, al, true);
   d.bind(to16 ? 1 : 3, src, al);
   set_dims(d, dst.dims);
-  grid_nchw(d, dst.dims, env);
+  grid_nchw(d, dst.dims);
   return d;
 }
 
@@ -123,7 +120,7 @@ void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   for (size_t i = 0; i < nin; ++i) d.bind(uint32_t(1 + i), a.in[i]->broadcast_to(a.out.dims), al);
   d.params.set_f(shaders::kPfAct, hs[0], hs[1]);
   set_dims(d, a.out.dims);
-  grid_nchw(d, a.out.dims, env, &k);
+  grid_nchw(d, a.out.dims);
   out.push_back(std::move(d));
 }
 
@@ -148,7 +145,7 @@ void encode_batchnorm(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>
   for (uint32_t i = 1; i < 5; ++i) d.bind(1 + i, *a.in[i], al);
   d.params.set_f(shaders::kPfEps, ir::attr_float(ir::OpType::BatchNorm, k.attrs, "epsilon"));
   set_dims(d, y.dims);
-  grid_nchw(d, y.dims, env, &k);
+  grid_nchw(d, y.dims);
   out.push_back(std::move(d));
 }
 

@@ -29,19 +29,32 @@ void encode_matmul(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& o
     if (A.dims[1] == 1) A.st[1] = 0;
     if (B.dims[1] == 1) B.st[1] = 0;
   }
-  if (N > int64_t(env.caps.max_workgroup_count[0]) * 64 || M > env.caps.max_workgroup_count[1]) unsupported(k, "matmul grid too large");
-  Dispatch d = new_dispatch("matmul", a.precision, k.name);
+  if (M > INT32_MAX || N > INT32_MAX || K > INT32_MAX || batch > INT32_MAX) unsupported(k, "matmul extent beyond int32");
+  // K beyond one invocation's loop budget (e.g. attn [1, 119808] x V [119808, C]): pass 1 sums K in
+  // chunks of kChunk (one invocation per output element and chunk: more parallel too), pass 2 adds
+  // the chunks' partials.
+  constexpr int64_t kChunk = 4096;
+  const bool split = K > kMaxInvocationLoop;
+  const int64_t chunks = split ? (K + kChunk - 1) / kChunk : 1;
+  check_loop(k, chunks, "matmul partial sums");
+  if (split && chunks * batch * M * N > INT32_MAX) unsupported(k, "matmul partials beyond int32 elements");
   const auto al = env.align();
-  d.bind(0, Y, al, true);
-  d.bind(1, A, al);
-  d.bind(2, B, al);
-  if (Cp) d.bind(3, Cp->broadcast_to(Y.dims), al);
-  d.params.set_i(shaders::kPiMatmulShape, int32_t(batch), int32_t(M), int32_t(N), int32_t(K));
-  d.params.set_i(shaders::kPiMatmulHasC, Cp ? 1 : 0);
-  d.params.set_f(shaders::kPfGemm, alpha, beta);
-  d.set_local(64, 1, 1);
-  d.groups = {div_up(N, 64), uint32_t(M), uint32_t(batch)};
-  out.push_back(std::move(d));
+  const DTensor P = split ? env.scratch({chunks * batch * M * N}, plan::DType::F32) : DTensor{};
+  for (int pass = split ? 1 : 0; pass <= (split ? 2 : 0); ++pass) {
+    Dispatch d = new_dispatch("matmul", a.precision, pass == 1 ? k.name + ".partials" : k.name);
+    d.set_spec(shaders::kSpecMatmulPass, pass);
+    if (pass != 1) d.bind(0, Y, al, true);
+    if (pass != 2) d.bind(1, A, al), d.bind(2, B, al);
+    if (Cp && pass != 1) d.bind(3, Cp->broadcast_to(Y.dims), al);
+    if (split) d.bind(4, P, al, pass == 1);
+    d.params.set_i(shaders::kPiMatmulShape, int32_t(batch), int32_t(M), int32_t(N), int32_t(K));
+    d.params.set_i(shaders::kPiMatmulHasC, Cp ? 1 : 0);
+    d.params.set_i(shaders::kPiMatmulSplit, int32_t(kChunk), int32_t(chunks));
+    d.params.set_f(shaders::kPfGemm, alpha, beta);
+    d.set_local(64, 1, 1);
+    d.groups = {div_up(N, 64), uint32_t(M), uint32_t(pass == 1 ? batch * chunks : batch)};
+    out.push_back(std::move(d));
+  }
 }
 
 void encode_resize(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {

@@ -58,10 +58,6 @@ Dispatch pool4_dispatch(const DTensor& x, const DTensor& y, bool rh, bool rw, bo
   return d;
 }
 
-// Loop iterations one invocation may run: CPU implementations (llvmpipe) end every shader invocation
-// after 65,535 loop iterations in total (a guard against endless loops), silently.
-constexpr int64_t kMaxInvocationLoop = 32768;
-
 // mean over h and/or w of x into a view (scratch f32 when f32_out), appended to out.
 void reduce_into(std::vector<Dispatch>& out, const DTensor& x, const DTensor& y, bool rh, bool rw, bool f32_out, shaders::Precision p,
                  EncodeEnv& env, const std::string& label) {
@@ -78,7 +74,24 @@ void reduce_into(std::vector<Dispatch>& out, const DTensor& x, const DTensor& y,
     out.push_back(pool4_dispatch(x, y, rh, rw, f32_out, p, env, label));
     return;
   }
-  out.push_back(reduce_dispatch(x, y, rh, rw, f32_out, p, env, label));
+  // reduce.comp: a workgroup of 64 strides over the reduced extent, then a 6-level tree.
+  auto iterations = [](int64_t n) { return (n + 63) / 64 + 6; };
+  const int64_t extent = (rh ? H : 1) * (rw ? W : 1);
+  if (iterations(extent) <= kMaxInvocationLoop) {
+    out.push_back(reduce_dispatch(x, y, rh, rw, f32_out, p, env, label));
+    return;
+  }
+  if (rh && rw && iterations(H) <= kMaxInvocationLoop && iterations(W) <= kMaxInvocationLoop) {
+    // two passes: row means (scratch in the storage dtype the shader reads), then their mean
+    const plan::DType sdt = storage_of(p);
+    DTensor rows = env.scratch({x.dims[0] * x.dims[1] * H}, sdt);
+    rows = dense_tensor(rows.buffer, rows.byte_offset, {x.dims[0], x.dims[1], H, 1}, sdt);
+    out.push_back(reduce_dispatch(x, rows, false, true, false, p, env, label + ".rows"));
+    out.push_back(reduce_dispatch(rows, y, true, false, f32_out, p, env, label));
+    return;
+  }
+  fail(ErrorCategory::Unsupported, "{}: mean over {} elements runs {} loop iterations per invocation (at most {})", label, extent,
+       iterations(extent), kMaxInvocationLoop);
 }
 
 // mean over h and/or w of x into a view (scratch f32 when f32_out): the storage-buffer shader.
@@ -141,7 +154,6 @@ void encode_reduce(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& o
     rh = x0.rank == 4;
     rw = true;
   } else {
-    if (ir::attr_int(k.attrs, "keepdims", 1, kernel_label(k)) != 1) unsupported(k, "ReduceMean with keepdims=0");
     auto axes = ir::attr_ints(k.attrs, "axes", {}, kernel_label(k));
     if (axes.empty()) unsupported(k, "ReduceMean over all axes");
     for (int64_t ax : axes) {
@@ -151,7 +163,17 @@ void encode_reduce(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& o
       else unsupported(k, "ReduceMean over a leading axis");
     }
   }
-  reduce_into(out, x0, a.out, rh, rw, false, a.precision, env, k.name);
+  DTensor y = a.out;
+  if (k.kind == plan::KernelKind::ReduceMean && ir::attr_int(k.attrs, "keepdims", 1, kernel_label(k)) == 0) {
+    // the same elements as with keepdims = 1: a dense output viewed with the reduced dims kept as 1
+    if (!y.is_dense_plain()) unsupported(k, "ReduceMean with keepdims=0 into a non-dense output");
+    Shape keep;
+    for (size_t i = size_t(4 - x0.rank); i < 4; ++i) keep.push_back((i == 2 && rh) || (i == 3 && rw) ? 1 : x0.dims[i]);
+    const VkDeviceSize extent = y.extent;
+    y = dense_tensor(y.buffer, y.byte_offset, keep, y.dtype);
+    y.extent = extent;
+  }
+  reduce_into(out, x0, y, rh, rw, false, a.precision, env, k.name);
 }
 
 void encode_softmax(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
@@ -165,7 +187,9 @@ void encode_softmax(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   for (size_t i = 0; i < ax; ++i) outer *= x.dims[i];
   for (size_t i = ax + 1; i < 4; ++i) inner *= x.dims[i];
   const int64_t len = x.dims[ax];
-  if (outer > env.caps.max_workgroup_count[1] || inner > env.caps.max_workgroup_count[0]) unsupported(k, "softmax grid too large");
+  if (outer > INT32_MAX || inner > INT32_MAX || len > INT32_MAX) unsupported(k, "softmax extent beyond int32");
+  // three strided passes over the row and three tree reductions per invocation (local size 128)
+  check_loop(k, 3 * ((len + 127) / 128) + 3 * 7, fmt::format("softmax over {} elements", len));
   DTensor xv = x, yv = a.out;
   xv.st = yv.st = {0, len * inner, 1, inner};
   Dispatch d = new_dispatch("softmax", a.precision, k.name);
@@ -187,7 +211,8 @@ void encode_layernorm(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>
   int64_t rows = 1;
   for (size_t i = 0; i < size_t(axis + 4 - x.rank); ++i) rows *= x.dims[i];
   const int64_t len = x.numel() / rows;
-  if (rows > env.caps.max_workgroup_count[0]) unsupported(k, "LayerNorm: too many rows");
+  if (rows > INT32_MAX || len > INT32_MAX) unsupported(k, "LayerNorm extent beyond int32");
+  check_loop(k, 3 * ((len + 127) / 128) + 2 * 7, fmt::format("LayerNorm over {} elements", len));
   DTensor xv = x, yv = a.out;
   xv.st = yv.st = {0, 0, len, 1};
   Dispatch d = new_dispatch("layernorm", a.precision, k.name);
@@ -210,6 +235,7 @@ void encode_eca(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out)
   const DTensor& w = need(a, 1);
   const int64_t B = x.dims[0], C = x.dims[1], K = w.numel();
   const int64_t pad = ir::eca_pad(k.attrs, K);
+  check_loop(k, K, "ECA taps");
   const DTensor pooled = f32_scratch(env, {B, C, 1, 1}), s = f32_scratch(env, {B, C});
   reduce_into(out, x, pooled, true, true, true, a.precision, env, k.name + ".pool");
   Dispatch d = new_dispatch("eca", a.precision, k.name + ".weights");
@@ -229,6 +255,7 @@ void encode_se(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) 
   const DTensor x = nchw(need(a, 0));
   const int64_t B = x.dims[0], C = x.dims[1], S = need(a, 1).numel() / C;
   if (S > 1024) unsupported(k, "SqueezeExcite with more than 1024 squeeze channels");
+  check_loop(k, (S + 63) / 64 * C + (C + 63) / 64 * S, "SqueezeExcite hidden and gate");
   const DTensor pooled = f32_scratch(env, {B, C, 1, 1}), s = f32_scratch(env, {B, C});
   reduce_into(out, x, pooled, true, true, true, a.precision, env, k.name + ".pool");
   Dispatch d = new_dispatch("se", a.precision, k.name + ".weights");
@@ -253,6 +280,7 @@ void encode_coordatt(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>&
   if (x.rank != 4) unsupported(k, "CoordAttention of rank != 4");
   const int64_t B = x.dims[0], C = x.dims[1], H = x.dims[2], W = x.dims[3], P = H + W;
   const int64_t M = need(a, 1).numel() / C;
+  check_loop(k, std::max(C, M), "CoordAttention hidden / maps");
   const auto al = env.align();
   const DTensor pooled = f32_scratch(env, {B, C, P});
   DTensor ph = pooled, pw = pooled;  // (n, c, h, 0) -> (nC + c)P + h ; (n, c, 0, w) -> (nC + c)P + H + w
@@ -319,6 +347,9 @@ void encode_gqa(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out)
   if (D > 512) unsupported(k, "global-query attention with more than 512 channels");
   if (rk < 3 || vt.dims != kt.dims || q.numel() != B * D || a.out.numel() != B * D) unsupported(k, "inconsistent q / K / V sizes");
   const uint32_t nt = 64, ch = 16 * nt, nwg = div_up(N, ch);
+  // partials: q, the scores (D each), the weighted V over one chunk; combine: 2 + D / 64 sweeps of the partials
+  check_loop(k, (D + nt - 1) / nt * (1 + ch) + ch / nt * D + 2 * 6, "global-query attention partials");
+  check_loop(k, (2 + (D + 63) / 64) * int64_t(nwg), "global-query attention combine");
   DTensor qv, kv, vv, yv;
   try {
     qv = bd_view(q, B, D), kv = bd_view(kt, B, D), vv = bd_view(vt, B, D), yv = bd_view(a.out, B, D);

@@ -119,4 +119,11 @@ bool texel_compatible(const DTensor& t);
 
 inline uint32_t div_up(int64_t a, int64_t b) { return uint32_t((a + b - 1) / b); }
 
+// Splits every dispatch of ds whose grid exceeds max_groups (the device's maxComputeWorkGroupCount)
+// in some dimension into tiles that fit, in place and in order: each tile is a copy with its own
+// workgroup count and its offset in pi[kPiGroupBase].xyz (the shaders' GROUP_ID / GLOBAL_ID add it).
+// Dispatches that fit are left as they are; applying it twice changes nothing. Throws
+// Error(Unsupported) when a grid has more than 2^31 workgroups in a dimension (ids are int32).
+void tile_grid(std::vector<Dispatch>& ds, const std::array<uint32_t, 3>& max_groups);
+
 }  // namespace vilrt::vk

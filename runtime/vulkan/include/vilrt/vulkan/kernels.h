@@ -106,6 +106,12 @@ bool scalar_texels_ok(const DTensor& t, const Capabilities& caps);
 // Common helpers for encoders.
 Dispatch new_dispatch(const std::string& family, shaders::Precision p, const std::string& label);
 [[noreturn]] void unsupported(const plan::Kernel& k, const std::string& why);
+// Loop iterations one shader invocation may run, in total over its loops: CPU implementations
+// (llvmpipe) end an invocation after 65,535 loop iterations (a guard against endless loops),
+// silently. Encoders split longer work across invocations, workgroups or passes, and refuse
+// (check_loop: Error(Unsupported) naming the kernel) what they cannot split.
+inline constexpr int64_t kMaxInvocationLoop = 32768;
+void check_loop(const plan::Kernel& k, int64_t iterations, const std::string& what);
 // "Conv2d 'name'": how errors name kernel k. Encoders read attributes through the ir accessors
 // (ir::attr_float(k.attrs, name, def, kernel_label(k)), ...), which throw Error(InvalidModel) on a
 // value of the wrong kind.
