@@ -266,9 +266,13 @@ std::vector<VkDescriptorSet> Device::allocate_sets(uint32_t count) {
     ai.pSetLayouts = layouts.data();
     return fn_.vkAllocateDescriptorSets(dev_, &ai, sets.data());
   };
+  auto remember = [&](VkDescriptorPool pool) {
+    for (VkDescriptorSet s : sets) set_pool_[s] = pool;
+    return sets;
+  };
   if (!pools_.empty()) {
     const VkResult r = try_pool(pools_.back());
-    if (r == VK_SUCCESS) return sets;
+    if (r == VK_SUCCESS) return remember(pools_.back());
     if (r != VK_ERROR_OUT_OF_POOL_MEMORY && r != VK_ERROR_FRAGMENTED_POOL) check(r, "vkAllocateDescriptorSets");
   }
   const uint32_t cap = std::max(opts_.descriptor_sets, count);
@@ -284,17 +288,17 @@ std::vector<VkDescriptorSet> Device::allocate_sets(uint32_t count) {
   check(fn_.vkCreateDescriptorPool(dev_, &pi, nullptr, &pool), "vkCreateDescriptorPool");
   pools_.push_back(pool);
   check(try_pool(pool), "vkAllocateDescriptorSets");
-  return sets;
+  return remember(pool);
 }
 
 void Device::free_sets(const std::vector<VkDescriptorSet>& sets) {
   std::lock_guard lock(pool_mutex_);
-  // Sets may come from any pool: free each against every pool it could belong to is not allowed, so
-  // remember nothing and free per pool by trying in order (pools are few).
+  // Each set goes back to the pool it came from (freeing it against another pool is invalid usage).
   for (VkDescriptorSet s : sets) {
-    if (!s) continue;
-    for (auto p : pools_)
-      if (fn_.vkFreeDescriptorSets(dev_, p, 1, &s) == VK_SUCCESS) break;
+    const auto it = s ? set_pool_.find(s) : set_pool_.end();
+    if (it == set_pool_.end()) continue;
+    fn_.vkFreeDescriptorSets(dev_, it->second, 1, &s);
+    set_pool_.erase(it);
   }
 }
 

@@ -51,7 +51,12 @@ Program::Program(std::shared_ptr<Device> dev, std::vector<Step> steps, bool time
 
 Program::~Program() {
   VkDevice d = dev_->handle();
-  if (fence_ && !dev_->lost()) dev_->fn().vkWaitForFences(d, 1, &fence_, VK_TRUE, 1'000'000'000ull);
+  if (submitted_ && fence_) {
+    // A submission that has not finished (one that timed out: the device is then marked lost but may
+    // still execute it) may still read every object below: leak them rather than free them under it.
+    const VkResult r = dev_->fn().vkWaitForFences(d, 1, &fence_, VK_TRUE, dev_->lost() ? 0 : 1'000'000'000ull);
+    if (r == VK_TIMEOUT) return;
+  }
   dev_->free_sets(sets_);
   for (auto& [t, v] : views_) dev_->fn().vkDestroyBufferView(d, v, nullptr);
   if (queries_) dev_->fn().vkDestroyQueryPool(d, queries_, nullptr);
@@ -229,7 +234,10 @@ void Program::record() {
   stats_.pipelines = dev_->pipelines().size();
 }
 
-void Program::run() { dev_->submit_and_wait(cmd_, fence_); }
+void Program::run() {
+  submitted_ = submitted_ || !dev_->lost();  // (on a lost device submit_and_wait refuses before submitting)
+  dev_->submit_and_wait(cmd_, fence_);
+}
 
 std::vector<double> Program::step_ms() const {
   if (!timestamps_ || steps_.empty()) return {};

@@ -20,6 +20,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "vilrt/vulkan/allocator.h"
@@ -114,6 +115,7 @@ class Device {
   std::unique_ptr<PipelineCache> cache_;
   std::unique_ptr<PipelineLibrary> pipelines_;
   std::vector<VkDescriptorPool> pools_;
+  std::unordered_map<VkDescriptorSet, VkDescriptorPool> set_pool_;  // the pool each live set came from
   std::mutex pool_mutex_, queue_mutex_;
   mutable std::mutex val_mutex_;
   ValidationStats val_;

@@ -57,6 +57,7 @@ class Program {
   VkCommandPool pool_ = VK_NULL_HANDLE;
   VkCommandBuffer cmd_ = VK_NULL_HANDLE;
   VkFence fence_ = VK_NULL_HANDLE;
+  bool submitted_ = false;  // run() was called: fence_ belongs to a submission
   VkQueryPool queries_ = VK_NULL_HANDLE;
   Allocation params_, dummy_;
   std::vector<VkDescriptorSet> sets_;
