@@ -284,11 +284,12 @@ std::vector<Spec> specs() {
                  return b.done(OpType::GlobalQueryAttention, {b.in({1, 13}), b.in({1, 13, 7, 143}, -3.f, 3.f), b.in({1, 13, 7, 143})},
                                {{"scale", 0.3f}});
                }});
-  // The one case that runs the reference fallback on purpose (the CPU softmax takes the last axis only):
+  v.push_back({"Softmax_axis1", [] { Builder b; return b.done(OpType::Softmax, {b.in({1, 13, 7}, -4.f, 4.f)}, {{"axis", int64_t(1)}}); }});
+  // The one case that runs the reference fallback on purpose (the CPU Gemm has no transA form):
   // the fallback itself (read_binding -> ref::run_node -> write_binding) against the reference.
-  v.push_back({"Softmax_axis1_reference_fallback",
-               [] { Builder b; return b.done(OpType::Softmax, {b.in({1, 13, 7}, -4.f, 4.f)}, {{"axis", int64_t(1)}}); },
-               {{[](const Param&) { return true; }, "softmax over a non-last axis"}}});
+  v.push_back({"Gemm_transA_reference_fallback",
+               [] { Builder b; return b.done(OpType::Gemm, {b.in({13, 2}), b.w({13, 9}), b.w({9})}, {{"transA", int64_t(1)}}); },
+               {{[](const Param&) { return true; }, "transA"}}});
   return v;
 }
 

@@ -7,3 +7,12 @@ if(TARGET vilrt_vulkan AND TARGET test_runtime_engine)
   target_link_libraries(test_runtime_engine PRIVATE vilrt_vulkan)
   target_compile_definitions(test_runtime_engine PRIVATE VILRT_TEST_HAVE_VULKAN=1)
 endif()
+# the unfused global-query attention (generic kernels only) under FallbackPolicy::Strict, CPU and Vulkan
+if(TARGET vilrt_compiler)
+  vilrt_add_gtest(test_runtime_attention SOURCES test_unfused_attention.cpp
+    LIBS vilrt_runtime vilrt_cpu vilrt_compiler vilrt_reference vilrt_plan fmt::fmt)
+  if(TARGET vilrt_vulkan)
+    target_link_libraries(test_runtime_attention PRIVATE vilrt_vulkan)
+    target_compile_definitions(test_runtime_attention PRIVATE VILRT_TEST_HAVE_VULKAN=1)
+  endif()
+endif()

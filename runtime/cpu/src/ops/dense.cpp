@@ -1,7 +1,9 @@
-// Dense algebra: MatMul (batched, activations only) and Gemm (constant B, transposed at load).
+// Dense algebra: MatMul (batched, any rank, activation or weight operands) and Gemm (constant B,
+// transposed at load).
 #include "factories.h"
 
 #include <algorithm>
+#include <cstring>
 
 namespace vilrt::cpu {
 namespace {
@@ -9,9 +11,20 @@ namespace {
 class MatMulOp final : public Op {
  public:
   StridedRef a, b, y;
+  std::vector<float> w[2];  // A / B when it is a weight (FP32; the ref's binding index is unused)
   int64_t batch = 1, m = 1, k = 1, n = 1;
   const KernelTable* t = nullptr;
-  void run(const RunEnv& e) const override { t->matmul(a.at(e), b.at(e), y.at(e), batch, m, k, n, e.ex); }
+  Strided operand(size_t i, const RunEnv& e) const {
+    const StridedRef& r = i == 0 ? a : b;
+    if (w[i].empty()) return r.at(e);
+    Strided s;
+    s.p = const_cast<float*>(w[i].data());
+    s.dt = DType::F32;
+    std::memcpy(s.st, r.st, sizeof(s.st));
+    return s;
+  }
+  void run(const RunEnv& e) const override { t->matmul(operand(0, e), operand(1, e), y.at(e), batch, m, k, n, e.ex); }
+  uint64_t weight_bytes() const override { return (w[0].size() + w[1].size()) * 4; }
   const char* impl() const override { return "matmul"; }
 };
 
@@ -31,32 +44,99 @@ class GemmOp final : public Op {
 
 }  // namespace
 
+namespace {
+
+// One MatMul operand as (batch, rows, cols) with element strides: rank 1 is a row (A) or a column
+// (B) vector; the batch dims (all but the last two) collapse into one stride, or broadcast (0).
+struct MatView {
+  Shape batch;
+  std::vector<int64_t> bst;
+  int64_t rows = 1, cols = 1, sr = 0, sc = 0;
+};
+MatView mat_view(const Shape& s, const std::vector<int64_t>& st, bool is_a) {
+  MatView v;
+  const size_t r = s.size();
+  if (r == 1) {
+    if (is_a) v.cols = s[0], v.sc = st[0];
+    else v.rows = s[0], v.sr = st[0];
+    return v;
+  }
+  v.rows = s[r - 2], v.cols = s[r - 1], v.sr = st[r - 2], v.sc = st[r - 1];
+  v.batch.assign(s.begin(), s.end() - 2);
+  v.bst.assign(st.begin(), st.end() - 2);
+  return v;
+}
+// The one stride of the flattened batch index over `ob` (right-aligned against the output batch
+// `yb`): 0 when ob is all ones (broadcast); NoFast when the operand broadcasts only some batch dims
+// or its batch dims do not collapse into one stride.
+int64_t batch_stride(const Shape& yb, const Shape& ob, const std::vector<int64_t>& ost, const std::string& what) {
+  if (numel(ob) == 1) return 0;
+  if (numel(ob) != numel(yb)) no_fast("matmul " + what + " broadcasts part of the batch");
+  for (size_t i = 0; i < ob.size(); ++i)
+    if (ob[ob.size() - 1 - i] != yb[yb.size() - 1 - i]) no_fast("matmul " + what + " broadcasts part of the batch");
+  int64_t s0 = -1, expect = 0;
+  for (size_t i = ob.size(); i-- > 0;) {
+    if (ob[i] == 1) continue;
+    if (s0 < 0) s0 = expect = ost[i];
+    if (ost[i] != expect) no_fast("matmul " + what + " batch dims are not one stride");
+    expect = ost[i] * ob[i];
+  }
+  return s0;
+}
+
+}  // namespace
+
 std::unique_ptr<Op> make_matmul(const Plan& p, const Kernel& kn, const KernelTable& t) {
-  const Binding& ab = bind_of(p, kn, 0);
-  const Binding& bb = bind_of(p, kn, 1);
-  const Binding& yb = p.bindings[kn.outputs.at(0)];
-  if (ab.layout != Layout::Plain || bb.layout != Layout::Plain || yb.layout != Layout::Plain) no_fast("layout");
-  if (ab.shape.size() < 2 || bb.shape.size() < 2 || ab.shape.size() > 3 || bb.shape.size() > 3 || yb.shape.size() != std::max(ab.shape.size(), bb.shape.size()))
-    no_fast("matmul ranks other than 2/3");
+  // Operands: bindings (any rank, plain strides) or weights (held here in FP32).
   auto op = std::make_unique<MatMulOp>();
   op->t = &t;
-  const auto& as = ab.shape;
-  const auto& bs = bb.shape;
-  op->m = as[as.size() - 2];
-  op->k = as.back();
-  op->n = bs.back();
-  op->batch = yb.shape.size() == 3 ? yb.shape[0] : 1;
-  auto fill = [&](StridedRef& r, uint32_t bi, const Binding& b) {
+  const Binding& yb = p.bindings[kn.outputs.at(0)];
+  if (yb.layout != Layout::Plain) no_fast("layout");
+  MatView v[2];
+  for (size_t i = 0; i < 2; ++i) {
+    if (is_weight(kn, i)) {
+      const Shape ws = weight_shape(p, kn, i);
+      if (ws.empty()) no_fast("matmul of a scalar");
+      std::vector<int64_t> st(ws.size(), 1);
+      for (size_t d = ws.size() - 1; d-- > 0;) st[d] = st[d + 1] * ws[d + 1];
+      v[i] = mat_view(ws, st, i == 0);
+      op->w[i] = weight_of(p, kn, i);
+    } else {
+      const Binding& b = bind_of(p, kn, i);
+      if (b.layout != Layout::Plain) no_fast("layout");
+      if (b.shape.empty()) no_fast("matmul of a scalar");
+      v[i] = mat_view(b.shape, b.strides, i == 0);
+    }
+  }
+  op->m = v[0].rows;
+  op->k = v[0].cols;
+  op->n = v[1].cols;
+  if (v[1].rows != op->k) no_fast("matmul inner extents differ");
+  // the output: batch ++ [m] ++ [n], without m when A is a vector and without n when B is one
+  auto rank_of = [&](size_t i) { return is_weight(kn, i) ? weight_shape(p, kn, i).size() : bind_of(p, kn, i).shape.size(); };
+  const bool a_vec = rank_of(0) == 1, b_vec = rank_of(1) == 1;
+  const size_t tail = size_t(!a_vec) + size_t(!b_vec);
+  if (yb.shape.size() < tail) no_fast("matmul output rank");
+  const Shape ybatch(yb.shape.begin(), yb.shape.end() - std::ptrdiff_t(tail));
+  const std::vector<int64_t> ybst(yb.strides.begin(), yb.strides.end() - std::ptrdiff_t(tail));
+  if (numel(ybatch) != std::max(numel(v[0].batch), numel(v[1].batch))) no_fast("matmul batch extents");
+  const int64_t ysr = a_vec ? 0 : yb.strides[yb.shape.size() - (b_vec ? 1 : 2)];
+  const int64_t ysc = b_vec ? 0 : yb.strides.back();
+  op->batch = numel(ybatch);
+  auto fill = [&](StridedRef& r, uint32_t bi, DType dt, int64_t sb, int64_t s1, int64_t s2) {
     r.b = bi;
-    r.dt = b.dtype;
-    const size_t rk = b.shape.size();
-    r.st[0] = rk == 3 && b.shape[0] != 1 ? b.strides[0] : 0;
-    r.st[1] = b.strides[rk - 2];
-    r.st[2] = b.strides[rk - 1];
+    r.dt = dt;
+    r.st[0] = sb;
+    r.st[1] = s1;
+    r.st[2] = s2;
   };
-  fill(op->a, kn.operands[0].index, ab);
-  fill(op->b, kn.operands[1].index, bb);
-  fill(op->y, kn.outputs[0], yb);
+  for (size_t i = 0; i < 2; ++i) {
+    const int64_t sb = batch_stride(ybatch, v[i].batch, v[i].bst, i == 0 ? "A" : "B");
+    StridedRef& r = i == 0 ? op->a : op->b;
+    if (is_weight(kn, i)) fill(r, 0, DType::F32, sb, v[i].sr, v[i].sc);
+    else fill(r, kn.operands[i].index, bind_of(p, kn, i).dtype, sb, v[i].sr, v[i].sc);
+  }
+  fill(op->y, kn.outputs[0], yb.dtype, batch_stride(ybatch, ybatch, ybst, "Y"), ysr, ysc);
   return op;
 }
 

@@ -2,6 +2,8 @@
 // Reorder / Copy / Concat as strided copies.
 #include "factories.h"
 
+#include <cstring>
+
 namespace vilrt::cpu {
 namespace {
 
@@ -12,16 +14,26 @@ class EwOp final : public Op {
   BinaryOp bop = BinaryOp::Add;
   Act act;
   StridedRef in[3], out;
+  std::vector<float> w[3];  // operand i when it is a weight (FP32; in[i] then holds its strides only)
   int64_t dims[kMaxRank];
   const KernelTable* t = nullptr;
+  Strided operand(int i, const RunEnv& e) const {
+    if (w[i].empty()) return in[i].at(e);
+    Strided s;
+    s.p = const_cast<float*>(w[i].data());
+    s.dt = DType::F32;
+    std::memcpy(s.st, in[i].st, sizeof(s.st));
+    return s;
+  }
   void run(const RunEnv& e) const override {
     switch (kind) {
-      case Kind::Unary: t->unary(u, act, in[0].at(e), out.at(e), dims, e.ex); break;
-      case Kind::Binary: t->binary(bop, in[0].at(e), in[1].at(e), out.at(e), dims, e.ex); break;
-      case Kind::Gate: t->gate_blend(in[0].at(e), in[1].at(e), in[2].at(e), out.at(e), dims, e.ex); break;
+      case Kind::Unary: t->unary(u, act, operand(0, e), out.at(e), dims, e.ex); break;
+      case Kind::Binary: t->binary(bop, operand(0, e), operand(1, e), out.at(e), dims, e.ex); break;
+      case Kind::Gate: t->gate_blend(operand(0, e), operand(1, e), operand(2, e), out.at(e), dims, e.ex); break;
       case Kind::Copy: t->copy(in[0].at(e), out.at(e), dims, e.ex); break;
     }
   }
+  uint64_t weight_bytes() const override { return (w[0].size() + w[1].size() + w[2].size()) * 4; }
   const char* impl() const override {
     switch (kind) {
       case Kind::Unary: return "unary";
@@ -71,7 +83,21 @@ std::unique_ptr<Op> make_elementwise(const Plan& p, const Kernel& kn, const Kern
     nin = 3;
   }
   for (int i = 0; i < nin; ++i) {
-    if (!has_operand(kn, size_t(i)) || kn.operands[size_t(i)].type != Operand::Type::Binding) no_fast("element-wise operand is not a binding");
+    if (!has_operand(kn, size_t(i))) no_fast("element-wise operand missing");
+    if (is_weight(kn, size_t(i))) {  // a constant operand (a scale, a bias): held here, broadcast like a binding
+      const Shape ws = weight_shape(p, kn, size_t(i));
+      if (ws.size() > os.size()) no_fast("weight operand of higher rank than the output");
+      int64_t st = 1;
+      const size_t off = size_t(kMaxRank) - os.size(), woff = os.size() - ws.size();
+      for (size_t d = ws.size(); d-- > 0;) {
+        if (ws[d] != os[woff + d] && ws[d] != 1) no_fast("shapes do not broadcast");
+        op->in[i].st[off + woff + d] = ws[d] == 1 ? 0 : st;
+        st *= ws[d];
+      }
+      op->w[i] = weight_of(p, kn, size_t(i));
+      continue;
+    }
+    if (kn.operands[size_t(i)].type != Operand::Type::Binding) no_fast("element-wise operand is not a binding");
     op->in[i] = strided_of(p, kn.operands[size_t(i)].index, os);
   }
   std::vector<StridedRef*> all{&op->out};

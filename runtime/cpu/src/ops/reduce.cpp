@@ -50,6 +50,28 @@ class RowsOp final : public Op {
   const char* impl() const override { return softmax ? "softmax_rows" : "layer_norm_rows"; }
 };
 
+// Softmax over an axis with inner extent > 1 ([outer, len, inner], dense): the rows gathered into
+// contiguous scratch (a strided copy), softmax_rows there in place, scattered back.
+class SoftmaxAxisOp final : public Op {
+ public:
+  StridedRef x, y;
+  int64_t outer = 1, len = 1, inner = 1;
+  const KernelTable* t = nullptr;
+  int64_t scratch_floats(int) const override { return outer * len * inner; }
+  void run(const RunEnv& e) const override {
+    Strided s;  // [outer, inner, len], dense, FP32: thread 0's scratch (copy and softmax_rows use none)
+    s.p = e.ex.scratch[0];
+    const int64_t dims[kMaxRank] = {1, 1, 1, outer, inner, len};
+    s.st[3] = inner * len, s.st[4] = len, s.st[5] = 1;
+    t->copy(x.at(e), s, dims, e.ex);
+    Strided rows = s;
+    rows.st[0] = len;
+    t->softmax_rows(rows, rows, outer * inner, len, e.ex);
+    t->copy(s, y.at(e), dims, e.ex);
+  }
+  const char* impl() const override { return "softmax_axis"; }
+};
+
 }  // namespace
 
 std::unique_ptr<Op> make_batchnorm(const Plan& p, const Kernel& kn, const KernelTable& t) {
@@ -117,7 +139,21 @@ std::unique_ptr<Op> make_rows(const Plan& p, const Kernel& kn, const KernelTable
   auto op = std::make_unique<RowsOp>();
   op->t = &t;
   op->softmax = kn.kind == KernelKind::Softmax;
-  if (op->softmax && axis != r - 1) no_fast("softmax over a non-last axis");
+  int64_t trailing = 1;  // softmax rows are contiguous when every dim after the axis is 1
+  for (int64_t i = axis + 1; i < r; ++i) trailing *= xb.shape[size_t(i)];
+  if (op->softmax && trailing != 1) {
+    auto sa = std::make_unique<SoftmaxAxisOp>();
+    sa->t = &t;
+    sa->len = xb.shape[size_t(axis)];
+    sa->inner = trailing;
+    sa->outer = numel(xb.shape) / (sa->len * sa->inner);
+    for (StridedRef* s : {&sa->x, &sa->y}) {  // [outer, inner, len] over the dense [outer, len, inner]
+      s->st[3] = sa->len * sa->inner, s->st[4] = 1, s->st[5] = sa->inner;
+    }
+    sa->x.b = kn.operands[0].index, sa->x.dt = xb.dtype;
+    sa->y.b = kn.outputs[0], sa->y.dt = yb.dtype;
+    return sa;
+  }
   op->len = 1;
   for (int64_t i = axis; i < r; ++i) op->len *= xb.shape[size_t(i)];
   op->rows = numel(xb.shape) / op->len;
