@@ -68,13 +68,12 @@ TEST(VulkanLarge, MeansOver200000ElementsAndHugePlanes) {
 
 TEST(VulkanLarge, EltwiseBeyondTheGrid) {
   if (!device()) GTEST_SKIP() << "no Vulkan device";
-  // [1, 3, 70000, 21]: 4.41M elements > 65,535 x 64; rows (70,000) beyond a grid dimension for the
-  // storage-buffer shader, texels (1.47M / 8 per workgroup) beyond it for the texel shader
+  // [1, 1, 70000, 61]: 4.27M elements > 65,535 x 64; rows (70,000) beyond a grid dimension for the
+  // storage-buffer shader, texels (4.27M / 8 per workgroup) beyond it for the texel shader
   expect_beyond_grid(70000, 1);
-  const Shape s{1, 3, 70000, 21};
-  check_node({op(OpType::Sigmoid), {rnd(s, 30, -4.f, 4.f)}}, "Sigmoid 1x3x70000x21");
-  // 70,000 x 1 x 1 x 65 + a broadcast row: n * c beyond a grid dimension
-  check_node({op(OpType::Add), {rnd({70000, 1, 1, 65}, 33), rnd({1, 1, 1, 65}, 34)}}, "Add 70000x1x1x65 + 1x1x1x65");
+  check_node({op(OpType::Sigmoid), {rnd({1, 1, 70000, 61}, 30, -4.f, 4.f)}}, "Sigmoid 1x1x70000x61");
+  // 66,000 x 1 x 1 x 3 + a broadcast row: n * c beyond a grid dimension
+  check_node({op(OpType::Add), {rnd({66000, 1, 1, 3}, 33), rnd({1, 1, 1, 3}, 34)}}, "Add 66000x1x1x3 + 1x1x1x3");
 }
 
 TEST(VulkanLarge, TileGridSplitsEveryDimensionAndKeepsTheRuntimeZero) {
