@@ -14,6 +14,9 @@
 #include "vilrt/compiler/compile.h"
 #include "vilrt/error.h"
 #include "vilrt/harness/bench.h"
+#ifdef VILRT_HAVE_FMA_CHECK
+#include "vilrt/bench/fma_check.h"
+#endif
 #include "vilrt/models/litevilnet.h"
 #include "vilrt/vilrt.h"
 
@@ -154,7 +157,18 @@ void add_bench(CLI::App& app) {
     auto& o = a->o;
     if (a->peak_only) {
       const int t = o.threads > 0 ? o.threads : int(std::thread::hardware_concurrency());
-      fmt::print("FMA peak: {:.1f} GFLOP/s FP32 on {} thread(s)\n", bench::measure_fma_peak(t), t);
+      const double peak = bench::measure_fma_peak(t);
+      fmt::print("FMA peak: {:.1f} GFLOP/s FP32 on {} thread(s)\n", peak, t);
+#ifdef VILRT_HAVE_FMA_CHECK
+      // The independent check (bench/cpu/fma_peak.cpp); the two must agree within 5 %.
+      const auto chk = bench::check::fma_peak_asm(t);
+      if (chk.gflops > 0 && peak > 0) {
+        const double rel = (peak - chk.gflops) / chk.gflops;
+        fmt::print("FMA check: {:.1f} GFLOP/s FP32 on {} thread(s) ({} inline asm): harness/check = {:.3f}, {}\n",
+                   chk.gflops, t, chk.isa, peak / chk.gflops,
+                   std::fabs(rel) <= 0.05 ? "agree within 5%" : "DISAGREE by more than 5% (a loaded machine or a spilled loop)");
+      }
+#endif
       return;
     }
     if (!a->shape.empty()) {

@@ -10,6 +10,11 @@ target_link_libraries(vilrt_harness PUBLIC vilrt_runtime vilrt_plan PRIVATE vilr
 target_compile_options(vilrt_harness PRIVATE -Wall -Wextra)
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
   target_sources(vilrt_harness PRIVATE src/peak_avx512.cpp src/peak_avx2.cpp)
+  # The independent peak check `vilrt bench --peak` prints beside measure_fma_peak: its source is
+  # bench/'s (written apart from the harness loop, in inline assembly), compiled in here.
+  target_sources(vilrt_harness PRIVATE ${PROJECT_SOURCE_DIR}/bench/cpu/fma_peak.cpp)
+  target_include_directories(vilrt_harness PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/bench/cpu/include>)
+  target_compile_definitions(vilrt_harness PUBLIC VILRT_HAVE_FMA_CHECK=1)
   set_source_files_properties(src/peak_avx512.cpp PROPERTIES COMPILE_OPTIONS "-mavx512f;-mfma")
   set_source_files_properties(src/peak_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
 endif()

@@ -2,6 +2,7 @@
 // The ISA loops live in their own translation units (peak_avx2.cpp, peak_avx512.cpp), built only
 // for x86-64; elsewhere no peak is measured (0).
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <thread>
 #include <vector>
@@ -21,17 +22,28 @@ double measure_fma_peak(int threads) {
   using Clock = std::chrono::steady_clock;
   const bool a512 = cpu::isa_supported(rt::CpuIsa::Avx512), a2 = cpu::isa_supported(rt::CpuIsa::Avx2);
   if (!a512 && !a2) return 0;
-  const int lanes = a512 ? 16 : 8, chains = a512 ? 24 : 12;
+  const int lanes = a512 ? 16 : 8, chains = a512 ? 16 : 12;  // as in peak_avx512.cpp / peak_avx2.cpp
   auto loop = [&](int64_t it) { return a512 ? detail::fma_loop_avx512(it) : detail::fma_loop_avx2(it); };
-  loop(100000);  // warm up clocks
-  const int64_t iters = 4000000;
+  // Many short samples, the best kept: on a shared machine some sample runs undisturbed. Every
+  // participant (the caller too) warms its core and waits at a barrier; the wall time runs from the
+  // caller leaving the barrier to the last join, so thread creation stays outside it.
+  const int64_t iters = a512 ? 1000000 : 2000000;
   double best = 0;
-  for (int rep = 0; rep < 3; ++rep) {
+  for (int rep = 0; rep < 15; ++rep) {
+    std::atomic<int> ready{0};
+    std::atomic<float> sink{0.f};
+    Clock::time_point t0;
+    auto body = [&](bool caller) {
+      sink.store(sink.load() + loop(iters / 8));  // warm up clocks
+      ready.fetch_add(1);
+      while (ready.load() < threads) {
+      }
+      if (caller) t0 = Clock::now();
+      sink.store(sink.load() + loop(iters));
+    };
     std::vector<std::thread> ts;
-    volatile float sink = 0;
-    const auto t0 = Clock::now();
-    for (int t = 1; t < threads; ++t) ts.emplace_back([&] { sink = sink + loop(iters); });
-    sink = sink + loop(iters);
+    for (int t = 1; t < threads; ++t) ts.emplace_back(body, false);
+    body(true);
     for (auto& t : ts) t.join();
     const double s = std::chrono::duration<double>(Clock::now() - t0).count();
     best = std::max(best, double(threads) * double(iters) * chains * lanes * 2.0 / s / 1e9);
