@@ -28,7 +28,7 @@ struct BenchArgs {
   std::vector<int64_t> hw;  // --shape
   bool fp16 = false;
   std::string shape, isa = "auto", fallback = "allow-cpu", inputs, trace, json, save;
-  bool peak_only = false, no_peak = false, end_to_end = false, no_fuse = false;
+  bool peak_only = false, no_peak = false, end_to_end = false, no_fuse = false, no_winograd = false;
   // --end-to-end frame (default: the KITTI scan 000001 in the shared data folder)
   std::string rgb, lidar, calib, depth, depth_format = "kitti";
 };
@@ -153,6 +153,7 @@ void add_bench(CLI::App& app) {
   c->add_option("--save-outputs", a->save, "write the outputs as NAME.f32 into this directory");
   c->add_flag("--peak", a->peak_only, "only measure the machine's FMA peak");
   c->add_flag("--no-peak", a->no_peak, "skip the FMA peak measurement");
+  c->add_flag("--no-winograd", a->no_winograd, "CPU: every 3x3 conv on the GEMM conv (no Winograd F(4x4, 3x3))");
   c->callback([a] {
     auto& o = a->o;
     if (a->peak_only) {
@@ -193,6 +194,7 @@ void add_bench(CLI::App& app) {
     o.save_outputs_dir = a->save;
     o.measure_peak = !a->no_peak;
     o.fuse = !a->no_fuse;
+    o.winograd = !a->no_winograd;
     if (a->end_to_end) {
 #ifdef VILRT_HAVE_API
       end_to_end(*a);

@@ -5,7 +5,7 @@
 // FP32 and FP16 storage, and compared with ref::run_node on the same node.
 // What ran is asserted too (cpu::kernel_impls): a kernel on the reference fallback fails the case
 // unless its Spec lists that fallback with the reason; BF16 runs must pick the BF16 conv exactly for
-// the convs above its thresholds.
+// the convs above its thresholds, and the other runs Winograd exactly for the convs it takes.
 // Bounds: FP32  max|cpu - ref| <= 1e-4 * max|ref|.
 //         FP16 storage (inputs, weights, intermediate and output storage rounded to binary16, FP32
 //         arithmetic): max|cpu - ref| <= 1e-2 * max|ref| (binary16 keeps 11 bits: 4.9e-4 relative per
@@ -68,6 +68,9 @@ struct Spec {
   // Under EngineOptions::cpu.bf16 the conv must run the BF16 dot-product kernel (GEMM convs with
   // Cout/groups >= 32 and K = Cin/groups*kh*kw >= 64), else the FP32 one.
   bool bf16 = false;
+  // Without BF16 the conv must run Winograd F(4x4, 3x3) (dense 3x3 stride 1, >= 32 channels in and
+  // out: cpu::winograd_eligible), else the GEMM conv; under BF16 the BF16 kernel takes precedence.
+  bool winograd = false;
 };
 
 class Builder {
@@ -102,6 +105,8 @@ Spec conv(std::string name, int64_t cin, int64_t cout, int64_t h, int64_t w, int
           bool res = false, bool blend = false, int64_t dil = 1, bool bias = true) {
   const bool depthwise = groups == cin && groups == cout;
   const bool bf16 = !depthwise && cout / groups >= 32 && cin / groups * k * k >= 64;
+  const int64_t pd = dil * (k - 1) / 2;
+  const bool wino = groups == 1 && k == 3 && s == 1 && dil == 1 && cin >= 32 && cout >= 32 && h + 2 * pd - 2 >= 4 && w + 2 * pd - 2 >= 4;
   return {name, [=] {
             Builder b;
             std::vector<std::string> ins{b.in({1, cin, h, w}), b.w({cout, cin / groups, k, k}), bias ? b.w({cout}) : ""};
@@ -113,7 +118,7 @@ Spec conv(std::string name, int64_t cin, int64_t cout, int64_t h, int64_t w, int
               ins.push_back(b.in({1, cout, oh, ow}));
             }
             return b.done(OpType::FusedConv, ins, conv_attrs(k, s, groups, act, dil));
-          }, {}, bf16};
+          }, {}, bf16, wino};
 }
 
 Spec unary(OpType op, ir::Attrs a = {}, float lo = -3.f, float hi = 3.f, std::string tag = "") {
@@ -148,6 +153,12 @@ std::vector<Spec> specs() {
   v.push_back(conv("conv7x7_s2_4to6_15x17", 4, 6, 15, 17, 7, 2, 1, "relu", false, false, 1, false));
   v.push_back(conv("conv3x3_40to48_9x13", 40, 48, 9, 13, 3, 1, 1, "relu"));
   v.push_back(conv("conv3x3_oddK_15to33_11x7_res", 15, 33, 11, 7, 3, 1, 1, "hardswish", true));
+  // Winograd F(4x4, 3x3): odd channel counts, partial edge tiles, tile blocks that span tile rows,
+  // every epilogue, and a deep reduction (480 input channels) for the FP32 bound.
+  v.push_back(conv("wino3x3_33to35_13x17_res", 33, 35, 13, 17, 3, 1, 1, "hardswish", true));
+  v.push_back(conv("wino3x3_37to40_9x101_blend", 37, 40, 9, 101, 3, 1, 1, "sigmoid", false, true));
+  v.push_back(conv("wino3x3_64to33_27x29_nobias", 64, 33, 27, 29, 3, 1, 1, "relu", false, false, 1, false));
+  v.push_back(conv("wino3x3_480to48_7x9_blendres", 480, 48, 7, 9, 3, 1, 1, "gelu", true, true));
   v.push_back(conv("pointwise_96to40_7x9_blend", 96, 40, 7, 9, 1, 1, 1, "sigmoid", false, true));
   v.push_back(conv("pointwise_13to24_17x23", 13, 24, 17, 23, 1, 1, 1, "relu"));
   v.push_back(conv("pointwise_24to3_9x31_res", 24, 3, 9, 31, 1, 1, 1, "none", true));
@@ -310,7 +321,7 @@ std::vector<Param> params() {
   for (size_t s = 0; s < n; s += 7) v.push_back({s, false, false, rt::CpuIsa::Auto, compiler::LayoutPolicy::Packed});
   const auto all = specs();
   for (size_t s = 0; s < n; ++s)
-    if (all[s].name.rfind("conv", 0) == 0 || all[s].name.rfind("pointwise", 0) == 0)
+    if (all[s].name.rfind("conv", 0) == 0 || all[s].name.rfind("pointwise", 0) == 0 || all[s].name.rfind("wino", 0) == 0)
       for (bool fp16 : {false, true}) v.push_back({s, fp16, true, rt::CpuIsa::Avx512, compiler::LayoutPolicy::Plain});
   return v;
 }
@@ -365,6 +376,8 @@ TEST_P(CpuKernel, MatchesReference) {
     const std::string what = fmt::format("kernel {} '{}' ({})", ki.kernel, kn.name, plan::kernel_kind_name(kn.kind));
     if (prm.bf16 && plan::is_conv_kind(kn.kind))
       EXPECT_EQ(ki.impl == "conv_gemm_bf16", all[prm.spec].bf16) << what << " ran " << ki.impl;
+    if (plan::is_conv_kind(kn.kind))
+      EXPECT_EQ(ki.impl == "conv_winograd", all[prm.spec].winograd && !(prm.bf16 && all[prm.spec].bf16)) << what << " ran " << ki.impl;
     if (ki.impl != "reference") continue;
     ++fallbacks;
     bool expected = false;

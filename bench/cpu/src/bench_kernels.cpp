@@ -31,9 +31,10 @@ ir::Graph conv_graph(const ConvCase& c) {
   return g;
 }
 
-void run_plan(benchmark::State& st, plan::Plan p, int threads, double macs, bool fuse = true) {
+void run_plan(benchmark::State& st, plan::Plan p, int threads, double macs, bool fuse = true, bool winograd = true) {
   rt::EngineOptions eo;
   eo.cpu.fuse = fuse;
+  eo.cpu.winograd = winograd;
   eo.backend = "cpu";
   eo.threads = threads;
   eo.log_config = false;
@@ -74,6 +75,24 @@ CONV(dw3_64_s2_192x624, 64, 64, 192, 624, 3, 2, 64, "relu")
 CONV(dw5_72_s2_96x312, 72, 72, 96, 312, 5, 2, 72, "relu")
 CONV(dw5_120_48x156, 120, 120, 48, 156, 5, 1, 120, "relu")
 CONV(dw7_128_12x39, 128, 128, 12, 39, 7, 1, 128, "gelu")
+
+// Winograd F(4x4, 3x3) against the GEMM conv on the same stride-1 3x3 conv (Arg 0: GEMM, 1: Winograd),
+// 1 thread: the crossover behind kWinogradMinChannels (runtime/cpu kernels.h). GMAC/s counts the
+// direct conv's MACs for both, so it compares times.
+void BM_Wino(benchmark::State& st, ConvCase c) {
+  auto g = conv_graph(c);
+  const double macs = double(c.cout) * double(c.cin) * 9.0 * double(c.h * c.w);
+  run_plan(st, compile_one(g, false), 1, macs, true, st.range(0) != 0);
+}
+#define WINO(name, ...) \
+  BENCHMARK_CAPTURE(BM_Wino, name, ConvCase{__VA_ARGS__})->Arg(0)->Arg(1)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
+WINO(c3_16to16_96x312, 16, 16, 96, 312, 3, 1, 1, "relu")
+WINO(c3_24to24_96x312, 24, 24, 96, 312, 3, 1, 1, "relu")
+WINO(c3_32to32_96x312, 32, 32, 96, 312, 3, 1, 1, "relu")
+WINO(c3_48to48_48x156, 48, 48, 48, 156, 3, 1, 1, "relu")
+WINO(c3_64to64_48x156, 64, 64, 48, 156, 3, 1, 1, "relu")
+WINO(c3_128to128_24x78, 128, 128, 24, 78, 3, 1, 1, "relu")
+WINO(c3_480to480_12x39, 480, 480, 12, 39, 3, 1, 1, "relu")
 
 // MobileNetV3 expand (1x1, relu) -> depthwise 3x3 pair, fused by the backend or not (Arg 1).
 void BM_PwDw(benchmark::State& st, int64_t cin, int64_t cexp, int64_t h, int64_t w, int64_t k, int64_t s) {

@@ -46,7 +46,7 @@ class CpuSegment final : public rt::PreparedSegment {
         relaid_count_ = n;
       }
     }
-    for (uint32_t k = first; k < last; ++k) ops_.push_back(make_op(*src, k, *table_, threads_, bf16_));
+    for (uint32_t k = first; k < last; ++k) ops_.push_back(make_op(*src, k, *table_, threads_, bf16_, o.cpu.winograd));
     if (o.cpu.fuse) fused_ = fuse_ops(*src, first, ops_, *table_);
     if (relaid_) {
       relaid_->weights.clear();

@@ -20,6 +20,33 @@ const KernelTable& kernel_table(rt::CpuIsa isa) {
 int64_t conv_scratch_floats(const KernelTable& t, const ConvDesc& d) {
   return (d.cin / d.groups) * d.kh * d.kw * t.conv_nt + 64;
 }
+int64_t winograd_scratch_floats(const KernelTable& t, const ConvDesc& d) {
+  const int64_t nt = t.conv_nt, mr = t.conv_mr;
+  return 36 * d.cin * nt + 36 * mr * nt + 16 * nt + 36 * nt + 4 * nt + t.vec + 64;
+}
+bool winograd_eligible(const ConvDesc& d) {
+  return d.groups == 1 && d.kh == 3 && d.kw == 3 && d.sh == 1 && d.sw == 1 && d.dh == 1 && d.dw == 1 &&
+         d.cin >= kWinogradMinChannels && d.cout >= kWinogradMinChannels && d.oh >= 4 && d.ow >= 4;
+}
+std::vector<float> pack_winograd(const float* w, int64_t cout, int64_t cin, int mr) {
+  static constexpr double G[6][3] = {{1.0 / 4, 0, 0},          {-1.0 / 6, -1.0 / 6, -1.0 / 6}, {-1.0 / 6, 1.0 / 6, -1.0 / 6},
+                                     {1.0 / 24, 1.0 / 12, 1.0 / 6}, {1.0 / 24, -1.0 / 12, 1.0 / 6}, {0, 0, 1}};
+  const int64_t cb = (cout + mr - 1) / mr;
+  std::vector<float> u(size_t(36 * cb * cin * mr), 0.f);
+  for (int64_t co = 0; co < cout; ++co)
+    for (int64_t ci = 0; ci < cin; ++ci) {
+      const float* g = w + (co * cin + ci) * 9;
+      double tmp[6][3];
+      for (int i = 0; i < 6; ++i)
+        for (int j = 0; j < 3; ++j) tmp[i][j] = G[i][0] * g[0 * 3 + j] + G[i][1] * g[1 * 3 + j] + G[i][2] * g[2 * 3 + j];
+      for (int i = 0; i < 6; ++i)
+        for (int j = 0; j < 6; ++j) {
+          const double v = tmp[i][0] * G[j][0] + tmp[i][1] * G[j][1] + tmp[i][2] * G[j][2];
+          u[size_t((((i * 6 + j) * cb + co / mr) * cin + ci) * mr + co % mr)] = float(v);
+        }
+    }
+  return u;
+}
 int64_t conv_bf16_scratch_floats(const KernelTable& t, const ConvDesc& d) {
   const int64_t k = (d.cin / d.groups) * d.kh * d.kw;
   return (k + 1) * t.conv_nt + (k + 1) / 2 * t.conv_nt + 128;

@@ -5,6 +5,7 @@
 
 #include "impl/common.h"
 #include "impl/conv_gemm.h"
+#include "impl/winograd.h"
 #include "impl/depthwise.h"
 #include "impl/pw_dw.h"
 #include "impl/eltwise.h"
@@ -16,6 +17,6 @@
 #define VILRT_KERNEL_TABLE(ISA)                                                                                       \
   {ISA,          MR,          NT,      VW,     conv_gemm,         conv_dw,         unary,  binary, gate_blend, copy, \
    channel_affine, global_avg_pool, reduce_mean3, softmax_rows, layer_norm_rows, matmul, gemm_bt, resize,           \
-   squeeze_excite, eca,       coord_attention, global_query_attention, pw_dw}
+   squeeze_excite, eca,       coord_attention, global_query_attention, pw_dw, conv_winograd}
 
 #include "impl/conv_gemm_bf16.h"  // empty unless VILRT_CPU_BF16

@@ -36,7 +36,10 @@ class Op {
 
 // Builds the Op for plan kernel k. Never fails for a verified plan: kernels without a fast path get
 // the generic reference op (allocating; counted in describe()).
-std::unique_ptr<Op> make_op(const plan::Plan& p, uint32_t k, const KernelTable& t, int threads, bool bf16 = false);
+// bf16: dense convs with enough work on the BF16 dot-product kernel; winograd: the convs
+// winograd_eligible() takes on Winograd F(4x4, 3x3) (the FP32 path; BF16 keeps its GEMM).
+std::unique_ptr<Op> make_op(const plan::Plan& p, uint32_t k, const KernelTable& t, int threads, bool bf16 = false,
+                            bool winograd = false);
 
 // Backend-level fusion over a segment's ops [first, first + ops.size()): a 1x1 conv whose output only
 // feeds the next kernel, a depthwise conv, becomes one banded op (the intermediate stays in scratch);

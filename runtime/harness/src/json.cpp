@@ -46,8 +46,10 @@ std::string results_json(const BenchResult& r) {
     nlohmann::json pk = nlohmann::json::array();
     for (const auto& k : r.profile)
       pk.push_back({{"index", k.index}, {"name", k.name}, {"kind", k.kind}, {"shape", k.shape}, {"backend", k.backend}, {"ms", k.ms},
-                    {"percent", k.percent}, {"gmacs_per_s", k.gmacs_per_s}, {"macs", k.macs}});
-    j["profile"] = {{"total_ms", r.profile_total_ms}, {"kernel_sum_ms", r.profile_kernel_sum_ms}, {"kernels", pk}};
+                    {"percent", k.percent}, {"gmacs_per_s", k.gmacs_per_s}, {"macs", k.macs}, {"impl", k.impl},
+                    {"ms_1thread", k.ms_1thread}, {"efficiency", k.efficiency}});
+    j["profile"] = {{"total_ms", r.profile_total_ms}, {"kernel_sum_ms", r.profile_kernel_sum_ms},
+                    {"total_ms_1thread", r.profile_total_ms_1thread}, {"kernels", pk}};
   }
   return j.dump(1);
 }

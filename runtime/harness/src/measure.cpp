@@ -9,6 +9,7 @@
 #include <fstream>
 #include <numeric>
 
+#include "vilrt/cpu/cpu_backend.h"
 #include "vilrt/cpu/isa.h"
 #include "vilrt/error.h"
 #include "vilrt/harness/bench.h"
@@ -50,6 +51,7 @@ Session prepare(plan::Plan p, const BenchOptions& o, BenchResult& r) {
   eo.cpu.isa = o.isa;
   eo.cpu.bf16 = o.bf16;
   eo.cpu.fuse = o.fuse;
+  eo.cpu.winograd = o.winograd;
   eo.fallback = o.fallback;
   // Device backends record timestamp queries into their command buffers only when the engine is
   // created with profiling on; --profile asks for that (timed runs then carry the queries too).
@@ -150,14 +152,57 @@ void time_repeats(Session& s, const BenchOptions& o, BenchResult& r) {
 
 // Profiled runs, apart from the timed ones: the transfer split always, per-kernel times with
 // --profile, and the trace of the last run with --trace.
+// What the CPU backend runs for each kernel of the engine's CPU segments: the segments prepared
+// again with the engine's options (only for --profile; kernel_impls needs a CPU segment object).
+std::vector<std::string> cpu_impls(const rt::Engine& e) {
+  std::vector<std::string> v(e.plan().kernels.size());
+  rt::BackendOptions bo;
+  bo.threads = e.options().threads;
+  bo.cpu = e.options().cpu;
+  const auto be = cpu::make_backend();
+  for (const auto& sg : e.segments()) {
+    if (e.backend_names()[sg.backend] != "cpu") continue;
+    const auto seg = be->prepare(e.plan(), sg.first, sg.last, sg.io, bo);
+    for (const auto& ki : cpu::kernel_impls(*seg)) v[ki.kernel] = ki.impl;
+  }
+  return v;
+}
+
+// With --profile on a multi-threaded CPU engine: a 1-thread engine of the same plan, profiled in
+// alternation with the N-thread one, for each kernel's parallel efficiency.
+struct OneThread {
+  std::shared_ptr<const rt::Engine> engine;
+  std::unique_ptr<rt::ExecutionContext> ctx;
+};
+OneThread one_thread_engine(const Session& s, const BenchOptions& o, const BenchResult& r) {
+  OneThread t;
+  if (!o.profile || r.threads <= 1 || r.backend != "cpu" || o.end_to_end) return t;
+  rt::EngineOptions eo = s.engine->options();
+  eo.threads = 1;
+  eo.profile = true;
+  eo.log_config = false;
+  t.engine = rt::Engine::create(s.engine->plan(), eo);
+  t.ctx = t.engine->create_context();
+  for (size_t i = 0; i < s.inputs.size(); ++i) t.ctx->set_input(t.engine->inputs()[i].name, rt::ConstTensorView(s.inputs[i]));
+  t.ctx->set_profiling(true);
+  return t;
+}
+
 void profile_runs(Session& s, const BenchOptions& o, BenchResult& r) {
   const rt::Engine& e = *s.engine;
   const plan::Plan& pl = e.plan();
+  OneThread one = one_thread_engine(s, o, r);
   s.ctx->set_profiling(true);
   const int n = o.profile ? std::max(5, std::min(o.iterations, 20)) : 3;
-  std::vector<double> kern(pl.kernels.size(), 0.0);
-  double total = 0, inc = 0, outc = 0, up = 0, down = 0;
+  std::vector<double> kern(pl.kernels.size(), 0.0), kern1(pl.kernels.size(), 0.0);
+  double total = 0, total1 = 0, inc = 0, outc = 0, up = 0, down = 0;
   for (int i = 0; i < n; ++i) {
+    if (one.ctx) {  // alternating rounds: 1 thread, then N threads
+      one.ctx->run();
+      const auto& p1 = one.ctx->profile();
+      for (size_t k = 0; k < kern1.size(); ++k) kern1[k] += double(p1.kernels[k].end_ns - p1.kernels[k].start_ns) / 1e6;
+      total1 += double(p1.run_total_ns) / 1e6;
+    }
     run_once(s, o.end_to_end);
     const auto& pr = s.ctx->profile();
     for (size_t k = 0; k < kern.size(); ++k) kern[k] += double(pr.kernels[k].end_ns - pr.kernels[k].start_ns) / 1e6;
@@ -172,7 +217,9 @@ void profile_runs(Session& s, const BenchOptions& o, BenchResult& r) {
   r.upload_ms = up / n;
   r.download_ms = down / n;
   r.profile_total_ms = total / n;
+  if (one.ctx) r.profile_total_ms_1thread = total1 / n;
   if (o.profile) {
+    const std::vector<std::string> impls = cpu_impls(e);
     for (size_t k = 0; k < kern.size(); ++k) {
       KernelProfile kp;
       kp.index = uint32_t(k);
@@ -183,6 +230,11 @@ void profile_runs(Session& s, const BenchOptions& o, BenchResult& r) {
       kp.ms = kern[k] / n;
       kp.macs = pl.kernels[k].macs;
       kp.gmacs_per_s = kp.ms > 0 ? kp.macs / 1e9 / (kp.ms / 1e3) : 0;
+      kp.impl = impls[k];
+      if (one.ctx) {
+        kp.ms_1thread = kern1[k] / n;
+        kp.efficiency = kp.ms > 0 ? kp.ms_1thread / (double(r.threads) * kp.ms) : 0;
+      }
       r.profile_kernel_sum_ms += kp.ms;
       r.profile.push_back(kp);
     }

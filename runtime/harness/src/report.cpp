@@ -42,9 +42,17 @@ std::string format_results(const BenchResult& r) {
   if (!r.profile.empty()) {
     line(fmt::format("--- per-kernel profile (mean of profiled runs; kernels sum {:.2f} ms of {:.2f} ms total = {:.1f}%) ---", r.profile_kernel_sum_ms,
                      r.profile_total_ms, r.profile_total_ms > 0 ? 100 * r.profile_kernel_sum_ms / r.profile_total_ms : 0));
-    line(fmt::format("{:>4} {:<44} {:<20} {:<18} {:>8} {:>6} {:>8}", "#", "name", "kind", "shape", "ms", "%", "GMAC/s"));
+    const bool eff = r.profile_total_ms_1thread > 0;
+    if (eff)
+      line(fmt::format("parallel   : the whole run {:.2f} ms on 1 thread vs {:.2f} ms on {} = {:.2f}x speed-up, {:.0f}% efficiency "
+                       "(alternating profiled runs)",
+                       r.profile_total_ms_1thread, r.profile_total_ms, r.threads, r.profile_total_ms_1thread / std::max(1e-9, r.profile_total_ms),
+                       100 * r.profile_total_ms_1thread / std::max(1e-9, r.threads * r.profile_total_ms)));
+    line(fmt::format("{:>4} {:<44} {:<20} {:<18} {:>8} {:>6} {:>8} {:<16}{}", "#", "name", "kind", "shape", "ms", "%", "GMAC/s", " impl",
+                     eff ? fmt::format(" {:>8} {:>5}", "ms@1t", "eff%") : ""));
     for (const auto& k : r.profile)
-      line(fmt::format("{:>4} {:<44.44} {:<20} {:<18} {:>8.3f} {:>6.2f} {:>8.1f}", k.index, k.name, k.kind, k.shape, k.ms, k.percent, k.gmacs_per_s));
+      line(fmt::format("{:>4} {:<44.44} {:<20} {:<18} {:>8.3f} {:>6.2f} {:>8.1f} {:<16}{}", k.index, k.name, k.kind, k.shape, k.ms, k.percent,
+                       k.gmacs_per_s, " " + k.impl, eff ? fmt::format(" {:>8.3f} {:>5.0f}", k.ms_1thread, 100 * k.efficiency) : ""));
     // by kind
     std::map<std::string, std::pair<double, double>> by;
     for (const auto& k : r.profile) { by[k.kind].first += k.ms; by[k.kind].second += k.macs; }

@@ -68,6 +68,21 @@ std::unique_ptr<Op> make_conv(const Plan& p, const Kernel& kn, const KernelTable
   return op;
 }
 
+bool to_winograd(ConvOp& op, const KernelTable& t) {
+  const ConvDesc& d = op.d;
+  if (op.depthwise || op.bf16 || !winograd_eligible(d)) return false;
+  const int MR = op.pk.mr;
+  const int64_t K = op.pk.k, cb = op.pk.cblocks;
+  std::vector<float> w(size_t(d.cout * K));  // back to [cout][cin][3][3] from the GEMM packing
+  for (int64_t co = 0; co < d.cout; ++co)
+    for (int64_t k = 0; k < K; ++k) w[size_t(co * K + k)] = op.a[size_t(((co / MR) * K + k) * MR + co % MR)];
+  op.a = pack_winograd(w.data(), d.cout, d.cin, MR);
+  op.pk = PackedConv{op.a.data(), op.bias.data(), MR, d.cin, cb};
+  op.winograd = true;
+  op.scratch = winograd_scratch_floats(t, d);
+  return true;
+}
+
 void to_bf16(ConvOp& op, const KernelTable& t) {
   const ConvDesc& d = op.d;
   const int64_t cout_g = d.cout / d.groups, K = op.pk.k;

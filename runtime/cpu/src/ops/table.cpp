@@ -35,14 +35,16 @@ Maker maker_for(KernelKind k) {
 
 }  // namespace
 
-std::unique_ptr<Op> make_op(const Plan& p, uint32_t k, const KernelTable& t, int, bool bf16) {
+std::unique_ptr<Op> make_op(const Plan& p, uint32_t k, const KernelTable& t, int, bool bf16, bool winograd) {
   const Kernel& kn = p.kernels[k];
   Maker m = maker_for(kn.kind);
   if (m) {
     try {
-      if (bf16 && plan::is_conv_kind(kn.kind)) {
+      if ((bf16 || winograd) && plan::is_conv_kind(kn.kind)) {
         auto op = make_conv(p, kn, t);
-        to_bf16(*static_cast<ConvOp*>(op.get()), t);
+        auto& conv = *static_cast<ConvOp*>(op.get());
+        if (bf16) to_bf16(conv, t);
+        if (winograd && !conv.bf16) to_winograd(conv, t);
         return op;
       }
       return m(p, kn, t);

@@ -51,6 +51,9 @@ struct CpuOptions {
   // Run a 1x1 conv whose output only feeds the next kernel, a depthwise conv, as one banded kernel
   // (the intermediate never reaches the arena; its profile record reads 0 and the depthwise's holds both).
   bool fuse = true;
+  // Dense stride-1 3x3 convs with enough channels run as Winograd F(4x4, 3x3) (cpu::winograd_eligible;
+  // FP32 arithmetic, within 1e-4 relative of the direct conv); false: all on the GEMM conv.
+  bool winograd = true;
 };
 
 // Vulkan backend configuration (EngineOptions::vulkan). Declared here so callers need no Vulkan

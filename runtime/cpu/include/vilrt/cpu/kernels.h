@@ -14,6 +14,7 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "vilrt/plan/plan.h"
 #include "vilrt/cpu/thread_pool.h"
@@ -125,6 +126,9 @@ struct KernelTable {
   // (pw_dw_scratch_floats).
   void (*pw_dw)(const ConvDesc& pw, const PackedConv& pk, const ConvDesc& dw, const float* dw_w, const float* dw_b, const ConvArgs& pa,
                 const ConvArgs& da, const Exec&);
+  // Winograd F(4x4, 3x3) for dense stride-1 3x3 convs (winograd_eligible): weights transformed by
+  // pack_winograd, scratch winograd_scratch_floats.
+  void (*conv_winograd)(const ConvDesc&, const PackedConv&, const ConvArgs&, const Exec&);
 };
 
 const KernelTable& kernel_table(rt::CpuIsa isa);  // isa must be supported (select_isa)
@@ -142,6 +146,14 @@ const KernelTable& kernel_table_avx512();
 
 // Per-thread scratch (floats) the kernels need.
 int64_t conv_scratch_floats(const KernelTable& t, const ConvDesc& d);
+int64_t winograd_scratch_floats(const KernelTable& t, const ConvDesc& d);
+
+// Winograd F(4x4, 3x3): which convs it takes (dense, groups 1, 3x3, stride 1, dilation 1, at least
+// kWinogradMinChannels input and output channels: the crossover measured in bench/cpu), and the
+// weight transform U = G g G^T into PackedConv layout [36][cblocks][cin][mr] (w: [cout][cin][3][3]).
+constexpr int64_t kWinogradMinChannels = 32;
+bool winograd_eligible(const ConvDesc& d);
+std::vector<float> pack_winograd(const float* w, int64_t cout, int64_t cin, int mr);
 int64_t resize_scratch_floats(int64_t w, int64_t ow);
 int64_t pw_dw_scratch_floats(const KernelTable& t, const ConvDesc& pw, const ConvDesc& dw);
 int64_t se_scratch_floats(int64_t c, int64_t s);

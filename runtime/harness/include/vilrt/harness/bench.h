@@ -45,6 +45,7 @@ struct BenchOptions {
   std::filesystem::path trace_file;  // Chrome-trace / Perfetto JSON of one profiled run
   std::filesystem::path save_outputs_dir;  // write NAME.f32 of the last run's outputs
   bool measure_peak = true;          // measure the FMA peak to report the fraction of it
+  bool winograd = true;              // CPU: Winograd F(4x4, 3x3) where it applies (CpuOptions::winograd)
 };
 
 struct LatencyStats {
@@ -55,6 +56,9 @@ struct KernelProfile {
   uint32_t index = 0;
   std::string name, kind, shape, backend;
   double ms = 0, percent = 0, gmacs_per_s = 0, macs = 0;
+  std::string impl;          // what the CPU backend ran (cpu::KernelImpl::impl: conv_gemm, conv_winograd, ...); "" elsewhere
+  double ms_1thread = 0;     // the same kernel on a 1-thread engine, profiled in alternation (0 = not measured)
+  double efficiency = 0;     // parallel efficiency ms_1thread / (threads * ms); 0 = not measured
 };
 
 struct BenchResult {
@@ -83,6 +87,7 @@ struct BenchResult {
   // profile
   std::vector<KernelProfile> profile;
   double profile_total_ms = 0, profile_kernel_sum_ms = 0;
+  double profile_total_ms_1thread = 0;  // the whole run on the 1-thread engine (0 = not measured)
   // outputs of the last run (name, max |x|, mean)
   struct OutputSummary { std::string name; std::string shape; double min = 0, max = 0, mean = 0; };
   std::vector<OutputSummary> outputs;

@@ -1,0 +1,177 @@
+// Winograd F(4x4, 3x3) convolution for dense stride-1 3x3 convs (groups 1, dilation 1): per block of
+// NT output tiles (4x4 pixels each, consecutive in row-major tile order), the input transform
+// B^T d B of every input channel goes into per-thread scratch, 36 tile GEMMs (the conv GEMM's
+// micro-kernel over Cin) multiply it with the weights transformed at engine load (G g G^T,
+// pack_winograd in ops/winograd.cpp), and the output transform A^T m A writes the block's pixels with
+// the conv epilogue (bias, activation, blend, residual) applied on the way out. No transformed tensor
+// larger than one tile block exists. Written over the SIMD layer: vectors run across tiles.
+// Internal linkage (anonymous namespace); see kernels_impl.h.
+#pragma once
+
+#include "conv_gemm.h"
+
+namespace {
+
+// 1-D input transform B^T (F(4,3), points 0, +-1, +-2): 6 values in, 6 out.
+inline void wino_bt(const R (&d)[6], R (&o)[6]) {
+  const R c4 = V::set1(4.f), c5 = V::set1(5.f), c2 = V::set1(2.f);
+  o[0] = V::add(V::fnma(c5, d[2], V::mul(c4, d[0])), d[4]);
+  const R a = V::fnma(c4, d[2], d[4]), b = V::fnma(c4, d[1], d[3]);  // d4 - 4 d2, d3 - 4 d1
+  o[1] = V::add(a, b);
+  o[2] = V::sub(a, b);
+  const R e = V::sub(d[4], d[2]), f = V::mul(c2, V::sub(d[3], d[1]));  // d4 - d2, 2 (d3 - d1)
+  o[3] = V::add(e, f);
+  o[4] = V::sub(e, f);
+  o[5] = V::add(V::fnma(c5, d[3], V::mul(c4, d[1])), d[5]);
+}
+
+// 1-D output transform A^T: 6 values in, 4 out.
+inline void wino_at(const R (&m)[6], R (&o)[4]) {
+  const R s12 = V::add(m[1], m[2]), d12 = V::sub(m[1], m[2]), s34 = V::add(m[3], m[4]), d34 = V::sub(m[3], m[4]);
+  o[0] = V::add(V::add(m[0], s12), s34);
+  o[1] = V::fma(V::set1(2.f), d34, d12);
+  o[2] = V::fma(V::set1(4.f), s34, s12);
+  o[3] = V::add(V::fma(V::set1(8.f), d34, d12), m[5]);
+}
+
+// Scratch layout (floats, per thread; winograd_scratch_floats): vp[36][cin][NT] | mb[36][MR][NT] |
+// stage[16][NT] | gather[36][NT] | row[4*NT + VW].
+
+// The input transform of tiles [t0, t0 + nt) of image xg (channel stride sc) into vp.
+template <typename TX>
+void wino_input(const ConvDesc& d, const TX* __restrict xg, int64_t sc, int64_t tw, int64_t t0, int nt, float* __restrict vp,
+                float* __restrict gt) {
+  const int64_t cin = d.cin;
+  for (int64_t c = 0; c < cin; ++c) {
+    const TX* xc = xg + c * sc;
+    for (int l = 0; l < NT; ++l) {
+      if (l >= nt) {
+        for (int k = 0; k < 36; ++k) gt[k * NT + l] = 0.f;
+        continue;
+      }
+      const int64_t t = t0 + l, iy0 = (t / tw) * 4 - d.pt, ix0 = (t % tw) * 4 - d.pl;
+      const bool inside = iy0 >= 0 && ix0 >= 0 && iy0 + 6 <= d.h && ix0 + 6 <= d.w;
+      for (int i = 0; i < 6; ++i) {
+        const int64_t iy = iy0 + i;
+        const TX* row = xc + iy * d.w + ix0;
+        if (inside) {
+          for (int j = 0; j < 6; ++j) gt[(i * 6 + j) * NT + l] = ldt(row + j);
+        } else {
+          const bool ry = iy >= 0 && iy < d.h;
+          for (int j = 0; j < 6; ++j) {
+            const int64_t ix = ix0 + j;
+            gt[(i * 6 + j) * NT + l] = ry && ix >= 0 && ix < d.w ? ldt(row + j) : 0.f;
+          }
+        }
+      }
+    }
+    for (int v = 0; v < NT; v += VW) {
+      R tmp[6][6];
+      for (int j = 0; j < 6; ++j) {  // columns: B^T over the rows of the patch
+        R col[6], o[6];
+        for (int i = 0; i < 6; ++i) col[i] = V::load(gt + (i * 6 + j) * NT + v);
+        wino_bt(col, o);
+        for (int i = 0; i < 6; ++i) tmp[i][j] = o[i];
+      }
+      for (int i = 0; i < 6; ++i) {  // rows: ... then B over the columns
+        R o[6];
+        wino_bt(tmp[i], o);
+        for (int j = 0; j < 6; ++j) V::store(vp + ((i * 6 + j) * cin + c) * NT + v, o[j]);
+      }
+    }
+  }
+}
+
+template <typename TX, typename TY>
+void conv_winograd_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, const Exec& ex) {
+  const int64_t th = (d.oh + 3) / 4, tw = (d.ow + 3) / 4, tiles = th * tw, nblocks = (tiles + NT - 1) / NT;
+  const int64_t cb = pk.cblocks, cin = d.cin, cout = d.cout;
+  const int T = ex.pool->threads();
+  const int64_t base_items = d.n * nblocks;
+  int64_t chunks = 1;
+  if (base_items < 8 * T) chunks = std::min<int64_t>(cb, (8 * T + base_items - 1) / base_items);
+  const int64_t per_chunk = (cb + chunks - 1) / chunks;
+  chunks = (cb + per_chunk - 1) / per_chunk;
+  const Epi epi{&args, d.has_res, d.has_blend};
+  const TX* x = static_cast<const TX*>(args.x.p);
+  TY* y = static_cast<TY*>(args.y.p);
+  ex.pool->parallel_for(base_items * chunks, [&](int64_t b, int64_t e, int tid) {
+    float* vp = ex.scratch[tid];
+    float* mb = vp + 36 * cin * NT;
+    float* stage = mb + 36 * MR * NT;
+    float* gt = stage + 16 * NT;
+    float* rowb = gt + 36 * NT;
+    int64_t done_key = -1;
+    for (int64_t it = b; it < e; ++it) {
+      const int64_t ch = it % chunks, key = it / chunks, blk = key % nblocks, n = key / nblocks;
+      const int64_t t0 = blk * NT;
+      const int nt = int(std::min<int64_t>(NT, tiles - t0));
+      if (key != done_key) {
+        wino_input<TX>(d, x + n * args.x.sn, args.x.sc, tw, t0, nt, vp, gt);
+        done_key = key;
+      }
+      const int64_t cb0 = ch * per_chunk, cb1 = std::min(cb, cb0 + per_chunk);
+      for (int64_t c = cb0; c < cb1; ++c) {
+        for (int pos = 0; pos < 36; ++pos) {
+          R acc[MR][NV];
+          ukernel<false>(pk.a + (pos * cb + c) * cin * MR, vp + pos * cin * NT, NT, cin, nt, acc);
+          for (int r = 0; r < MR; ++r)
+            for (int j = 0; j < NV; ++j) V::store(mb + (pos * MR + r) * NT + j * VW, acc[r][j]);
+        }
+        for (int r = 0; r < MR; ++r) {
+          const int64_t co = c * MR + r;
+          if (co >= cout) break;
+          const R bv = V::set1(pk.bias[c * MR + r]);
+          for (int v = 0; v < NT; v += VW) {
+            R tmp[4][6];
+            for (int j = 0; j < 6; ++j) {
+              R m[6], o[4];
+              for (int i = 0; i < 6; ++i) m[i] = V::load(mb + ((i * 6 + j) * MR + r) * NT + v);
+              wino_at(m, o);
+              for (int i = 0; i < 4; ++i) tmp[i][j] = o[i];
+            }
+            for (int i = 0; i < 4; ++i) {
+              R o[4];
+              wino_at(tmp[i], o);
+              for (int j = 0; j < 4; ++j) V::store(stage + (i * 4 + j) * NT + v, V::add(o[j], bv));
+            }
+          }
+          // Tile rows of the block: rows of contiguous pixels, the epilogue as the GEMM conv's.
+          for (int la = 0; la < nt;) {
+            const int64_t ty = (t0 + la) / tw, txa = (t0 + la) % tw;
+            const int lb = int(std::min<int64_t>(nt, la + (tw - txa)));  // lanes [la, lb) share tile row ty
+            const int64_t x0 = txa * 4, x1 = std::min<int64_t>(d.ow, (txa + (lb - la)) * 4);
+            const int len = int(x1 - x0);
+            for (int i = 0; i < 4; ++i) {
+              const int64_t oy = ty * 4 + i;
+              if (oy >= d.oh) break;
+              for (int k = 0; k < len; ++k) rowb[k] = stage[(i * 4 + (k & 3)) * NT + la + (k >> 2)];
+              const int64_t p0 = oy * d.ow + x0;
+              const int64_t oyo = n * args.y.sn + co * args.y.sc + p0, orr = n * args.res.sn + co * args.res.sc + p0;
+              const int64_t oa = n * args.blend_a.sn + co * args.blend_a.sc + p0, ob = n * args.blend_b.sn + co * args.blend_b.sc + p0;
+              for (int k = 0; k < len; k += VW) {
+                const bool full = len - k >= VW;
+                const M m = V::first(len - k);
+                R val = act_apply(V::load(rowb + k), d.act);
+                val = epi.apply(val, oyo + k, orr + k, oa + k, ob + k, m, full);
+                if (full) V::store(y + oyo + k, val);
+                else V::store(m, y + oyo + k, val);
+              }
+            }
+            la = lb;
+          }
+        }
+      }
+    }
+  });
+}
+
+void conv_winograd(const ConvDesc& d, const PackedConv& pk, const ConvArgs& a, const Exec& ex) {
+  const bool xh = a.x.dt == DType::F16, yh = a.y.dt == DType::F16;
+  if (!xh && !yh) conv_winograd_t<float, float>(d, pk, a, ex);
+  else if (!xh && yh) conv_winograd_t<float, half_t>(d, pk, a, ex);
+  else if (xh && !yh) conv_winograd_t<half_t, float>(d, pk, a, ex);
+  else conv_winograd_t<half_t, half_t>(d, pk, a, ex);
+}
+
+}  // namespace
