@@ -44,7 +44,7 @@ record() {  # name json-file-or-line
 for r in $(seq 1 "$rounds"); do
   echo "round $r/$rounds"
   for prec in fp32 fp16 fp16_bf16; do
-    flag=""; [[ $prec == fp16 ]] && flag="--fp16"; [[ $prec == fp16_bf16 ]] && flag="--fp16 --bf16"
+    flag=""; [[ $prec == fp16 ]] && flag="--fp16"; [[ $prec == fp16_bf16 ]] && flag="--precision bf16"
     "$vilrt" bench "$work/model.onnx" --backend cpu --threads "$threads" $flag --inputs "$work/io" --warmup "$warmup" \
       --iterations "$iterations" --repeats "$repeats" --no-peak --export-json "$work/vilrt_$prec.json" \
       --save-outputs "$work/out_vilrt_$prec" > "$work/vilrt_$prec.log" 2>&1

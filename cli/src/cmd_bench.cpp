@@ -27,6 +27,7 @@ struct BenchArgs {
   bench::BenchOptions o;
   std::vector<int64_t> hw;  // --shape
   bool fp16 = false;
+  std::string precision;  // --precision; empty = from --fp16 / --bf16
   std::string shape, isa = "auto", fallback = "allow-cpu", inputs, trace, json, save;
   bool peak_only = false, no_peak = false, end_to_end = false, no_fuse = false, no_winograd = false;
   // --end-to-end frame (default: the KITTI scan 000001 in the shared data folder)
@@ -73,7 +74,12 @@ plan::Plan bench_plan(BenchArgs& a) {
     g = load_model(o.model);
   }
   compiler::CompileOptions co;
-  co.fp16 = a.fp16;
+  co.fp16 = a.fp16 || o.bf16;
+  co.bf16 = o.bf16;  // --bf16: a bf16 plan
+  if (!a.precision.empty()) {
+    co.fp16 = a.precision != "fp32";
+    co.bf16 = a.precision == "bf16";
+  }
   co.backend = o.backend == "vulkan" ? plan::Backend::Vulkan : plan::Backend::Cpu;
   if (co.backend == plan::Backend::Cpu) co.layout = compiler::LayoutPolicy::Plain;
   return compiler::compile(g, co).plan;
@@ -128,8 +134,11 @@ void add_bench(CLI::App& app) {
   c->add_option("model", o.model, "FILE.plan, FILE.onnx or 'litevilnet' (built-in, compiled in-process)");
   c->add_option("--backend", o.backend, "cpu | vulkan | auto (the plan's)")->default_val("cpu");
   c->add_option("--shape", a->shape, "HxW (built-in/ONNX; checked against a plan)");
-  c->add_flag("--fp16", a->fp16, "built-in/ONNX: compile an FP16-storage plan");
-  c->add_flag("--bf16", o.bf16, "CPU: BF16 dot products for the GEMM convs where the CPU has them");
+  c->add_option("--precision", a->precision, "built-in/ONNX: compile at fp32 | fp16 | bf16 (see vilrt compile)")
+      ->check(CLI::IsMember({"fp32", "fp16", "bf16"}));
+  c->add_flag("--fp16", a->fp16, "built-in/ONNX: the same as --precision fp16");
+  c->add_flag("--bf16", o.bf16,
+              "the same as --precision bf16 (built-in/ONNX); on an fp16 plan file, BF16 dot products for its convs where the CPU has them");
   c->add_flag("--no-fuse", a->no_fuse, "CPU: no pointwise->depthwise fusion");
   c->add_option("--warmup", o.warmup, "untimed runs before each repeat")->default_val(10);
   c->add_option("--warmup-ms", o.warmup_ms, "warm up for this many ms instead of --warmup runs");

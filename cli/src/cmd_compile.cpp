@@ -1,15 +1,16 @@
-// vilrt compile MODEL -o FILE.plan [--fp16] [--backend cpu|vulkan] [--fp32-node NAME]... [--verbose]
+// vilrt compile MODEL -o FILE.plan [--precision fp32|fp16|bf16] [--fp16] [--backend cpu|vulkan] [--fp32-node NAME]... [--verbose]
 #include <fmt/core.h>
 
 #include "commands.h"
 #include "model_io.h"
 #include "vilrt/compiler/compile.h"
+#include "vilrt/error.h"
 
 namespace vilrt::cli {
 
 void add_compile(CLI::App& app) {
   struct Args {
-    std::string in, out, shapes, backend = "cpu", layout = "auto";
+    std::string in, out, shapes, backend = "cpu", layout = "auto", precision;
     compiler::CompileOptions opts;
     bool no_reuse = false;
   };
@@ -17,7 +18,11 @@ void add_compile(CLI::App& app) {
   auto* c = app.add_subcommand("compile", "Compile a model (.vgraph or .onnx) into an execution plan");
   c->add_option("model", a->in, "model file")->required();
   c->add_option("-o,--output", a->out, "output plan file")->required();
-  c->add_flag("--fp16", a->opts.fp16, "FP16 storage for weights and activations (FP32 arithmetic, FP32 islands)");
+  c->add_option("--precision", a->precision,
+                "fp32 | fp16 (FP16 storage, FP32 arithmetic, FP32 islands) | bf16 (fp16 plus BF16 dot products where the CPU has "
+                "them; the logits conv stays FP32); recorded in the plan")
+      ->check(CLI::IsMember({"fp32", "fp16", "bf16"}));
+  c->add_flag("--fp16", a->opts.fp16, "the same as --precision fp16");
   c->add_option("--backend", a->backend, "target backend")->check(CLI::IsMember({"cpu", "vulkan"}))->default_val("cpu");
   c->add_option("--layout", a->layout, "activation layout: auto (nc4hw4 for vulkan, plain for cpu), plain, packed")
       ->check(CLI::IsMember({"auto", "plain", "packed"}))->default_val("auto");
@@ -26,6 +31,11 @@ void add_compile(CLI::App& app) {
   c->add_flag("-v,--verbose", a->opts.verbose, "list every rewrite");
   add_shapes_option(c, a->shapes);
   c->callback([a] {
+    if (!a->precision.empty()) {
+      if (a->opts.fp16 && a->precision == "fp32") fail(ErrorCategory::InvalidArgument, "--fp16 and --precision fp32 contradict each other");
+      a->opts.fp16 = a->precision != "fp32";
+      a->opts.bf16 = a->precision == "bf16";
+    }
     a->opts.backend = a->backend == "vulkan" ? plan::Backend::Vulkan : plan::Backend::Cpu;
     a->opts.memory_reuse = !a->no_reuse;
     a->opts.layout = a->layout == "plain"    ? compiler::LayoutPolicy::Plain

@@ -27,8 +27,8 @@ std::string binding_str(const Plan& p, uint32_t i) {
 std::string describe_plan(const Plan& p) {
   std::string o;
   o += fmt::format("plan format {}  compiler {}  model '{}' hash {:016x}\n", p.format_version, p.compiler_version, p.model_name, p.model_hash);
-  o += fmt::format("backend {}  fp16 {}  features: fp16_storage={} fp16_arithmetic={} subgroup_size={}\n", to_string(p.backend),
-                   p.fp16 ? "on" : "off", p.features.fp16_storage, p.features.fp16_arithmetic, p.features.subgroup_size);
+  o += fmt::format("backend {}  precision {}  fp16 {}  features: fp16_storage={} fp16_arithmetic={} subgroup_size={}\n",
+                   to_string(p.backend), precision_name(p), p.fp16 ? "on" : "off", p.features.fp16_storage, p.features.fp16_arithmetic, p.features.subgroup_size);
   for (const auto& t : p.inputs) {
     o += fmt::format("input  '{}' {} {} -> binding #{}", t.name, shape_str(t.shape), to_string(t.dtype), t.binding);
     if (!t.mean.empty()) {

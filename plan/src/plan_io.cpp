@@ -188,7 +188,7 @@ void build_payload(FlatBufferBuilder& b, const Plan& p, bool with_weights) {
   auto root = fbp::CreatePlan(b, p.format_version, b.CreateString(p.compiler_version), b.CreateString(p.model_name),
                               p.model_hash, fbp::Backend(p.backend), feat, p.fp16, b.CreateVector(ins), b.CreateVector(outs),
                               b.CreateVector(binds), b.CreateVector(kernels), mem, b.CreateVector(wrefs), blob,
-                              b.CreateVector(meta));
+                              b.CreateVector(meta), p.bf16);
   fbp::FinishPlanBuffer(b, root);
 }
 
@@ -270,6 +270,7 @@ Plan deserialize(std::span<const uint8_t> bytes, const std::string& origin) {
   p.backend = Backend(fp->backend());
   if (const auto* f = fp->features()) p.features = {f->fp16_storage(), f->fp16_arithmetic(), f->subgroup_size()};
   p.fp16 = fp->fp16();
+  p.bf16 = fp->bf16();
   if (fp->inputs()) for (const auto* t : *fp->inputs()) p.inputs.push_back(read_io(t));
   if (fp->outputs()) for (const auto* t : *fp->outputs()) p.outputs.push_back(read_io(t));
   if (fp->bindings())

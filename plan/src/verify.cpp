@@ -459,6 +459,7 @@ void verify(const Plan& p) {
     bad(fmt::format("format version {} is newer than this build supports ({})", p.format_version, kFormatVersion));
   if (p.format_version < 1) bad(fmt::format("format version {} is not supported", p.format_version));
   if (uint8_t(p.backend) > uint8_t(Backend::Vulkan)) bad(fmt::format("unknown backend #{}", unsigned(p.backend)));
+  if (p.bf16 && !p.fp16) bad("field bf16: precision bf16 needs fp16 storage (fp16 expected true, is false)");
   check_memory(p);
   for (size_t i = 0; i < p.bindings.size(); ++i) check_binding(p, i);
   check_views_acyclic(p);

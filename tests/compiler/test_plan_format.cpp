@@ -61,6 +61,55 @@ TEST(PlanFormat, CompilingTwiceGivesIdenticalBytes) {
   EXPECT_NE(plan::serialize(compile(small_net()).plan), plan::serialize(compile(small_net(), o).plan));
 }
 
+// Precision bf16 is a plan field: recorded (with fp16 storage), round-tripped, printed by describe
+// (vilrt inspect), the conv writing the graph output kept FP32; fp32 / fp16 plans carry no bf16 and
+// serialize as before (the field is absent, so plans from before it read bf16 = false).
+TEST(PlanFormat, PrecisionBf16IsRecorded) {
+  CompileOptions o;
+  o.bf16 = true;
+  const plan::Plan p = compile(small_net(), o).plan;
+  EXPECT_TRUE(p.bf16);
+  EXPECT_TRUE(p.fp16);
+  EXPECT_STREQ(plan::precision_name(p), "bf16");
+  const plan::Plan back = plan::deserialize(plan::serialize(p));
+  EXPECT_TRUE(back.bf16);
+  EXPECT_NE(plan::describe_plan(back).find("precision bf16"), std::string::npos) << plan::describe_plan(back);
+  CompileOptions h;
+  h.fp16 = true;
+  const plan::Plan p16 = compile(small_net(), h).plan;
+  EXPECT_FALSE(p16.bf16);
+  EXPECT_STREQ(plan::precision_name(p16), "fp16");
+  EXPECT_STREQ(plan::precision_name(compile(small_net()).plan), "fp32");
+  EXPECT_NE(plan::serialize(p), plan::serialize(p16));
+  // An fp16 plan's bytes do not change with the field (flatbuffers leaves a false bool out).
+  plan::Plan again = plan::deserialize(plan::serialize(p16));
+  EXPECT_EQ(plan::serialize(again), plan::serialize(p16));
+  // bf16 without fp16 storage is refused, naming the field.
+  plan::Plan bad = compile(small_net()).plan;
+  bad.bf16 = true;
+  const std::string e = error_of(plan::serialize(bad));
+  EXPECT_NE(e.find("field bf16"), std::string::npos) << e;
+}
+
+TEST(PlanFormat, Bf16KeepsTheLogitsConvFp32) {
+  G b;
+  b.g.name = "head";
+  b.g.add_input("x", {1, 8, 6, 6});
+  const std::string y = b.conv("c1", "x", 8, 8, 3, 1, 1);
+  b.g.add_output(b.conv("logits", y, 8, 1, 1, 1, 1, false));
+  ir::verify(b.g);
+  CompileOptions o;
+  o.bf16 = true;
+  const plan::Plan p = compile(b.g, o).plan;
+  int islands = 0;
+  for (const auto& k : p.kernels)
+    if (k.fp32_reason == "logits conv") {
+      ++islands;
+      EXPECT_EQ(k.storage, plan::DType::F32) << k.name;
+    }
+  EXPECT_EQ(islands, 1);
+}
+
 TEST(PlanFormat, TruncatedPlansAreRefused) {
   const auto bytes = plan::serialize(compile(small_net()).plan);
   for (size_t keep : {size_t(0), size_t(7), size_t(31), size_t(32), bytes.size() / 2, bytes.size() - 1}) {

@@ -408,6 +408,59 @@ TEST_P(CpuKernel, MatchesReference) {
 
 INSTANTIATE_TEST_SUITE_P(All, CpuKernel, ::testing::ValuesIn(params()), param_name);
 
+// A plan compiled with precision bf16 asks for the BF16 dot products itself (no engine option): the
+// hidden conv runs them where the CPU has avx512_bf16, the conv writing the graph output is an FP32
+// island ("logits conv") and keeps the FP32 kernel; the result stays within the BF16 bound.
+TEST(CpuKernelTable, Bf16PlanRunsBf16DotsOutsideItsIslands) {
+  Builder b;
+  const auto x = b.in({1, 40, 9, 13});
+  const auto h = b.n.g.add_node(OpType::FusedConv, "hidden", {x, b.w({48, 40, 3, 3}), b.w({48})}, conv_attrs(3, 1, 1, "relu"));
+  b.n.g.add_output(b.n.g.add_node(OpType::FusedConv, "logits", {h, b.w({1, 48, 1, 1}), b.w({1})}, conv_attrs(1, 1, 1, "none")));
+  ir::verify(b.n.g);
+  compiler::CompileOptions co;
+  co.bf16 = true;
+  co.layout = compiler::LayoutPolicy::Plain;
+  co.disable_passes = testing_cpu::passes_but_dead_code();
+  auto plan = compiler::compile(b.n.g, co).plan;
+  ASSERT_TRUE(plan.bf16);
+  rt::BackendOptions bo;
+  bo.threads = 2;
+  const auto seg = cpu::make_backend()->prepare(plan, 0, uint32_t(plan.kernels.size()), {}, bo);
+  const bool dots = cpu::isa_supported(rt::CpuIsa::Avx512) && cpu::cpu_features().avx512bf16;
+  int convs = 0;
+  for (const auto& ki : cpu::kernel_impls(*seg)) {
+    const plan::Kernel& kn = plan.kernels[ki.kernel];
+    if (!plan::is_conv_kind(kn.kind)) continue;
+    ++convs;
+    if (kn.fp32_reason == "logits conv") EXPECT_NE(ki.impl, "conv_gemm_bf16") << kn.name;
+    else EXPECT_EQ(ki.impl == "conv_gemm_bf16", dots) << kn.name << " ran " << ki.impl;
+  }
+  EXPECT_EQ(convs, 2);
+  // Numerics: against the reference executor of the two nodes.
+  const Tensor& xin = b.n.feeds.at(x);
+  std::vector<const Tensor*> ins1{&xin, &b.n.g.weights.at(b.n.g.nodes[0].inputs[1]), &b.n.g.weights.at(b.n.g.nodes[0].inputs[2])};
+  const Tensor mid = ref::run_node(b.n.g.nodes[0], ins1).at(0);
+  std::vector<const Tensor*> ins2{&mid, &b.n.g.weights.at(b.n.g.nodes[1].inputs[1]), &b.n.g.weights.at(b.n.g.nodes[1].inputs[2])};
+  const Tensor want = ref::run_node(b.n.g.nodes[1], ins2).at(0);
+  rt::EngineOptions eo;
+  eo.backend = "cpu";
+  eo.threads = 2;
+  eo.log_config = false;
+  auto engine = rt::Engine::create(std::move(plan), eo);
+  EXPECT_EQ(engine->describe().find("+bf16") != std::string::npos, dots) << engine->describe();
+  auto ctx = engine->create_context();
+  ctx->set_input(x, rt::ConstTensorView(xin));
+  ctx->run();
+  const auto got = ctx->output(b.n.g.outputs[0]);
+  ASSERT_EQ(got.size(), want.data.size());
+  double d = 0, m = 1e-30;
+  for (size_t i = 0; i < got.size(); ++i) {
+    d = std::max(d, std::fabs(double(got[i]) - want.data[i]));
+    m = std::max(m, double(std::fabs(want.data[i])));
+  }
+  EXPECT_LE(d / m, 3e-2);
+}
+
 TEST(CpuKernelTable, EveryKindHasARow) {
   // runtime/cpu/src/ops/table.cpp static_asserts one row per kind; this checks the harness covers
   // every kind that a one-node graph can produce (Copy/Reorder come from layout and precision changes).

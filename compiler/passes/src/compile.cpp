@@ -99,7 +99,9 @@ ir::Graph optimize(const ir::Graph& src, const CompileOptions& opts, PassContext
   return g;
 }
 
-CompileResult compile(const ir::Graph& src, const CompileOptions& opts) {
+CompileResult compile(const ir::Graph& src, const CompileOptions& opts_in) {
+  CompileOptions opts = opts_in;
+  if (opts.bf16) opts.fp16 = true;  // bf16 = FP16 storage + BF16 dot products
   const auto t0 = std::chrono::steady_clock::now();
   CompileResult r;
   CompileSummary& s = r.summary;
@@ -115,7 +117,8 @@ CompileResult compile(const ir::Graph& src, const CompileOptions& opts) {
       fail(ErrorCategory::InvalidArgument, "--fp32-node '{}' is not a node of the model", name);
   s.configuration = {
       fmt::format("backend: {}", plan::to_string(opts.backend)),
-      fmt::format("precision: {}", opts.fp16 ? "fp16 storage, fp32 arithmetic" : "fp32"),
+      fmt::format("precision: {}", opts.bf16 ? "bf16 (fp16 storage, bf16 dot products where the CPU has them)"
+                                   : opts.fp16 ? "fp16 storage, fp32 arithmetic" : "fp32"),
       fmt::format("layout: {}", (opts.layout == LayoutPolicy::Packed || (opts.layout == LayoutPolicy::Auto && opts.backend == plan::Backend::Vulkan)) ? "nc4hw4 (packed)" : "plain"),
       fmt::format("concat elimination: {}", opts.concat_elimination ? "on" : "off"),
       fmt::format("memory reuse: {}, alignment {} bytes", opts.memory_reuse ? "on" : "off", opts.arena_alignment),

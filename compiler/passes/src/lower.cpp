@@ -328,6 +328,9 @@ struct Lowering {
       if (override_fp32(k)) {
         k.fp32 = k.fp32_inputs = true;
         k.fp32_reason = "--fp32-node";
+      } else if (opts.bf16 && plan::is_conv_kind(k.kind) && values[size_t(k.out)].graph_output) {
+        k.fp32 = true;  // the logits conv: its BF16 rounding would move the road decision
+        k.fp32_reason = "logits conv";
       } else if (info.fp32_island) {
         k.fp32 = true;
         k.fp32_inputs = info.fp32_inputs;
@@ -419,6 +422,7 @@ struct Lowering {
     p.model_name = g.name;
     p.backend = opts.backend;
     p.fp16 = opts.fp16;
+    p.bf16 = opts.fp16 && opts.bf16;
     p.features.fp16_storage = opts.fp16;
     p.features.fp16_arithmetic = false;
     p.features.subgroup_size = 0;

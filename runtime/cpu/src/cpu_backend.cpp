@@ -35,7 +35,9 @@ class CpuSegment final : public rt::PreparedSegment {
   CpuSegment(const plan::Plan& p, uint32_t first, uint32_t last, const rt::BackendOptions& o) : first_(first), last_(last) {
     isa_ = select_isa(o.cpu.isa);
     table_ = &kernel_table(isa_);
-    bf16_ = o.cpu.bf16 && isa_ == rt::CpuIsa::Avx512 && cpu_features().avx512bf16;
+    // BF16 dot products: a bf16 plan asks for them (or the engine option, for fp16 plans); only where
+    // the CPU has avx512_bf16 (elsewhere the plan runs as FP16 storage, FP32 arithmetic).
+    bf16_ = (o.cpu.bf16 || p.bf16) && isa_ == rt::CpuIsa::Avx512 && cpu_features().avx512bf16;
     threads_ = o.threads > 0 ? o.threads : cpu_features().cores;
     const plan::Plan* src = &p;
     if (first == 0 && last == p.kernels.size()) {  // the whole plan: NC4HW4 may run as plain

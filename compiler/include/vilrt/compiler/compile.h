@@ -26,6 +26,10 @@ enum class LayoutPolicy { Auto, Plain, Packed };  // Auto: Packed (NC4HW4) for V
 
 struct CompileOptions {
   bool fp16 = false;                    // FP16 storage of weights and activations, FP32 arithmetic
+  // Precision bf16 (implies fp16): recorded in the plan (Plan::bf16); the CPU runs the convs with BF16
+  // dot products where it has them. FP32 islands: those of fp16 plus the conv that writes a graph
+  // output (the logits conv).
+  bool bf16 = false;
   plan::Backend backend = plan::Backend::Cpu;
   std::vector<std::string> fp32_nodes;  // source node names kept FP32 under fp16 (--fp32-node)
   bool verbose = false;                 // format_summary lists every rewrite

@@ -181,6 +181,9 @@ struct Plan {
   Backend backend = Backend::Cpu;
   DeviceFeatures features;
   bool fp16 = false;
+  // --precision bf16: FP16 storage (fp16 is set too) and BF16 dot products for the convs that are not
+  // FP32 islands, where the CPU has them (FP32 arithmetic elsewhere). false in plans from before it.
+  bool bf16 = false;
   std::vector<IoTensor> inputs, outputs;
   std::vector<Binding> bindings;
   std::vector<Kernel> kernels;
@@ -192,6 +195,9 @@ struct Plan {
   // Weight decoded to FP32 (FP16 entries widened).
   Tensor weight(uint32_t index) const;
 };
+
+// The compile precision a plan records: "fp32", "fp16" (storage) or "bf16" (FP16 storage + BF16 dots).
+inline const char* precision_name(const Plan& p) { return p.bf16 ? "bf16" : p.fp16 ? "fp16" : "fp32"; }
 
 // Semantic checks (after the byte-level ones; plan/src/verify.cpp), all overflow-checked:
 //  - shapes: dims in [1, kMaxDim] (weights [0, kMaxDim]), rank <= kMaxRank, elements <= kMaxElements;

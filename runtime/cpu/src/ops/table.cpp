@@ -43,7 +43,7 @@ std::unique_ptr<Op> make_op(const Plan& p, uint32_t k, const KernelTable& t, int
       if ((bf16 || winograd) && plan::is_conv_kind(kn.kind)) {
         auto op = make_conv(p, kn, t);
         auto& conv = *static_cast<ConvOp*>(op.get());
-        if (bf16) to_bf16(conv, t);
+        if (bf16 && kn.fp32_reason.empty()) to_bf16(conv, t);  // FP32 islands keep FP32 arithmetic
         if (winograd && !conv.bf16) to_winograd(conv, t);
         return op;
       }
