@@ -320,15 +320,42 @@ struct Lowering {
 
   // Phase 5, assign_precision: with fp16, FP32 islands and --fp32-node kernels stay FP32; a root
   // buffer is FP16 unless a writer is FP32, a reader needs FP32, or it is graph I/O.
+  // Under bf16: the convs that produce a graph output directly or through kernels with one activation
+  // input and no weights of their own (a resize, an activation, a copy): the logits convs.
+  std::vector<bool> logits_convs() const {
+    std::vector<bool> mark(kernels.size(), false);
+    std::vector<int> writer(values.size(), -1);
+    for (size_t i = 0; i < kernels.size(); ++i)
+      if (!kernels[i].removed) writer[size_t(kernels[i].out)] = int(i);
+    for (size_t v = 0; v < values.size(); ++v) {
+      if (!values[v].graph_output) continue;
+      for (int w = writer[v], hops = 0; w >= 0 && hops < 8; ++hops) {
+        const LKernel& k = kernels[size_t(w)];
+        if (plan::is_conv_kind(k.kind)) {
+          mark[size_t(w)] = true;
+          break;
+        }
+        int in = -1, n = 0;
+        for (const auto& x : k.ins)
+          if (x.t == LIn::T::Value) { in = x.value; ++n; } else if (x.t == LIn::T::Weight) n = 2;
+        if (n != 1) break;
+        w = writer[size_t(in)];
+      }
+    }
+    return mark;
+  }
+
   void assign_precision() {
-    for (auto& k : kernels) {
+    const std::vector<bool> logits = opts.bf16 ? logits_convs() : std::vector<bool>(kernels.size(), false);
+    for (size_t ki = 0; ki < kernels.size(); ++ki) {
+      auto& k = kernels[ki];
       if (k.removed) continue;
       const auto& info = plan::kernel_kind_info(k.kind);
       if (!opts.fp16) continue;
       if (override_fp32(k)) {
         k.fp32 = k.fp32_inputs = true;
         k.fp32_reason = "--fp32-node";
-      } else if (opts.bf16 && plan::is_conv_kind(k.kind) && values[size_t(k.out)].graph_output) {
+      } else if (logits[ki]) {
         k.fp32 = true;  // the logits conv: its BF16 rounding would move the road decision
         k.fp32_reason = "logits conv";
       } else if (info.fp32_island) {

@@ -28,7 +28,7 @@ struct CompileOptions {
   bool fp16 = false;                    // FP16 storage of weights and activations, FP32 arithmetic
   // Precision bf16 (implies fp16): recorded in the plan (Plan::bf16); the CPU runs the convs with BF16
   // dot products where it has them. FP32 islands: those of fp16 plus the conv that writes a graph
-  // output (the logits conv).
+  // output, directly or through weightless one-input kernels such as a resize (the logits conv).
   bool bf16 = false;
   plan::Backend backend = plan::Backend::Cpu;
   std::vector<std::string> fp32_nodes;  // source node names kept FP32 under fp16 (--fp32-node)
