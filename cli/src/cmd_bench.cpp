@@ -14,6 +14,9 @@
 #include "vilrt/compiler/compile.h"
 #include "vilrt/error.h"
 #include "vilrt/harness/bench.h"
+#ifdef VILRT_HAVE_FMA_CHECK
+#include "vilrt/bench/fma_check.h"
+#endif
 #include "vilrt/models/litevilnet.h"
 #include "vilrt/vilrt.h"
 
@@ -24,8 +27,9 @@ struct BenchArgs {
   bench::BenchOptions o;
   std::vector<int64_t> hw;  // --shape
   bool fp16 = false;
+  std::string precision;  // --precision; empty = from --fp16 / --bf16
   std::string shape, isa = "auto", fallback = "allow-cpu", inputs, trace, json, save;
-  bool peak_only = false, no_peak = false, end_to_end = false, no_fuse = false;
+  bool peak_only = false, no_peak = false, end_to_end = false, no_fuse = false, no_winograd = false;
   // --end-to-end frame (default: the KITTI scan 000001 in the shared data folder)
   std::string rgb, lidar, calib, depth, depth_format = "kitti";
 };
@@ -70,7 +74,12 @@ plan::Plan bench_plan(BenchArgs& a) {
     g = load_model(o.model);
   }
   compiler::CompileOptions co;
-  co.fp16 = a.fp16;
+  co.fp16 = a.fp16 || o.bf16;
+  co.bf16 = o.bf16;  // --bf16: a bf16 plan
+  if (!a.precision.empty()) {
+    co.fp16 = a.precision != "fp32";
+    co.bf16 = a.precision == "bf16";
+  }
   co.backend = o.backend == "vulkan" ? plan::Backend::Vulkan : plan::Backend::Cpu;
   if (co.backend == plan::Backend::Cpu) co.layout = compiler::LayoutPolicy::Plain;
   return compiler::compile(g, co).plan;
@@ -125,8 +134,11 @@ void add_bench(CLI::App& app) {
   c->add_option("model", o.model, "FILE.plan, FILE.onnx or 'litevilnet' (built-in, compiled in-process)");
   c->add_option("--backend", o.backend, "cpu | vulkan | auto (the plan's)")->default_val("cpu");
   c->add_option("--shape", a->shape, "HxW (built-in/ONNX; checked against a plan)");
-  c->add_flag("--fp16", a->fp16, "built-in/ONNX: compile an FP16-storage plan");
-  c->add_flag("--bf16", o.bf16, "CPU: BF16 dot products for the GEMM convs where the CPU has them");
+  c->add_option("--precision", a->precision, "built-in/ONNX: compile at fp32 | fp16 | bf16 (see vilrt compile)")
+      ->check(CLI::IsMember({"fp32", "fp16", "bf16"}));
+  c->add_flag("--fp16", a->fp16, "built-in/ONNX: the same as --precision fp16");
+  c->add_flag("--bf16", o.bf16,
+              "the same as --precision bf16 (built-in/ONNX); on an fp16 plan file, BF16 dot products for its convs where the CPU has them");
   c->add_flag("--no-fuse", a->no_fuse, "CPU: no pointwise->depthwise fusion");
   c->add_option("--warmup", o.warmup, "untimed runs before each repeat")->default_val(10);
   c->add_option("--warmup-ms", o.warmup_ms, "warm up for this many ms instead of --warmup runs");
@@ -150,11 +162,23 @@ void add_bench(CLI::App& app) {
   c->add_option("--save-outputs", a->save, "write the outputs as NAME.f32 into this directory");
   c->add_flag("--peak", a->peak_only, "only measure the machine's FMA peak");
   c->add_flag("--no-peak", a->no_peak, "skip the FMA peak measurement");
+  c->add_flag("--no-winograd", a->no_winograd, "CPU: every 3x3 conv on the GEMM conv (no Winograd F(4x4, 3x3))");
   c->callback([a] {
     auto& o = a->o;
     if (a->peak_only) {
       const int t = o.threads > 0 ? o.threads : int(std::thread::hardware_concurrency());
-      fmt::print("FMA peak: {:.1f} GFLOP/s FP32 on {} thread(s)\n", bench::measure_fma_peak(t), t);
+      const double peak = bench::measure_fma_peak(t);
+      fmt::print("FMA peak: {:.1f} GFLOP/s FP32 on {} thread(s)\n", peak, t);
+#ifdef VILRT_HAVE_FMA_CHECK
+      // The independent check (bench/cpu/fma_peak.cpp); the two must agree within 5 %.
+      const auto chk = bench::check::fma_peak_asm(t);
+      if (chk.gflops > 0 && peak > 0) {
+        const double rel = (peak - chk.gflops) / chk.gflops;
+        fmt::print("FMA check: {:.1f} GFLOP/s FP32 on {} thread(s) ({} inline asm): harness/check = {:.3f}, {}\n",
+                   chk.gflops, t, chk.isa, peak / chk.gflops,
+                   std::fabs(rel) <= 0.05 ? "agree within 5%" : "DISAGREE by more than 5% (a loaded machine or a spilled loop)");
+      }
+#endif
       return;
     }
     if (!a->shape.empty()) {
@@ -179,6 +203,7 @@ void add_bench(CLI::App& app) {
     o.save_outputs_dir = a->save;
     o.measure_peak = !a->no_peak;
     o.fuse = !a->no_fuse;
+    o.winograd = !a->no_winograd;
     if (a->end_to_end) {
 #ifdef VILRT_HAVE_API
       end_to_end(*a);
