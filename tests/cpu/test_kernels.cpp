@@ -270,7 +270,7 @@ std::vector<Param> params() {
   std::vector<Param> v;
   const size_t n = specs().size();
   for (size_t s = 0; s < n; ++s)
-    for (rt::CpuIsa isa : {rt::CpuIsa::Avx512, rt::CpuIsa::Avx2, rt::CpuIsa::Scalar})
+    for (rt::CpuIsa isa : {rt::CpuIsa::Avx512, rt::CpuIsa::Avx2, rt::CpuIsa::NeonFp16, rt::CpuIsa::Neon, rt::CpuIsa::Scalar})
       for (bool fp16 : {false, true}) v.push_back({s, fp16, false, isa, compiler::LayoutPolicy::Plain});
   for (size_t s = 0; s < n; s += 7) v.push_back({s, false, false, rt::CpuIsa::Auto, compiler::LayoutPolicy::Packed});
   const auto all = specs();

@@ -18,8 +18,19 @@ const char* to_string(CpuIsa isa) noexcept {
     case CpuIsa::Scalar: return "scalar";
     case CpuIsa::Avx2: return "avx2";
     case CpuIsa::Avx512: return "avx512";
+    case CpuIsa::Neon: return "neon";
+    case CpuIsa::NeonFp16: return "neon-fp16";
   }
   return "?";
+}
+
+bool parse_cpu_isa(std::string_view name, CpuIsa& out) noexcept {
+  for (CpuIsa i : {CpuIsa::Auto, CpuIsa::Scalar, CpuIsa::Avx2, CpuIsa::Avx512, CpuIsa::Neon, CpuIsa::NeonFp16})
+    if (name == to_string(i)) {
+      out = i;
+      return true;
+    }
+  return false;
 }
 
 namespace {

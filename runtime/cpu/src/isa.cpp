@@ -5,6 +5,11 @@
 
 #include "vilrt/error.h"
 
+#if defined(__aarch64__)
+#include <asm/hwcap.h>
+#include <sys/auxv.h>
+#endif
+
 namespace vilrt::cpu {
 
 const CpuFeatures& cpu_features() {
@@ -20,14 +25,19 @@ const CpuFeatures& cpu_features() {
     c.avx512vl = __builtin_cpu_supports("avx512vl");
     c.avx512dq = __builtin_cpu_supports("avx512dq");
     c.avx512bf16 = __builtin_cpu_supports("avx512bf16");
+#elif defined(__aarch64__)
+    const unsigned long hw = getauxval(AT_HWCAP);
+    c.asimd = (hw & HWCAP_ASIMD) != 0;
+    c.asimdhp = (hw & HWCAP_ASIMDHP) != 0;
+    c.asimddp = (hw & HWCAP_ASIMDDP) != 0;
 #endif
     std::ifstream in("/proc/cpuinfo");
     std::string line;
     while (std::getline(in, line))
-      if (line.rfind("model name", 0) == 0) {
+      if (line.rfind("model name", 0) == 0 || (c.model.empty() && line.rfind("CPU part", 0) == 0)) {
         const auto p = line.find(':');
         if (p != std::string::npos) c.model = line.substr(p + 2);
-        break;
+        if (line.rfind("model name", 0) == 0) break;  // aarch64 has no model name: "CPU part 0xd42" stands
       }
     c.cores = int(std::max(1u, std::thread::hardware_concurrency()));
     return c;
@@ -42,6 +52,8 @@ bool isa_supported(rt::CpuIsa isa) {
     case rt::CpuIsa::Scalar: return true;
     case rt::CpuIsa::Avx2: return f.avx2 && f.fma && f.f16c;
     case rt::CpuIsa::Avx512: return f.avx512f && f.avx512bw && f.avx512vl && f.avx512dq && f.fma && f.f16c;
+    case rt::CpuIsa::Neon: return f.asimd;
+    case rt::CpuIsa::NeonFp16: return f.asimd && f.asimdhp;
   }
   return false;
 }
@@ -49,6 +61,8 @@ bool isa_supported(rt::CpuIsa isa) {
 rt::CpuIsa best_isa() {
   if (isa_supported(rt::CpuIsa::Avx512)) return rt::CpuIsa::Avx512;
   if (isa_supported(rt::CpuIsa::Avx2)) return rt::CpuIsa::Avx2;
+  if (isa_supported(rt::CpuIsa::NeonFp16)) return rt::CpuIsa::NeonFp16;
+  if (isa_supported(rt::CpuIsa::Neon)) return rt::CpuIsa::Neon;
   return rt::CpuIsa::Scalar;
 }
 

@@ -9,13 +9,23 @@ namespace vilrt::cpu {
 
 const KernelTable& kernel_table(rt::CpuIsa isa) {
   switch (isa) {
+#if defined(__x86_64__)
     case rt::CpuIsa::Avx512: return kernel_table_avx512();
     case rt::CpuIsa::Avx2: return kernel_table_avx2();
+#elif defined(__aarch64__)
+    case rt::CpuIsa::NeonFp16: return kernel_table_neon_fp16();
+    case rt::CpuIsa::Neon: return kernel_table_neon();
+#endif
     case rt::CpuIsa::Scalar: return kernel_table_scalar();
-    case rt::CpuIsa::Auto: break;
+    case rt::CpuIsa::Auto: fail(ErrorCategory::Internal, "kernel_table: resolve CpuIsa::Auto with select_isa first");
+    default: break;
   }
-  fail(ErrorCategory::Internal, "kernel_table: resolve CpuIsa::Auto with select_isa first");
+  fail(ErrorCategory::Internal, "kernel_table: level '{}' is not built for this architecture", rt::to_string(isa));
 }
+
+#if !defined(__x86_64__)
+ConvFn conv_gemm_bf16_avx512() { return nullptr; }  // ops.cpp only asks at level avx512
+#endif
 
 int64_t conv_scratch_floats(const KernelTable& t, const ConvDesc& d) {
   return (d.cin / d.groups) * d.kh * d.kw * t.conv_nt + 64;

@@ -89,7 +89,13 @@ struct Epi {
 
 // ------------------------------------------------------------------ GEMM convolution
 
+// Register tile MR x NT: AVX-512 8 x 48 and NEON 8 x 12 (24 accumulators of 32 vector registers),
+// AVX2 4 x 24 (12 of 16).
+#if defined(VILRT_CPU_ISA_NEON)
+constexpr int MR = 8;
+#else
 constexpr int MR = VW == 16 ? 8 : 4;
+#endif
 constexpr int NV = 3;
 constexpr int NT = NV * VW;
 

@@ -1,6 +1,6 @@
 // SIMD layer for the CPU kernels: one vector type per ISA level with the same static interface.
 // Included by exactly one translation unit per level (kernels_<isa>.cpp), each compiled with its
-// own -m flags and defining VILRT_CPU_ISA_AVX512 / _AVX2 / _SCALAR first. Everything here has
+// own -m flags and defining VILRT_CPU_ISA_AVX512 / _AVX2 / _NEON / _SCALAR first (NEON: simd_neon.h). Everything here has
 // internal linkage (anonymous namespace), so the per-level copies never meet at link time.
 #pragma once
 
@@ -18,7 +18,11 @@ namespace {
 
 using half_t = uint16_t;  // FP16 storage
 
-#if defined(VILRT_CPU_ISA_AVX512)
+#if defined(VILRT_CPU_ISA_NEON)
+}  // namespace
+#include "simd_neon.h"
+namespace {
+#elif defined(VILRT_CPU_ISA_AVX512)
 struct V {
   using R = __m512;
   using M = __mmask16;
@@ -189,7 +193,7 @@ struct V {
 #if defined(VILRT_CPU_ISA_AVX512) || defined(VILRT_CPU_ISA_AVX2)
 inline float h2f(half_t h) { return _cvtsh_ss(h); }
 inline half_t f2h(float f) { return half_t(_cvtss_sh(f, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC)); }
-#else
+#elif !defined(VILRT_CPU_ISA_NEON)  // NEON: h2f / f2h in simd_neon.h
 inline float h2f(half_t h) { return vilrt::plan::half_to_float(h); }
 inline half_t f2h(float f) { return vilrt::plan::float_to_half(f); }
 #endif

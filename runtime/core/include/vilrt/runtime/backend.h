@@ -27,6 +27,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "vilrt/plan/plan.h"
@@ -35,9 +36,13 @@
 namespace vilrt::rt {
 
 // CPU instruction-set level. Auto = the best the machine supports; a forced level the machine
-// lacks is refused with Error(Device) at engine load.
-enum class CpuIsa : uint8_t { Auto, Scalar, Avx2, Avx512 };
+// lacks (or one of another architecture) is refused with Error(Device) at engine load.
+// x86-64: Avx2 (AVX2+FMA+F16C), Avx512 (F/BW/VL/DQ). aarch64: Neon (ASIMD), NeonFp16 (ASIMD with
+// FP16 arithmetic, armv8.2-a+fp16). Values are appended, never renumbered.
+enum class CpuIsa : uint8_t { Auto, Scalar, Avx2, Avx512, Neon, NeonFp16 };
 const char* to_string(CpuIsa isa) noexcept;
+// "auto" | "scalar" | "avx2" | "avx512" | "neon" | "neon-fp16" -> the level; false for anything else.
+bool parse_cpu_isa(std::string_view name, CpuIsa& out) noexcept;
 
 // Options a backend gets at prepare().
 struct BackendOptions {

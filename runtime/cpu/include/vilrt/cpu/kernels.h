@@ -130,13 +130,15 @@ const KernelTable& kernel_table(rt::CpuIsa isa);  // isa must be supported (sele
 // The BF16 dot-product GEMM conv (AVX-512 + avx512_bf16): weights in PackedConv::a as BF16 pairs
 // [g][cblock][ceil(K/2)][mr][2] (pack_conv_bf16), scratch conv_bf16_scratch_floats.
 using ConvFn = void (*)(const ConvDesc&, const PackedConv&, const ConvArgs&, const Exec&);
-ConvFn conv_gemm_bf16_avx512();
+ConvFn conv_gemm_bf16_avx512();  // nullptr in builds for other architectures
 int64_t conv_bf16_scratch_floats(const KernelTable& t, const ConvDesc& d);
 // Round-to-nearest-even FP32 -> BF16 (as vcvtne2ps2bf16 does for finite values).
 uint16_t float_to_bf16(float f);
 const KernelTable& kernel_table_scalar();
 const KernelTable& kernel_table_avx2();
 const KernelTable& kernel_table_avx512();
+const KernelTable& kernel_table_neon();       // aarch64 builds only
+const KernelTable& kernel_table_neon_fp16();  // aarch64 builds only
 
 // Per-thread scratch (floats) the kernels need.
 int64_t conv_scratch_floats(const KernelTable& t, const ConvDesc& d);
