@@ -19,6 +19,13 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 option(VILRT_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(VILRT_BUILD_BENCH "Build benchmarks" ON)
 option(VILRT_SANITIZE "Build with address/undefined sanitizers" OFF)
+# The lean runtime (what a robot needs, as TensorRT's lean runtime): ir, plan/, runtime/, shaders/,
+# pipeline/, api/ and a CLI that runs, benches, inspects and segments plans. No ONNX, protobuf,
+# compiler passes, model builder, benchmarks or Python; tests are the deployment suite (tests/deploy).
+option(VILRT_RUNTIME_ONLY "Build only the lean runtime (no compiler, ONNX, models, bench, Python)" OFF)
+if(VILRT_RUNTIME_ONLY)
+  set(VILRT_BUILD_BENCH OFF CACHE BOOL "Build benchmarks" FORCE)
+endif()
 
 if(VILRT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
@@ -43,18 +50,24 @@ endif()
 # postprocessing) and api/ (the embedding API) sit on the runtime; cli/ is the one command.
 # plan/ is the contract between compiler and runtime: both link it, neither sees the other.
 vilrt_add_stage(ir)
-vilrt_add_stage(compiler)    # onnx frontend, passes, plan writer
+if(NOT VILRT_RUNTIME_ONLY)
+  vilrt_add_stage(compiler)  # onnx frontend, passes, plan writer
+endif()
 vilrt_add_stage(plan)        # plan format: schema, Plan, verifying reader
 vilrt_add_stage(shaders)     # GLSL -> SPIR-V, embedded
 vilrt_add_stage(runtime)     # reference executor, cpu, vulkan, engine, latency harness
-vilrt_add_stage(models)
+if(NOT VILRT_RUNTIME_ONLY)
+  vilrt_add_stage(models)
+endif()
 vilrt_add_stage(pipeline)    # sensor preprocessing and postprocessing
 vilrt_add_stage(api)         # embedding API (vilrt/vilrt.h)
 vilrt_add_stage(cli)
 if(VILRT_BUILD_BENCH)
   vilrt_add_stage(bench)
 endif()
-if(VILRT_BUILD_TESTS)
+if(VILRT_BUILD_TESTS AND VILRT_RUNTIME_ONLY)
+  add_subdirectory(tests/deploy)  # the deployment suite alone: plans come from a host build
+elseif(VILRT_BUILD_TESTS)
   vilrt_add_stage(tests)
 endif()
 vilrt_add_stage(examples)

@@ -1,12 +1,26 @@
 # All dependencies are Debian 12 packages installed by scripts/setup.sh. Nothing is downloaded.
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs)
+if(NOT OpenCV_FOUND)
+  # Debian's per-module packages (libopencv-{core,imgproc,imgcodecs}-dev) without the libopencv-dev
+  # meta-package, which alone ships OpenCVConfig.cmake (the usual case for an arm64 cross build).
+  find_path(VILRT_OPENCV_INCLUDE_DIR opencv2/core.hpp PATH_SUFFIXES opencv4 REQUIRED)
+  foreach(m core imgproc imgcodecs)
+    find_library(VILRT_OPENCV_${m} opencv_${m} REQUIRED)
+    add_library(opencv_${m} SHARED IMPORTED)
+    set_target_properties(opencv_${m} PROPERTIES IMPORTED_LOCATION ${VILRT_OPENCV_${m}}
+      INTERFACE_INCLUDE_DIRECTORIES ${VILRT_OPENCV_INCLUDE_DIR})
+  endforeach()
+  message(STATUS "vilrt: OpenCV modules without a CMake package: ${VILRT_OPENCV_core}")
+endif()
 find_package(fmt REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
-find_package(GTest REQUIRED)
+if(VILRT_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+endif()
 find_program(FLATC flatc REQUIRED)
 find_path(FLATBUFFERS_INCLUDE_DIR flatbuffers/flatbuffers.h REQUIRED)
 find_path(XXHASH_INCLUDE_DIR xxhash.h REQUIRED)

@@ -11,10 +11,12 @@
 
 #include "commands.h"
 #include "model_io.h"
+#ifdef VILRT_HAVE_COMPILER
 #include "vilrt/compiler/compile.h"
+#include "vilrt/models/litevilnet.h"
+#endif
 #include "vilrt/error.h"
 #include "vilrt/harness/bench.h"
-#include "vilrt/models/litevilnet.h"
 #include "vilrt/vilrt.h"
 
 namespace vilrt::cli {
@@ -58,6 +60,11 @@ plan::Plan bench_plan(BenchArgs& a) {
       fail(ErrorCategory::InvalidArgument, "bench: --shape {}x{} given, but plan '{}' is compiled for {}", a.hw[0], a.hw[1], o.model, shape_str(s));
     return p;
   }
+#ifndef VILRT_HAVE_COMPILER
+  fail(ErrorCategory::InvalidArgument,
+       "bench: '{}' is not a plan file, and this lean runtime has no compiler: compile it on the host ('vilrt compile')",
+       o.model);
+#else
   ir::Graph g;
   if (o.model == "litevilnet") {
     models::LiteViLNetOptions mo;
@@ -74,6 +81,7 @@ plan::Plan bench_plan(BenchArgs& a) {
   co.backend = o.backend == "vulkan" ? plan::Backend::Vulkan : plan::Backend::Cpu;
   if (co.backend == plan::Backend::Cpu) co.layout = compiler::LayoutPolicy::Plain;
   return compiler::compile(g, co).plan;
+#endif
 }
 
 #ifdef VILRT_HAVE_API
@@ -133,7 +141,7 @@ void add_bench(CLI::App& app) {
   c->add_option("--iterations", o.iterations, "timed runs per repeat")->default_val(50);
   c->add_option("--repeats", o.repeats, "repeats; FPS is mean ± SD over them")->default_val(3);
   c->add_option("--threads", o.threads, "CPU threads (0 = all cores)")->default_val(0);
-  c->add_option("--isa", a->isa, "CPU ISA: auto | avx512 | avx2 | scalar")->default_val("auto");
+  c->add_option("--isa", a->isa, "CPU ISA: auto | avx512 | avx2 | neon-fp16 | neon | scalar")->default_val("auto");
   c->add_option("--fallback", a->fallback, "allow-cpu | strict")->default_val("allow-cpu");
   c->add_option("--inputs", a->inputs, "directory of NAME.f32 raw inputs (default: seeded random)");
   c->add_option("--seed", o.seed, "seed of the random inputs");
@@ -166,11 +174,8 @@ void add_bench(CLI::App& app) {
         fail(ErrorCategory::InvalidArgument, "--shape wants HxW, got '{}'", a->shape);
       }
     }
-    if (a->isa == "auto") o.isa = rt::CpuIsa::Auto;
-    else if (a->isa == "avx512") o.isa = rt::CpuIsa::Avx512;
-    else if (a->isa == "avx2") o.isa = rt::CpuIsa::Avx2;
-    else if (a->isa == "scalar") o.isa = rt::CpuIsa::Scalar;
-    else fail(ErrorCategory::InvalidArgument, "--isa: auto | avx512 | avx2 | scalar, got '{}'", a->isa);
+    if (!rt::parse_cpu_isa(a->isa, o.isa))
+      fail(ErrorCategory::InvalidArgument, "--isa: auto | avx512 | avx2 | neon-fp16 | neon | scalar, got '{}'", a->isa);
     if (a->fallback != "allow-cpu" && a->fallback != "strict")
       fail(ErrorCategory::InvalidArgument, "--fallback: allow-cpu | strict, got '{}'", a->fallback);
     o.fallback = a->fallback == "strict" ? rt::FallbackPolicy::Strict : rt::FallbackPolicy::AllowCpu;

@@ -11,9 +11,11 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "vilrt " VILRT_VERSION);
   // The explicit subcommand table.
+#ifdef VILRT_HAVE_COMPILER
   vilrt::cli::add_export_litevilnet(app);
   vilrt::cli::add_import(app);
   vilrt::cli::add_compile(app);
+#endif
   vilrt::cli::add_inspect(app);
   vilrt::cli::add_run(app);
   vilrt::cli::add_bench(app);
