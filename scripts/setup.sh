@@ -3,8 +3,15 @@
 # Release into build/ (the CLI lands at build/bin/vilrt). Idempotent; quick when all is present.
 #   scripts/setup.sh            install + configure + build
 #   VILRT_SETUP_NO_BUILD=1 ...  install only
+#   scripts/setup.sh --target aarch64   the lean runtime cross-built for aarch64 into build-aarch64/
+#                                       (CLI build-aarch64/bin/vilrt), tests run under qemu-aarch64
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+if [[ "${1:-}" == "--target" ]]; then
+  [[ "${2:-}" == "aarch64" ]] || { echo "setup: --target takes aarch64, got '${2:-}'" >&2; exit 2; }
+  exec scripts/setup_aarch64.sh
+fi
 
 PACKAGES=(
   # toolchain

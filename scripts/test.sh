@@ -1,7 +1,17 @@
 #!/usr/bin/env bash
 # Runs the whole test suite: setup (packages + build), then every ctest test except those
 # labelled 'slow' (run those with: ctest --test-dir build -L slow).
+#   scripts/test.sh --target aarch64   the aarch64 lean runtime's suite under qemu-aarch64 (tests/deploy)
+#                                      on plans the native build compiles (needs build/ set up)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+if [[ "${1:-}" == "--target" ]]; then
+  [[ "${2:-}" == "aarch64" ]] || { echo "test: --target takes aarch64, got '${2:-}'" >&2; exit 2; }
+  # The host side: plans and the host CPU's outputs in build/testdata/deploy.
+  ctest --test-dir build --output-on-failure -j"$(nproc)" -R '^deploy\.'
+  scripts/setup.sh --target aarch64
+  ctest --test-dir build-aarch64 --output-on-failure -j"$(nproc)" -L deploy
+  exit 0
+fi
 scripts/setup.sh
 ctest --test-dir build --output-on-failure -j"$(nproc)" -LE slow

@@ -1,0 +1,39 @@
+# Cross toolchain for the lean runtime on aarch64 (Jetson Orin's CPU: Cortex-A78AE) with Debian 12's
+# g++-aarch64-linux-gnu and arm64 libraries from Debian multiarch (dpkg --add-architecture arm64).
+#   cmake -S . -B build-aarch64 -G Ninja -DCMAKE_TOOLCHAIN_FILE=cmake/aarch64-linux-gnu.cmake \
+#         -DVILRT_RUNTIME_ONLY=ON [-DVILRT_AARCH64_SYSROOT=DIR]
+# Libraries are taken from the arm64 multiarch directories (/usr/lib/aarch64-linux-gnu), never the
+# host's; VILRT_AARCH64_SYSROOT is an optional extra prefix holding arm64 packages unpacked with
+# dpkg -x (scripts/setup.sh --target aarch64 uses it for OpenCV when the arm64 -dev packages cannot be
+# installed beside the host's). Programs (flatc, glslangValidator) are the host's. Tests run under
+# qemu-aarch64 through CMAKE_CROSSCOMPILING_EMULATOR.
+set(CMAKE_SYSTEM_NAME Linux)
+set(CMAKE_SYSTEM_PROCESSOR aarch64)
+set(CMAKE_C_COMPILER aarch64-linux-gnu-gcc)
+set(CMAKE_CXX_COMPILER aarch64-linux-gnu-g++)
+set(CMAKE_LIBRARY_ARCHITECTURE aarch64-linux-gnu)
+
+set(VILRT_AARCH64_SYSROOT "$ENV{VILRT_AARCH64_SYSROOT}" CACHE PATH "Extra prefix with arm64 packages unpacked (dpkg -x)")
+set(CMAKE_FIND_ROOT_PATH / ${VILRT_AARCH64_SYSROOT})
+set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
+set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY ONLY)
+set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE ONLY)
+set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE ONLY)
+set(CMAKE_IGNORE_PATH /usr/lib/x86_64-linux-gnu /lib/x86_64-linux-gnu /usr/lib/x86_64-linux-gnu/cmake)
+
+set(_vilrt_libdirs "")
+if(VILRT_AARCH64_SYSROOT)
+  set(_vilrt_libdirs "${VILRT_AARCH64_SYSROOT}/usr/lib/aarch64-linux-gnu:${VILRT_AARCH64_SYSROOT}/lib/aarch64-linux-gnu")
+  set(CMAKE_EXE_LINKER_FLAGS_INIT "-Wl,-rpath-link,${_vilrt_libdirs}")
+  set(CMAKE_SHARED_LINKER_FLAGS_INIT "-Wl,-rpath-link,${_vilrt_libdirs}")
+endif()
+
+# qemu-aarch64 runs the test executables: the arm64 loader and libc from the cross toolchain's
+# prefix, the multiarch libraries from /usr/lib/aarch64-linux-gnu, and the extra prefix's libraries.
+find_program(VILRT_QEMU_AARCH64 qemu-aarch64)
+if(VILRT_QEMU_AARCH64)
+  set(CMAKE_CROSSCOMPILING_EMULATOR ${VILRT_QEMU_AARCH64} -L /usr/aarch64-linux-gnu)
+  if(_vilrt_libdirs)
+    list(APPEND CMAKE_CROSSCOMPILING_EMULATOR -E LD_LIBRARY_PATH=${_vilrt_libdirs})
+  endif()
+endif()

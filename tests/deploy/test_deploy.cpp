@@ -1,0 +1,192 @@
+// The deployment suite: a LiteViLNet 96x320 plan compiled on the host (x86-64), loaded and run by
+// this build's runtime (natively, or the aarch64 lean runtime under qemu-aarch64). Checks: the plan
+// loader's errors, byte-identical re-serialization (the plan has no host-specific content), the CPU
+// backend at every ISA level this CPU has against the reference plan executor, and agreement with
+// the host's outputs (FP32: max |dlogit| <= 1e-5 max |logit|; FP16: the same decision on >= 99.99 %
+// of pixels). The host build writes its outputs beside the plans (test WriteHostOutputs).
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "vilrt/cpu/isa.h"
+#include "vilrt/error.h"
+#include "vilrt/plan/plan.h"
+#include "vilrt/plan_exec/plan_executor.h"
+#include "vilrt/runtime/engine.h"
+
+namespace vilrt {
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kDir = VILRT_DEPLOY_PLAN_DIR;
+
+std::vector<uint8_t> read_bytes(const fs::path& f) {
+  std::ifstream in(f, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+void write_bytes(const fs::path& f, const void* p, size_t n) {
+  std::ofstream out(f, std::ios::binary);
+  out.write(static_cast<const char*>(p), std::streamsize(n));
+  ASSERT_TRUE(out.good()) << f;
+}
+
+// Seeded inputs, identical on every host (own LCG: no implementation-defined distribution).
+std::map<std::string, Tensor> inputs_for(const plan::Plan& p) {
+  std::map<std::string, Tensor> m;
+  uint32_t s = 12345u;
+  for (const auto& in : p.inputs) {
+    Tensor t(in.shape);
+    for (float& v : t.data) {
+      s = s * 1664525u + 1013904223u;
+      v = float(s >> 8) / float(1u << 24) * 2.f - 1.f;
+    }
+    m.emplace(in.name, std::move(t));
+  }
+  return m;
+}
+
+std::vector<float> run_cpu(const fs::path& plan_file, rt::CpuIsa isa, std::string* describe = nullptr) {
+  plan::Plan p = plan::load_plan(plan_file);
+  const auto in = inputs_for(p);
+  const std::string out = p.outputs.at(0).name;
+  rt::EngineOptions eo;
+  eo.backend = "cpu";
+  eo.threads = 2;
+  eo.cpu_isa = isa;
+  eo.log_config = false;
+  auto engine = rt::Engine::create(std::move(p), eo);
+  auto ctx = engine->create_context();
+  for (const auto& [name, t] : in) ctx->set_input(name, rt::ConstTensorView(t));
+  ctx->run();
+  if (describe) *describe = engine->describe();
+  const auto o = ctx->output(out);
+  return {o.begin(), o.end()};
+}
+
+double rel_diff(const std::vector<float>& a, const std::vector<float>& r) {
+  double d = 0, m = 1e-30;
+  for (size_t i = 0; i < r.size(); ++i) {
+    d = std::max(d, double(std::fabs(a[i] - r[i])));
+    m = std::max(m, double(std::fabs(r[i])));
+  }
+  return d / m;
+}
+
+std::vector<rt::CpuIsa> levels() {
+  std::vector<rt::CpuIsa> v;
+  for (rt::CpuIsa i : {rt::CpuIsa::Scalar, rt::CpuIsa::Avx2, rt::CpuIsa::Avx512, rt::CpuIsa::Neon, rt::CpuIsa::NeonFp16})
+    if (cpu::isa_supported(i)) v.push_back(i);
+  return v;
+}
+
+const char* kPlans[] = {"lv96x320.plan", "lv96x320_fp16.plan"};
+
+TEST(DeployPlanLoader, RejectsMissingTruncatedAndCorruptFiles) {
+  const fs::path good = kDir / kPlans[0];
+  const auto bytes = read_bytes(good);
+  ASSERT_GT(bytes.size(), 1024u) << good;
+  const fs::path tmp = fs::temp_directory_path() / ("vilrt_deploy_" + std::to_string(::getpid()));
+  fs::create_directories(tmp);
+  EXPECT_THROW(plan::load_plan(tmp / "absent.plan"), Error);
+  write_bytes(tmp / "trunc.plan", bytes.data(), bytes.size() / 2);
+  EXPECT_THROW(plan::load_plan(tmp / "trunc.plan"), Error);
+  auto bad = bytes;
+  bad[0] ^= 0xFF;  // magic
+  write_bytes(tmp / "magic.plan", bad.data(), bad.size());
+  EXPECT_THROW(plan::load_plan(tmp / "magic.plan"), Error);
+  bad = bytes;
+  bad[bytes.size() / 3] ^= 0x5A;  // body: the checksum no longer matches
+  write_bytes(tmp / "body.plan", bad.data(), bad.size());
+  EXPECT_THROW(plan::load_plan(tmp / "body.plan"), Error);
+  fs::remove_all(tmp);
+}
+
+// The host's plan re-serialized by this build is the same bytes: nothing in it depends on the
+// architecture that wrote or reads it.
+TEST(DeployPlan, ReserializesByteIdentically) {
+  for (const char* name : kPlans) {
+    const auto bytes = read_bytes(kDir / name);
+    const plan::Plan p = plan::load_plan(kDir / name);
+    EXPECT_TRUE(plan::serialize(p) == bytes) << name << ": " << bytes.size() << " bytes on disk";
+  }
+}
+
+TEST(DeployCpu, EveryLevelMatchesReferencePlanExecutor) {
+  const auto lv = levels();
+#if defined(__aarch64__)
+  ASSERT_NE(std::find(lv.begin(), lv.end(), rt::CpuIsa::Neon), lv.end()) << "aarch64 without ASIMD";
+#endif
+  for (const char* name : kPlans) {
+    const plan::Plan p = plan::load_plan(kDir / name);
+    const auto ref_all = plan_exec::run_plan(p, inputs_for(p));
+    const std::vector<float>& ref = ref_all.at(p.outputs.at(0).name).data;
+    const bool fp16 = std::string(name).find("fp16") != std::string::npos;
+    for (rt::CpuIsa isa : lv) {
+      std::string d;
+      const auto got = run_cpu(kDir / name, isa, &d);
+      ASSERT_EQ(got.size(), ref.size());
+      EXPECT_LT(rel_diff(got, ref), fp16 ? 2e-2 : 1e-4) << name << " at " << rt::to_string(isa);
+      if (isa != rt::CpuIsa::Scalar)
+        EXPECT_NE(d.find("(0 on the reference fallback"), std::string::npos) << name << " at " << rt::to_string(isa) << "\n" << d;
+    }
+  }
+}
+
+// The decision per pixel: logit > 0 (one channel) or the argmax class.
+std::vector<int> decisions(const std::vector<float>& l, int64_t c) {
+  const int64_t hw = int64_t(l.size()) / c;
+  std::vector<int> d(size_t(hw));
+  for (int64_t i = 0; i < hw; ++i) {
+    if (c == 1) d[size_t(i)] = l[size_t(i)] > 0.f;
+    else {
+      int best = 0;
+      for (int64_t k = 1; k < c; ++k)
+        if (l[size_t(k * hw + i)] > l[size_t(best * hw + i)]) best = int(k);
+      d[size_t(i)] = best;
+    }
+  }
+  return d;
+}
+
+#if defined(VILRT_DEPLOY_WRITE_OUTPUTS)
+TEST(DeployHost, WriteHostOutputs) {
+  for (const char* name : kPlans) {
+    const auto out = run_cpu(kDir / name, rt::CpuIsa::Auto);
+    write_bytes(kDir / (std::string(name) + ".host.f32"), out.data(), out.size() * sizeof(float));
+  }
+}
+#else
+TEST(DeployHost, MatchesHostOutputs) {
+  for (const char* name : kPlans) {
+    const fs::path host = kDir / (std::string(name) + ".host.f32");
+    const auto raw = read_bytes(host);
+    ASSERT_FALSE(raw.empty()) << host << " (written by the host build's DeployHost.WriteHostOutputs)";
+    std::vector<float> want(raw.size() / sizeof(float));
+    std::memcpy(want.data(), raw.data(), want.size() * sizeof(float));
+    const plan::Plan p = plan::load_plan(kDir / name);
+    const auto& s = p.outputs.at(0).shape;
+    const int64_t c = s.size() == 4 ? s[1] : 1;
+    for (rt::CpuIsa isa : levels()) {
+      const auto got = run_cpu(kDir / name, isa);
+      ASSERT_EQ(got.size(), want.size()) << name;
+      if (std::string(name).find("fp16") == std::string::npos) {
+        EXPECT_LE(rel_diff(got, want), 1e-5) << name << " at " << rt::to_string(isa);
+      } else {
+        const auto a = decisions(got, c), b = decisions(want, c);
+        size_t same = 0;
+        for (size_t i = 0; i < a.size(); ++i) same += a[i] == b[i];
+        EXPECT_GE(double(same) / double(a.size()), 0.9999) << name << " at " << rt::to_string(isa) << ": " << same << " of " << a.size();
+      }
+    }
+  }
+}
+#endif
+
+}  // namespace
+}  // namespace vilrt
