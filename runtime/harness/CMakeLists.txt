@@ -1,7 +1,7 @@
 # runtime/harness: the latency harness behind `vilrt bench` (library vilrt_harness): the paper's
 # model-only FPS protocol over a compiled plan — measure.cpp (engine, repeats, profile, outputs),
 # report.cpp (the printed report), json.cpp (--export-json, --trace), peak.cpp (FMA peak). It takes
-# plans only, so it needs no compiler. The ISA-specific peak loops are built for x86-64 alone.
+# plans only, so it needs no compiler. The ISA-specific peak loops are built for their architecture alone.
 add_library(vilrt_harness STATIC src/measure.cpp src/report.cpp src/json.cpp src/peak.cpp)
 target_include_directories(vilrt_harness PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
@@ -12,4 +12,6 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
   target_sources(vilrt_harness PRIVATE src/peak_avx512.cpp src/peak_avx2.cpp)
   set_source_files_properties(src/peak_avx512.cpp PROPERTIES COMPILE_OPTIONS "-mavx512f;-mfma")
   set_source_files_properties(src/peak_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
+  target_sources(vilrt_harness PRIVATE src/peak_neon.cpp)
 endif()

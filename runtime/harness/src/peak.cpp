@@ -1,6 +1,6 @@
 // The FMA peak behind "% of peak": an FMA-bound loop at the best ISA level on `threads` threads.
-// The ISA loops live in their own translation units (peak_avx2.cpp, peak_avx512.cpp), built only
-// for x86-64; elsewhere no peak is measured (0).
+// The ISA loops live in their own translation units (peak_avx2.cpp, peak_avx512.cpp for x86-64,
+// peak_neon.cpp for aarch64); elsewhere no peak is measured (0).
 #include <algorithm>
 #include <chrono>
 #include <thread>
@@ -32,6 +32,30 @@ double measure_fma_peak(int threads) {
     const auto t0 = Clock::now();
     for (int t = 1; t < threads; ++t) ts.emplace_back([&] { sink = sink + loop(iters); });
     sink = sink + loop(iters);
+    for (auto& t : ts) t.join();
+    const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+    best = std::max(best, double(threads) * double(iters) * chains * lanes * 2.0 / s / 1e9);
+  }
+  return best;
+}
+#elif defined(__aarch64__)
+namespace detail {
+float fma_loop_neon(int64_t iters);
+}  // namespace detail
+
+double measure_fma_peak(int threads) {
+  using Clock = std::chrono::steady_clock;
+  if (!cpu::isa_supported(rt::CpuIsa::Neon)) return 0;
+  constexpr int lanes = 4, chains = 16;
+  detail::fma_loop_neon(100000);  // warm up clocks
+  const int64_t iters = 4000000;
+  double best = 0;
+  for (int rep = 0; rep < 3; ++rep) {
+    std::vector<std::thread> ts;
+    volatile float sink = 0;
+    const auto t0 = Clock::now();
+    for (int t = 1; t < threads; ++t) ts.emplace_back([&] { sink = sink + detail::fma_loop_neon(iters); });
+    sink = sink + detail::fma_loop_neon(iters);
     for (auto& t : ts) t.join();
     const double s = std::chrono::duration<double>(Clock::now() - t0).count();
     best = std::max(best, double(threads) * double(iters) * chains * lanes * 2.0 / s / 1e9);
