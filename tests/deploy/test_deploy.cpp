@@ -141,7 +141,7 @@ TEST(DeployCpu, EveryLevelMatchesReferencePlanExecutor) {
 // The decision per pixel: logit > 0 (one channel) or the argmax class.
 std::vector<int> decisions(const std::vector<float>& l, int64_t c) {
   const int64_t hw = int64_t(l.size()) / c;
-  std::vector<int> d(size_t(hw));
+  std::vector<int> d(static_cast<size_t>(hw));
   for (int64_t i = 0; i < hw; ++i) {
     if (c == 1) d[size_t(i)] = l[size_t(i)] > 0.f;
     else {
