@@ -52,6 +52,10 @@ endif()
 vilrt_add_stage(ir)
 if(NOT VILRT_RUNTIME_ONLY)
   vilrt_add_stage(compiler)  # onnx frontend, passes, plan writer
+elseif(VILRT_BUILD_TESTS)
+  # The lean build's tests only: the CPU kernel harness (tests/cpu/test_kernels.cpp) compiles
+  # one-node plans. Neither the runtime libraries nor the CLI link it; nothing of it is installed.
+  add_subdirectory(compiler/passes)
 endif()
 vilrt_add_stage(plan)        # plan format: schema, Plan, verifying reader
 vilrt_add_stage(shaders)     # GLSL -> SPIR-V, embedded
@@ -62,6 +66,9 @@ endif()
 vilrt_add_stage(pipeline)    # sensor preprocessing and postprocessing
 vilrt_add_stage(api)         # embedding API (vilrt/vilrt.h)
 vilrt_add_stage(cli)
+if(NOT VILRT_RUNTIME_ONLY)
+  vilrt_add_stage(python)    # the `vilrt` Python module (pybind11; needs the ONNX frontend)
+endif()
 if(VILRT_BUILD_BENCH)
   vilrt_add_stage(bench)
 endif()

@@ -6,6 +6,9 @@
 //   -DSFP_F16          : sfp float16_t, afp float   (GL_EXT_shader_16bit_storage)
 //   -DSFP_F16 -DAFP_F16: sfp float16_t, afp float16_t (+ GL_EXT_shader_explicit_arithmetic_types_float16)
 #extension GL_EXT_control_flow_attributes : enable
+// Spec-constant ids SPEC_*, parameter slots PI_* / PF_* (generated from
+// shaders/include/vilrt/shaders/interface.def, the list the C++ encoders use too).
+#include "vilrt_interface.glsl"
 #if defined(SFP_F16)
 #extension GL_EXT_shader_16bit_storage : require
 #define sfp float16_t
@@ -23,23 +26,23 @@
 #define afpvec4 vec4
 #endif
 
-// Workgroup size: spec constants 10..12 (the host picks them per device and kernel).
-layout(local_size_x_id = 10, local_size_y_id = 11, local_size_z_id = 12) in;
+// Workgroup size: spec constants SPEC_LOCAL_X..Z (the host picks them per device and kernel).
+layout(local_size_x_id = SPEC_LOCAL_X, local_size_y_id = SPEC_LOCAL_Y, local_size_z_id = SPEC_LOCAL_Z) in;
 
-// Parameter block (binding 0; C++ mirror: runtime/vulkan/src/params.h, 512 bytes).
+// Parameter block (binding 0; C++ mirror: ParamBlock in runtime/vulkan/include/vilrt/vulkan/dispatch.h, 512 bytes).
 //   pi[0..15]  : eight tensor views (view k describes storage binding k + 1), two ivec4 each:
 //                strides (n, c, h, w) and (element offset, packshift, -, -)
 //   pi[16..23] : family-specific integers (extents ...)
 //   pf[0..7]   : family-specific floats
 layout(std140, binding = 0) uniform Params {
-  ivec4 pi[24];
-  vec4 pf[8];
+  ivec4 pi[PI_COUNT];
+  vec4 pf[PF_COUNT];
 };
 // Every read of the block goes through PI / PF, indexed with a runtime zero (pi[23].w, always 0; the
 // host never sets it). lavapipe specialises a pipeline on each distinct value of a block field that
 // a branch or loop bound reads at a constant offset ("inlined uniforms"), so every kernel shape would
 // cost its own LLVM compile at its first dispatch; a non-constant offset keeps one compile per pipeline.
-#define P_ZERO pi[23].w
+#define P_ZERO pi[PI_ZERO].w
 #define PI(i) pi[P_ZERO + (i)]
 #define PF(i) pf[P_ZERO + (i)]
 
@@ -60,14 +63,9 @@ int vat(int k, int n, int c, int h, int w) {
 #define BUF_F32_RO(b, name) layout(std430, binding = b) readonly buffer name##_ { float name[]; };
 #define BUF_F32_RW(b, name) layout(std430, binding = b) buffer name##_ { float name[]; };
 
-// Activations (plan::Activation values). Evaluated in FP32 in every variant.
-#define ACT_NONE 0
-#define ACT_RELU 1
-#define ACT_HARDSWISH 2
-#define ACT_HARDSIGMOID 3
-#define ACT_SIGMOID 4
-#define ACT_GELU 5
-#define ACT_GELU_TANH 6
+// Activations: ACT_* (plan::Activation values) and the element-wise codes EW_*, generated at build
+// time from the op table ir/include/vilrt/ir/ops.def. Evaluated in FP32 in every variant.
+#include "vilrt_op_codes.glsl"
 
 // erf from erfc with fractional error < 1.2e-7 everywhere (Numerical Recipes' erfcc).
 float erf_approx(float x) {
@@ -84,6 +82,7 @@ float activate(int act, float x, float alpha, float beta) {
   if (act == ACT_HARDSWISH) return x * clamp(x / 6.0 + 0.5, 0.0, 1.0);
   if (act == ACT_HARDSIGMOID) return clamp(alpha * x + beta, 0.0, 1.0);
   if (act == ACT_SIGMOID) return sigmoid_f(x);
+  if (act == ACT_SILU) return x * sigmoid_f(x);
   if (act == ACT_GELU) {
     // 0.5 x (1 + erf(x/sqrt2)); for x < 0 use 0.5 x erfc(|x|/sqrt2) directly (keeps relative accuracy).
     const float z = abs(x) * 0.70710678118654752;

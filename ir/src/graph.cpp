@@ -19,36 +19,18 @@ const char* to_string(DType d) {
 }
 
 namespace {
-template <typename T>
-const T* get_attr(const Node& n, const std::string& k) {
-  auto it = n.attrs.find(k);
-  if (it == n.attrs.end()) return nullptr;
-  if (const T* v = std::get_if<T>(&it->second)) return v;
-  fail(ErrorCategory::InvalidModel, "node '{}' ({}): attribute '{}' has kind {}", n.name, op_name(n.op), k,
-       to_string(kind_of(it->second)));
-}
+std::string owner_of(const Node& n) { return fmt::format("node '{}' ({})", n.name, op_name(n.op)); }
 }  // namespace
 
-int64_t Node::attr_int(const std::string& k, int64_t def) const {
-  const auto* v = get_attr<int64_t>(*this, k);
-  return v ? *v : def;
-}
-float Node::attr_float(const std::string& k, float def) const {
-  const auto* v = get_attr<float>(*this, k);
-  return v ? *v : def;
-}
+int64_t Node::attr_int(const std::string& k, int64_t def) const { return typed_attr(attrs, k, owner_of(*this), def); }
+float Node::attr_float(const std::string& k, float def) const { return typed_attr(attrs, k, owner_of(*this), def); }
 std::vector<int64_t> Node::attr_ints(const std::string& k, std::vector<int64_t> def) const {
-  const auto* v = get_attr<std::vector<int64_t>>(*this, k);
-  return v ? *v : def;
+  return typed_attr(attrs, k, owner_of(*this), std::move(def));
 }
 std::vector<float> Node::attr_floats(const std::string& k, std::vector<float> def) const {
-  const auto* v = get_attr<std::vector<float>>(*this, k);
-  return v ? *v : def;
+  return typed_attr(attrs, k, owner_of(*this), std::move(def));
 }
-std::string Node::attr_string(const std::string& k, std::string def) const {
-  const auto* v = get_attr<std::string>(*this, k);
-  return v ? *v : def;
-}
+std::string Node::attr_string(const std::string& k, std::string def) const { return typed_attr(attrs, k, owner_of(*this), std::move(def)); }
 
 std::string node_context(size_t index, const Node& n) {
   return fmt::format("node {} '{}' ({})", index, n.name, size_t(n.op) < size_t(OpType::kCount) ? op_name(n.op) : "?");

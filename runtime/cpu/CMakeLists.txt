@@ -1,12 +1,15 @@
-# runtime/cpu: the CPU backend. Kernels are written once (src/kernels_impl.h over the SIMD layer
-# src/simd.h) and compiled per ISA level in separate translation units with their own flags; the
-# level is picked at run time (isa.cpp). Only the target architecture's levels are built:
+# runtime/cpu: the CPU backend. Kernels are written once (src/impl/<family>.h over the SIMD layer
+# src/simd.h, gathered by src/kernels_impl.h) and compiled per ISA level in separate translation
+# units with their own flags; the level is picked at run time (isa.cpp). src/ops/: plan kernels bound
+# to those kernels (one file per op family, binding helpers, the kind -> factory dispatch table).
+# Only the target architecture's levels are built:
 #   x86-64:  scalar, avx2, avx512, avx512bf16 (the BF16 dot-product conv)
 #   aarch64: scalar, neon (ASIMD, the armv8-a baseline), neon-fp16 (armv8.2-a+fp16+dotprod)
 # No -m / -march flag is given outside the unit it belongs to.
 add_library(vilrt_cpu STATIC
-  src/cpu_backend.cpp src/ops.cpp src/isa.cpp src/thread_pool.cpp src/kernels_common.cpp
-  src/kernels_scalar.cpp)
+  src/cpu_backend.cpp src/isa.cpp src/thread_pool.cpp src/kernels_common.cpp src/kernels_scalar.cpp
+  src/ops/binding.cpp src/ops/table.cpp src/ops/conv.cpp src/ops/fusion.cpp src/ops/eltwise.cpp src/ops/reduce.cpp
+  src/ops/dense.cpp src/ops/resize.cpp src/ops/attention.cpp src/ops/generic.cpp src/ops/relayout.cpp)
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
   target_sources(vilrt_cpu PRIVATE src/kernels_avx2.cpp src/kernels_avx512.cpp src/kernels_avx512bf16.cpp)
   set_source_files_properties(src/kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;-mf16c")

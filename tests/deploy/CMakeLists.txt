@@ -26,20 +26,47 @@ if(NOT VILRT_RUNTIME_ONLY)
   target_compile_definitions(test_deploy PRIVATE VILRT_DEPLOY_WRITE_OUTPUTS=1)
 endif()
 set_target_properties(test_deploy PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-# One ctest entry per suite (discovery would run the emulator at build time).
-foreach(s DeployPlanLoader DeployPlan DeployCpu DeployHost)
-  add_test(NAME deploy.${s} COMMAND test_deploy --gtest_filter=${s}.*)
-  set_tests_properties(deploy.${s} PROPERTIES LABELS deploy TIMEOUT 900)
+# One ctest entry per suite or plan (discovery would run the emulator at build time).
+if(VILRT_RUNTIME_ONLY)
+  set(_suites DeployPlanLoader DeployPlan DeployCpu.Fp32Plan DeployCpu.Fp16Plan)
+else()
+  set(_suites DeployPlanLoader DeployPlan DeployHost)
+endif()
+foreach(s ${_suites})
+  string(REPLACE "." "_" _n ${s})
+  if(s MATCHES "\\.")
+    set(_f ${s})
+  else()
+    set(_f ${s}.*)
+  endif()
+  add_test(NAME deploy.${_n} COMMAND test_deploy --gtest_filter=${_f})
+  set_tests_properties(deploy.${_n} PROPERTIES LABELS deploy TIMEOUT 900)
   if(NOT VILRT_RUNTIME_ONLY)
-    set_tests_properties(deploy.${s} PROPERTIES FIXTURES_REQUIRED deploy_plans)
+    set_tests_properties(deploy.${_n} PROPERTIES FIXTURES_REQUIRED deploy_plans)
   endif()
 endforeach()
-if(NOT VILRT_RUNTIME_ONLY)
-  set_tests_properties(deploy.DeployHost PROPERTIES FIXTURES_SETUP deploy_host_outputs)
+
+# The shared CPU kernel harness (tests/cpu/test_kernels.cpp: every kernel kind against the reference
+# kernels, FP32 and FP16 storage) at the ARM levels, one entry per level. The x86 levels are filtered
+# out, not skipped, so no skip is counted as a pass; the native build runs the harness in tests/cpu.
+if(VILRT_RUNTIME_ONLY AND TARGET vilrt_compiler AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64)$")
+  add_executable(test_cpu_kernels ${CMAKE_SOURCE_DIR}/tests/cpu/test_kernels.cpp)
+  target_include_directories(test_cpu_kernels PRIVATE ${CMAKE_SOURCE_DIR}/tests/cpu)
+  target_link_libraries(test_cpu_kernels PRIVATE vilrt_runtime vilrt_cpu vilrt_compiler vilrt_reference vilrt_plan
+    fmt::fmt GTest::gtest GTest::gtest_main)
+  set_target_properties(test_cpu_kernels PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  set(_lv_scalar "All/CpuKernel.*_scalar:CpuKernelTable.*")
+  set(_lv_neon "All/CpuKernel.*_neon")
+  set(_lv_neon_fp16 "All/CpuKernel.*_neon_fp16:All/CpuKernel.*_auto_nc4hw4")
+  foreach(l scalar neon neon_fp16)
+    add_test(NAME deploy.cpu_kernels_${l} COMMAND test_cpu_kernels --gtest_filter=${_lv_${l}})
+    set_tests_properties(deploy.cpu_kernels_${l} PROPERTIES LABELS deploy TIMEOUT 900)
+  endforeach()
 endif()
 
 # The embedding API example on the real frames (ORFD depth sequence, KITTI LiDAR scans).
-if(VILRT_RUNTIME_ONLY AND TARGET robot_app AND EXISTS ${VILRT_DATA_DIR}/orfd)
+# (examples/ is added after tests/: robot_app is named here before it exists, resolved at generate time.)
+if(VILRT_RUNTIME_ONLY AND TARGET vilrt_api AND EXISTS ${VILRT_DATA_DIR}/orfd)
   add_test(NAME deploy.robot_app_orfd COMMAND robot_app --plan ${_dir}/lv96x320.plan --threads 2 --backend cpu
     --sequence ${VILRT_DATA_DIR}/orfd/y0613_1242 --layout orfd)
   add_test(NAME deploy.robot_app_kitti COMMAND robot_app --plan ${_dir}/lv96x320.plan --threads 2 --backend cpu

@@ -58,7 +58,7 @@ std::vector<float> run_cpu(const fs::path& plan_file, rt::CpuIsa isa, std::strin
   rt::EngineOptions eo;
   eo.backend = "cpu";
   eo.threads = 2;
-  eo.cpu_isa = isa;
+  eo.cpu.isa = isa;
   eo.log_config = false;
   auto engine = rt::Engine::create(std::move(p), eo);
   auto ctx = engine->create_context();
@@ -87,54 +87,51 @@ std::vector<rt::CpuIsa> levels() {
 
 const char* kPlans[] = {"lv96x320.plan", "lv96x320_fp16.plan"};
 
+// load_plan(file) must throw Error of `cat` whose message names the file and contains `what`.
+void expect_load_error(const fs::path& file, ErrorCategory cat, const std::string& what) {
+  try {
+    plan::load_plan(file);
+    ADD_FAILURE() << file << " loaded; expected: " << what;
+  } catch (const Error& e) {
+    EXPECT_EQ(e.category(), cat) << file << ": " << e.what();
+    EXPECT_NE(e.message().find(file.filename().string()), std::string::npos) << "message does not name the file: " << e.what();
+    EXPECT_NE(e.message().find(what), std::string::npos) << "expected '" << what << "' in: " << e.what();
+  }
+}
+
 TEST(DeployPlanLoader, RejectsMissingTruncatedAndCorruptFiles) {
   const fs::path good = kDir / kPlans[0];
   const auto bytes = read_bytes(good);
   ASSERT_GT(bytes.size(), 1024u) << good;
   const fs::path tmp = fs::temp_directory_path() / ("vilrt_deploy_" + std::to_string(::getpid()));
   fs::create_directories(tmp);
-  EXPECT_THROW(plan::load_plan(tmp / "absent.plan"), Error);
+  expect_load_error(tmp / "absent.plan", ErrorCategory::Io, "cannot open plan");
   write_bytes(tmp / "trunc.plan", bytes.data(), bytes.size() / 2);
-  EXPECT_THROW(plan::load_plan(tmp / "trunc.plan"), Error);
+  expect_load_error(tmp / "trunc.plan", ErrorCategory::InvalidModel, "truncated");
   auto bad = bytes;
   bad[0] ^= 0xFF;  // magic
   write_bytes(tmp / "magic.plan", bad.data(), bad.size());
-  EXPECT_THROW(plan::load_plan(tmp / "magic.plan"), Error);
+  expect_load_error(tmp / "magic.plan", ErrorCategory::InvalidModel, "magic");
   bad = bytes;
   bad[bytes.size() / 3] ^= 0x5A;  // body: the checksum no longer matches
   write_bytes(tmp / "body.plan", bad.data(), bad.size());
-  EXPECT_THROW(plan::load_plan(tmp / "body.plan"), Error);
+  expect_load_error(tmp / "body.plan", ErrorCategory::InvalidModel, "checksum mismatch");
   fs::remove_all(tmp);
 }
 
-// The host's plan re-serialized by this build is the same bytes: nothing in it depends on the
-// architecture that wrote or reads it.
+// The host's plan, loaded and serialized again by this build, is the file's bytes: serialize() is a
+// function of the Plan alone and load_plan keeps every field, so nothing in the file depends on the
+// architecture that wrote or reads it (the aarch64 build would write the same plan).
 TEST(DeployPlan, ReserializesByteIdentically) {
   for (const char* name : kPlans) {
     const auto bytes = read_bytes(kDir / name);
+    ASSERT_GT(bytes.size(), 1024u) << kDir / name;
     const plan::Plan p = plan::load_plan(kDir / name);
-    EXPECT_TRUE(plan::serialize(p) == bytes) << name << ": " << bytes.size() << " bytes on disk";
-  }
-}
-
-TEST(DeployCpu, EveryLevelMatchesReferencePlanExecutor) {
-  const auto lv = levels();
-#if defined(__aarch64__)
-  ASSERT_NE(std::find(lv.begin(), lv.end(), rt::CpuIsa::Neon), lv.end()) << "aarch64 without ASIMD";
-#endif
-  for (const char* name : kPlans) {
-    const plan::Plan p = plan::load_plan(kDir / name);
-    const auto ref_all = plan_exec::run_plan(p, inputs_for(p));
-    const std::vector<float>& ref = ref_all.at(p.outputs.at(0).name).data;
-    const bool fp16 = std::string(name).find("fp16") != std::string::npos;
-    for (rt::CpuIsa isa : lv) {
-      std::string d;
-      const auto got = run_cpu(kDir / name, isa, &d);
-      ASSERT_EQ(got.size(), ref.size());
-      EXPECT_LT(rel_diff(got, ref), fp16 ? 2e-2 : 1e-4) << name << " at " << rt::to_string(isa);
-      if (isa != rt::CpuIsa::Scalar)
-        EXPECT_NE(d.find("(0 on the reference fallback"), std::string::npos) << name << " at " << rt::to_string(isa) << "\n" << d;
-    }
+    const auto again = plan::serialize(p);
+    size_t first = 0;
+    while (first < std::min(again.size(), bytes.size()) && again[first] == bytes[first]) ++first;
+    EXPECT_EQ(again.size(), bytes.size()) << name;
+    EXPECT_EQ(first, bytes.size()) << name << ": first differing byte at offset " << first << " of " << bytes.size();
   }
 }
 
@@ -155,37 +152,57 @@ std::vector<int> decisions(const std::vector<float>& l, int64_t c) {
 }
 
 #if defined(VILRT_DEPLOY_WRITE_OUTPUTS)
+// The host build records its CPU backend's outputs (best level) beside the plans.
 TEST(DeployHost, WriteHostOutputs) {
   for (const char* name : kPlans) {
     const auto out = run_cpu(kDir / name, rt::CpuIsa::Auto);
+    ASSERT_FALSE(out.empty()) << name;
     write_bytes(kDir / (std::string(name) + ".host.f32"), out.data(), out.size() * sizeof(float));
   }
 }
 #else
-TEST(DeployHost, MatchesHostOutputs) {
-  for (const char* name : kPlans) {
-    const fs::path host = kDir / (std::string(name) + ".host.f32");
-    const auto raw = read_bytes(host);
-    ASSERT_FALSE(raw.empty()) << host << " (written by the host build's DeployHost.WriteHostOutputs)";
-    std::vector<float> want(raw.size() / sizeof(float));
-    std::memcpy(want.data(), raw.data(), want.size() * sizeof(float));
-    const plan::Plan p = plan::load_plan(kDir / name);
-    const auto& s = p.outputs.at(0).shape;
-    const int64_t c = s.size() == 4 ? s[1] : 1;
-    for (rt::CpuIsa isa : levels()) {
-      const auto got = run_cpu(kDir / name, isa);
-      ASSERT_EQ(got.size(), want.size()) << name;
-      if (std::string(name).find("fp16") == std::string::npos) {
-        EXPECT_LE(rel_diff(got, want), 1e-5) << name << " at " << rt::to_string(isa);
-      } else {
-        const auto a = decisions(got, c), b = decisions(want, c);
-        size_t same = 0;
-        for (size_t i = 0; i < a.size(); ++i) same += a[i] == b[i];
-        EXPECT_GE(double(same) / double(a.size()), 0.9999) << name << " at " << rt::to_string(isa) << ": " << same << " of " << a.size();
-      }
+// One plan at every CPU level this build has and this CPU supports (under qemu-aarch64 7.2: scalar,
+// neon, neon-fp16), each level run once and compared both with the reference plan executor on the
+// same plan and inputs (FP32 1e-4, FP16 2e-2 of max|ref|) and with the host's recorded outputs
+// (FP32: max |dlogit| <= 1e-5 max |logit|; FP16: the same decision on >= 99.99 % of pixels). Every
+// kernel must run a CPU fast path (none on the reference fallback) at the vector levels.
+void check_plan_on_every_level(const char* name) {
+  const auto lv = levels();
+#if defined(__aarch64__)
+  ASSERT_NE(std::find(lv.begin(), lv.end(), rt::CpuIsa::Neon), lv.end()) << "aarch64 without ASIMD";
+#endif
+  const fs::path host = kDir / (std::string(name) + ".host.f32");
+  const auto raw = read_bytes(host);
+  ASSERT_FALSE(raw.empty()) << host << " (written by the host build's DeployHost.WriteHostOutputs)";
+  std::vector<float> want(raw.size() / sizeof(float));
+  std::memcpy(want.data(), raw.data(), want.size() * sizeof(float));
+  const plan::Plan p = plan::load_plan(kDir / name);
+  const auto ref_all = plan_exec::run_plan(p, inputs_for(p));
+  const std::vector<float>& ref = ref_all.at(p.outputs.at(0).name).data;
+  ASSERT_EQ(ref.size(), want.size()) << name;
+  const auto& s = p.outputs.at(0).shape;
+  const int64_t c = s.size() == 4 ? s[1] : 1;
+  const bool fp16 = p.fp16;
+  for (rt::CpuIsa isa : lv) {
+    std::string d;
+    const auto got = run_cpu(kDir / name, isa, &d);
+    ASSERT_EQ(got.size(), ref.size()) << name << " at " << rt::to_string(isa);
+    EXPECT_LT(rel_diff(got, ref), fp16 ? 2e-2 : 1e-4) << name << " at " << rt::to_string(isa) << " vs the reference";
+    if (isa != rt::CpuIsa::Scalar)
+      EXPECT_NE(d.find("(0 on the reference fallback"), std::string::npos) << name << " at " << rt::to_string(isa) << "\n" << d;
+    if (!fp16) {
+      EXPECT_LE(rel_diff(got, want), 1e-5) << name << " at " << rt::to_string(isa) << " vs the host";
+    } else {
+      const auto a = decisions(got, c), b = decisions(want, c);
+      size_t same = 0;
+      for (size_t i = 0; i < a.size(); ++i) same += a[i] == b[i];
+      EXPECT_GE(double(same) / double(a.size()), 0.9999) << name << " at " << rt::to_string(isa) << ": " << same << " of " << a.size();
     }
   }
 }
+
+TEST(DeployCpu, Fp32Plan) { check_plan_on_every_level(kPlans[0]); }
+TEST(DeployCpu, Fp16Plan) { check_plan_on_every_level(kPlans[1]); }
 #endif
 
 }  // namespace

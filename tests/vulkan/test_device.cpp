@@ -92,6 +92,30 @@ TEST(VulkanDeviceDeathTest, NoDriverIsAClearError) {
       ::testing::ExitedWithCode(3), "no Vulkan (device|driver)");
 }
 
+// Each device calls through its own tables: with the validation layer on one instance only, that
+// device's functions are the layer's and the other's are not; destroying one leaves the other working.
+TEST(VulkanDevice, DispatchTablesBelongToTheirDevice) {
+  auto validated = device();
+  if (!validated) GTEST_SKIP() << "no Vulkan device";
+  std::shared_ptr<vk::Device> plain = vk::Device::create(vk::DeviceOptions{});
+  ASSERT_FALSE(plain->validation_enabled());
+  EXPECT_NE(plain->instance(), validated->instance());
+  EXPECT_NE(plain->fn().vkCreateComputePipelines, nullptr);
+  if (!std::getenv("VK_INSTANCE_LAYERS")) {  // (layers forced on every instance make both the layer's)
+    EXPECT_NE(plain->fn().vkCreateComputePipelines, validated->fn().vkCreateComputePipelines);
+    EXPECT_NE(plain->fn().vkQueueSubmit, validated->fn().vkQueueSubmit);
+  }
+  plain.reset();  // its instance is gone; the validated device still allocates and maps memory
+  auto& A = validated->allocator();
+  vk::Allocation a = A.allocate(4096, vk::MemoryUsage::Upload);
+  ASSERT_TRUE(a);
+  ASSERT_NE(a.mapped, nullptr);
+  std::memset(a.mapped, 1, 4096);
+  A.flush(a);
+  A.release(a);
+  expect_validation_clean();
+}
+
 TEST(VulkanAllocator, SubAllocatesAndCoalesces) {
   auto dev = device();
   if (!dev) GTEST_SKIP() << "no Vulkan device";
@@ -119,22 +143,22 @@ TEST(VulkanPipelineCache, PersistsAndRejectsForeignData) {
   const auto dir = std::filesystem::temp_directory_path() / ("vilrt-vkpc-" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   {
-    vk::PipelineCache pc(dev->handle(), dev->caps());
+    vk::PipelineCache pc(dev->fn(), dev->handle(), dev->caps());
     EXPECT_EQ(pc.open(dir, 0x1234), vk::CacheState::Miss);
     std::string why;
     EXPECT_TRUE(pc.save(&why)) << why;
     EXPECT_TRUE(std::filesystem::exists(pc.file()));
   }
   {
-    vk::PipelineCache pc(dev->handle(), dev->caps());
+    vk::PipelineCache pc(dev->fn(), dev->handle(), dev->caps());
     EXPECT_EQ(pc.open(dir, 0x1234), vk::CacheState::Hit);
   }
   {
-    vk::PipelineCache pc(dev->handle(), dev->caps());
+    vk::PipelineCache pc(dev->fn(), dev->handle(), dev->caps());
     EXPECT_EQ(pc.open(dir, 0x9999), vk::CacheState::Miss);  // other plan hash: another file
   }
   // damage the file: garbage and a foreign header are misses, never a crash
-  vk::PipelineCache probe(dev->handle(), dev->caps());
+  vk::PipelineCache probe(dev->fn(), dev->handle(), dev->caps());
   probe.open(dir, 0x1234);
   const auto f = probe.file();
   {
@@ -142,7 +166,7 @@ TEST(VulkanPipelineCache, PersistsAndRejectsForeignData) {
     out << "garbage";
   }
   {
-    vk::PipelineCache pc(dev->handle(), dev->caps());
+    vk::PipelineCache pc(dev->fn(), dev->handle(), dev->caps());
     std::string why;
     EXPECT_EQ(pc.open(dir, 0x1234, &why), vk::CacheState::Rejected);
     EXPECT_NE(why.find("shorter"), std::string::npos) << why;
@@ -155,7 +179,7 @@ TEST(VulkanPipelineCache, PersistsAndRejectsForeignData) {
     out.write(reinterpret_cast<const char*>(hdr.data()), std::streamsize(hdr.size()));
   }
   {
-    vk::PipelineCache pc(dev->handle(), dev->caps());
+    vk::PipelineCache pc(dev->fn(), dev->handle(), dev->caps());
     std::string why;
     EXPECT_EQ(pc.open(dir, 0x1234, &why), vk::CacheState::Rejected);
     EXPECT_NE(why.find("vendor"), std::string::npos) << why;

@@ -14,7 +14,7 @@ namespace {
 using K = plan::KernelKind;
 
 void set_dims(Dispatch& d, const std::array<int64_t, 4>& dims) {
-  for (int i = 0; i < 4; ++i) d.params.i[kFirstExtra][i] = int32_t(dims[size_t(i)]);
+  d.params.set_i(shaders::kPiDims, int32_t(dims[0]), int32_t(dims[1]), int32_t(dims[2]), int32_t(dims[3]));
 }
 
 void grid_nchw(Dispatch& d, const std::array<int64_t, 4>& dims, EncodeEnv& env, const plan::Kernel* k = nullptr) {
@@ -27,48 +27,19 @@ void grid_nchw(Dispatch& d, const std::array<int64_t, 4>& dims, EncodeEnv& env, 
   d.groups = {div_up(dims[3], 64), uint32_t(dims[2]), uint32_t(nc)};
 }
 
+// The element-wise code (ir::EwCode, the op table's; shader spec 14) of an element-wise kernel.
 int unary_op(const plan::Kernel& k) {
-  switch (k.kind) {
-    case K::Relu: return 1;
-    case K::HardSwish: return 2;
-    case K::HardSigmoid: return 3;
-    case K::Sigmoid: return 4;
-    case K::Gelu: {
-      auto it = k.attrs.find("approximate");
-      const std::string ap = it == k.attrs.end() ? "none" : std::get<std::string>(it->second);
-      if (ap != "none" && ap != "tanh") unsupported(k, "Gelu approximate='" + ap + "'");
-      return ap == "tanh" ? 6 : 5;
-    }
-    case K::Erf: return 7;
-    case K::Sqrt: return 8;
-    case K::Add: return 20;
-    case K::Sub: return 21;
-    case K::Mul: return 22;
-    case K::Div: return 23;
-    case K::Pow: return 24;
-    case K::GateBlend: return 30;
-    default: unsupported(k, "not an element-wise kind");
-  }
+  const auto& info = plan::kernel_kind_info(k.kind);
+  if (!info.op) unsupported(k, "not an element-wise kind");
+  if (const auto c = ir::eltwise_code(*info.op, k.attrs)) return int(*c);
+  if (*info.op == ir::OpType::Gelu) unsupported(k, "Gelu approximate='" + ir::attr_string(*info.op, k.attrs, "approximate") + "'");
+  unsupported(k, "not an element-wise kind");
 }
 
-float attr_f(const plan::Kernel& k, const char* name, float def) {
-  auto it = k.attrs.find(name);
-  if (it == k.attrs.end()) return def;
-  if (auto* f = std::get_if<float>(&it->second)) return *f;
-  if (auto* i = std::get_if<int64_t>(&it->second)) return float(*i);
-  return def;
-}
-int64_t attr_i(const plan::Kernel& k, const char* name, int64_t def) {
-  auto it = k.attrs.find(name);
-  if (it == k.attrs.end()) return def;
-  if (auto* i = std::get_if<int64_t>(&it->second)) return *i;
-  return def;
-}
-std::vector<int64_t> attr_is(const plan::Kernel& k, const char* name) {
-  auto it = k.attrs.find(name);
-  if (it == k.attrs.end()) return {};
-  if (auto* v = std::get_if<std::vector<int64_t>>(&it->second)) return *v;
-  return {};
+// HardSigmoid's alpha / beta (attribute or the op table's default); unused (0) for other ops.
+std::array<float, 2> hardsigmoid_params(const plan::Kernel& k, int op) {
+  if (op != int(ir::EwCode::HardSigmoid)) return {0.f, 0.f};
+  return {ir::attr_float(ir::OpType::HardSigmoid, k.attrs, "alpha"), ir::attr_float(ir::OpType::HardSigmoid, k.attrs, "beta")};
 }
 
 shaders::Precision copy_precision(plan::DType dt) {
@@ -85,8 +56,8 @@ Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const
   if (texel_output(dst, copy_precision(dst.dtype), env.caps) && (tex_src || (src.dtype == dst.dtype && scalar_texels_ok(src, env.caps)))) {
     Dispatch d = new_dispatch("eltwise", copy_precision(dst.dtype), label);
     const bool tex = tex_src;
-    d.set_spec(14, 0);
-    d.set_spec(17, tex ? 1 : 2);
+    d.set_spec(shaders::kSpecEltwiseOp, 0);
+    d.set_spec(shaders::kSpecEltwiseTex, tex ? 1 : 2);
     d.bind(0, dst, al, true);
     if (tex) d.bind_texel(1, src); else d.bind_texel_scalar(1, src);
     set_dims(d, dst.dims);
@@ -97,7 +68,7 @@ Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const
   }
   if (src.dtype == dst.dtype) {
     Dispatch d = new_dispatch("eltwise", copy_precision(dst.dtype), label);
-    d.set_spec(14, 0);
+    d.set_spec(shaders::kSpecEltwiseOp, 0);
     d.bind(0, dst, al, true);
     d.bind(1, src, al);
     set_dims(d, dst.dims);
@@ -107,7 +78,7 @@ Dispatch make_copy(const DTensor& src, const DTensor& dst, EncodeEnv& env, const
   if (!env.caps.fp16_storage) fail(ErrorCategory::Unsupported, "{}: FP16 tensors need storageBuffer16BitAccess", label);
   Dispatch d = new_dispatch("convert", shaders::Precision::F32, label);
   const bool to16 = dst.dtype == plan::DType::F16;
-  d.set_spec(14, to16 ? 0 : 1);
+  d.set_spec(shaders::kSpecConvertDir, to16 ? 0 : 1);
   d.bind(to16 ? 0 : 2, dst, al, true);
   d.bind(to16 ? 1 : 3, src, al);
   set_dims(d, dst.dims);
@@ -119,9 +90,10 @@ void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   const plan::Kernel& k = a.k;
   const int op = unary_op(k);
   Dispatch d = new_dispatch("eltwise", a.precision, k.name);
-  d.set_spec(14, op);
+  d.set_spec(shaders::kSpecEltwiseOp, op);
   const auto al = env.align();
-  const size_t nin = op < 20 ? 1 : op < 30 ? 2 : 3;
+  const size_t nin = op < ir::kEwFirstBinary ? 1 : op < ir::kEwFirstTernary ? 2 : 3;
+  const auto hs = hardsigmoid_params(k, op);
   for (size_t i = 0; i < nin; ++i)
     if (i >= a.in.size() || !a.in[i]) unsupported(k, fmt::format("input {} missing", i));
   // Texel path: every tensor NC4HW4 on texel boundaries with the output's channels (no channel
@@ -133,14 +105,13 @@ void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   bool scalar = tex_out && !tex;
   for (size_t i = 0; i < nin && scalar; ++i) scalar = a.in[i]->dtype == a.out.dtype && scalar_texels_ok(*a.in[i], env.caps);
   if (tex || scalar) {
-    d.set_spec(17, tex ? 1 : 2);
+    d.set_spec(shaders::kSpecEltwiseTex, tex ? 1 : 2);
     d.bind(0, a.out, al, true);
     for (size_t i = 0; i < nin; ++i) {
       const DTensor bt = a.in[i]->broadcast_to(a.out.dims);
       if (tex) d.bind_texel(uint32_t(1 + i), bt); else d.bind_texel_scalar(uint32_t(1 + i), bt);
     }
-    d.params.f[0][0] = attr_f(k, "alpha", 0.2f);
-    d.params.f[0][1] = attr_f(k, "beta", 0.5f);
+    d.params.set_f(shaders::kPfAct, hs[0], hs[1]);
     set_dims(d, a.out.dims);
     const uint32_t l = env.caps.is_cpu() ? 8 : 64;
     d.set_local(l, 1, 1);
@@ -150,8 +121,7 @@ void encode_eltwise(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& 
   }
   d.bind(0, a.out, al, true);
   for (size_t i = 0; i < nin; ++i) d.bind(uint32_t(1 + i), a.in[i]->broadcast_to(a.out.dims), al);
-  d.params.f[0][0] = attr_f(k, "alpha", 0.2f);
-  d.params.f[0][1] = attr_f(k, "beta", 0.5f);
+  d.params.set_f(shaders::kPfAct, hs[0], hs[1]);
   set_dims(d, a.out.dims);
   grid_nchw(d, a.out.dims, env, &k);
   out.push_back(std::move(d));
@@ -176,7 +146,7 @@ void encode_batchnorm(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>
   d.bind(0, y, al, true);
   d.bind(1, x, al);
   for (uint32_t i = 1; i < 5; ++i) d.bind(1 + i, *a.in[i], al);
-  d.params.f[0][0] = attr_f(k, "epsilon", 1e-5f);
+  d.params.set_f(shaders::kPfEps, ir::attr_float(ir::OpType::BatchNorm, k.attrs, "epsilon"));
   set_dims(d, y.dims);
   grid_nchw(d, y.dims, env, &k);
   out.push_back(std::move(d));
@@ -199,7 +169,7 @@ void encode_copy(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out
 
 void encode_concat(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>& out) {
   const plan::Kernel& k = a.k;
-  int64_t axis = attr_i(k, "axis", 0);
+  int64_t axis = ir::attr_int(k.attrs, "axis", 0, kernel_label(k));
   if (axis < 0) axis += a.out.rank;
   const size_t ax = size_t(axis + (4 - a.out.rank));
   if (ax > 3) unsupported(k, "concat axis out of range");
@@ -248,7 +218,7 @@ void encode_transpose(const KernelArgs& a, EncodeEnv& env, std::vector<Dispatch>
   const plan::Kernel& k = a.k;
   const DTensor& x = *a.in.at(0);
   if (x.packed || a.out.packed) unsupported(k, "transpose of a packed tensor");
-  auto perm = attr_is(k, "perm");
+  auto perm = ir::attr_ints(k.attrs, "perm", {}, kernel_label(k));
   const int r = x.rank;
   if (perm.empty())
     for (int i = r - 1; i >= 0; --i) perm.push_back(i);

@@ -10,6 +10,9 @@
 // Failure: deserialize / load_plan / verify throw vilrt::Error (Io for files, InvalidModel for
 // content) whose message names the check that failed (size/header, checksum, flatbuffers verifier,
 // format version, binding / weight / kernel at fault). Never crash on bad bytes.
+// Contract: a plan that verify() accepts never crashes the engine. The checksum only detects
+// accidents; verify() is the safety boundary (a re-sealed file passes the checksum), so everything
+// a backend reads from a plan is checked there, against the limits below.
 #pragma once
 
 #include <cstdint>
@@ -21,26 +24,37 @@
 
 #include "vilrt/plan/kernel_kind.h"
 #include "vilrt/ir/attr.h"
+#include "vilrt/ir/ops.h"
 #include "vilrt/tensor.h"
 
 namespace vilrt::plan {
 
-inline constexpr uint32_t kFormatVersion = 1;
+inline constexpr uint32_t kFormatVersion = ir::kPlanFormatVersion;  // from the op table (ops.def)
 inline constexpr size_t kHeaderBytes = 32;
 inline constexpr char kMagic[8] = {'V', 'I', 'L', 'R', 'T', 'P', 'L', 'N'};
 inline constexpr uint64_t kWeightAlignment = 16;
 
+// Limits verify() enforces on numbers read from a file, before anything is sized from them.
+inline constexpr size_t kMaxRank = 8;                             // rank of a binding or weight
+inline constexpr int64_t kMaxDim = int64_t(1) << 24;              // one dimension; also |integer attribute|
+inline constexpr int64_t kMaxElements = int64_t(1) << 34;         // elements of one tensor, and a stride
+inline constexpr uint64_t kMaxArenaBytes = uint64_t(1) << 36;     // memory.arena_bytes (64 GiB; the Engine's budget is lower)
+inline constexpr uint32_t kMaxArenaAlignment = 1u << 16;          // memory.alignment
+inline constexpr size_t kMaxAttrValues = 64;                      // values of one Ints / Floats attribute
+
 enum class DType : uint8_t { F32 = 0, F16 = 1 };
 enum class Layout : uint8_t { Plain = 0, NC4HW4 = 1 };
 enum class Backend : uint8_t { Cpu = 0, Vulkan = 1 };
-enum class Activation : uint8_t { None = 0, Relu, HardSwish, HardSigmoid, Sigmoid, Gelu, GeluTanh };
+// Epilogue activation: the op table's activation rows (ir/include/vilrt/ir/ops.def), values stored.
+using Activation = ir::Activation;
 
 const char* to_string(DType d);
 const char* to_string(Layout l);
 const char* to_string(Backend b);
 const char* to_string(Activation a);
 size_t dtype_size(DType d);
-Activation activation_from_name(const std::string& ir_name);  // "relu" ... (ir FusedConv spelling)
+// "relu" ... (the IR spelling of FusedConv's 'activation'); InvalidModel on an unknown name.
+Activation activation_from_name(const std::string& ir_name);
 const char* activation_ir_name(Activation a);
 
 // Physical element strides of a dense tensor of `shape` in `layout` (NC4HW4: rank 4 only; strides of
@@ -87,9 +101,16 @@ struct ConvParams {
   int32_t dilation_h = 1, dilation_w = 1, groups = 1;
 };
 
+// The conv geometry that a (Fused)Conv's attributes (strides, dilations, pads, group) and its weight
+// shape [Cout, Cin/group, (kh,) kw] say; a 1-D conv is 1 x kw. The compiler writes it into
+// Kernel::conv, verify() checks that the two agree, and the backends read Kernel::conv alone.
+// Throws InvalidModel (naming `owner`) when an attribute's count does not fit the weight's rank.
+ConvParams conv_params_from(const ir::Attrs& attrs, const Shape& weight, const std::string& owner);
+
 struct Epilogue {
   Activation activation = Activation::None;
-  float alpha = 0.2f, beta = 0.5f;
+  float alpha = ir::attr_float(ir::OpType::FusedConv, {}, "alpha");  // the op table's defaults
+  float beta = ir::attr_float(ir::OpType::FusedConv, {}, "beta");
   bool has_bias = false, has_residual = false, has_blend = false;
 };
 
@@ -98,12 +119,11 @@ struct SpecConstant {
   int32_t value = 0;
 };
 
-// Specialization-constant ids every kernel carries (docs/plan-format.md).
+// Specialization-constant ids every kernel carries (docs/plan-format.md): the VILRT_PLAN_SPEC entries
+// of the shader interface list, kSpecStorageF16 = 0 ... kSpecHasBlend = 9.
 enum SpecId : uint32_t {
-  kSpecStorageF16 = 0,  // 1: bindings written by this kernel are FP16
-  kSpecActivation = 1,  // Activation value (conv kinds)
-  kSpecKernelH = 2, kSpecKernelW = 3, kSpecStrideH = 4, kSpecStrideW = 5, kSpecGroups = 6,
-  kSpecHasBias = 7, kSpecHasResidual = 8, kSpecHasBlend = 9,
+#define VILRT_PLAN_SPEC(name, id) kSpec##name = id,
+#include "vilrt/shaders/interface.def"
 };
 
 struct Kernel {
@@ -173,9 +193,22 @@ struct Plan {
   Tensor weight(uint32_t index) const;
 };
 
-// Semantic checks (after the byte-level ones): version, every binding inside the arena and its
-// buffer, views inside their parent, weights inside the blob and the size their shape says,
-// kernel operands and outputs valid, conv parameters consistent, I/O bindings plain FP32.
+// Semantic checks (after the byte-level ones; plan/src/verify.cpp), all overflow-checked:
+//  - shapes: dims in [1, kMaxDim] (weights [0, kMaxDim]), rank <= kMaxRank, elements <= kMaxElements;
+//    strides, extent, offsets inside the arena and the binding's buffer; views inside their parent
+//    and acyclic; weights inside the blob and the size their shape says;
+//  - kernels: kind, operand count / types (operand 0 a binding, required operands present), attribute
+//    names, kinds and ranges against the IR op table, and the op's shape inference on the operand
+//    shapes giving the output binding's shape (pads / strides counts, axes in range, groups dividing
+//    channels, Slice / Resize / Transpose parameters); conv kernels: the typed conv / epilogue / kind /
+//    spec-constant fields equal what the attributes and weight shape say; dispatch / workgroup as
+//    derived from the output shape;
+//  - dataflow: every binding read is a graph input or written by an earlier kernel, no kernel writes
+//    a graph input, every output is written, buffer live ranges cover each access and buffers live at
+//    the same time do not overlap in the arena;
+//  - I/O bindings dense plain FP32.
+// Throws vilrt::Error(InvalidModel) naming the kernel index + name + kind (or binding / weight /
+// buffer) and the field.
 void verify(const Plan& p);
 
 // File bytes: header + flatbuffers payload; identical Plans give identical bytes.

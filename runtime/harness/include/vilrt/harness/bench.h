@@ -29,8 +29,8 @@ struct BenchOptions {
   std::string model = "litevilnet";  // what is timed, for the report (a plan file, an ONNX file, 'litevilnet')
   std::string plan_file;             // the plan file it came from; empty = compiled in-process
   std::string backend = "cpu";       // cpu | vulkan | auto
-  bool bf16 = false;                 // CPU: BF16 dot products for the GEMM convs (EngineOptions::cpu_bf16)
-  bool fuse = true;                  // CPU: pointwise->depthwise fusion (EngineOptions::cpu_fuse)
+  bool bf16 = false;                 // CPU: BF16 dot products for the GEMM convs (EngineOptions::cpu.bf16)
+  bool fuse = true;                  // CPU: pointwise->depthwise fusion (EngineOptions::cpu.fuse)
   int warmup = 10;                   // untimed runs before each repeat
   double warmup_ms = 0;              // > 0: warm up for this long instead of `warmup` runs
   int iterations = 50;               // timed runs per repeat
