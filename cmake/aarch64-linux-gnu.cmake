@@ -23,7 +23,12 @@ set(CMAKE_IGNORE_PATH /usr/lib/x86_64-linux-gnu /lib/x86_64-linux-gnu /usr/lib/x
 
 set(_vilrt_libdirs "")
 if(VILRT_AARCH64_SYSROOT)
-  set(_vilrt_libdirs "${VILRT_AARCH64_SYSROOT}/usr/lib/aarch64-linux-gnu:${VILRT_AARCH64_SYSROOT}/lib/aarch64-linux-gnu")
+  # Besides the multiarch directories: usr/lib (armadillo, HDF4, OGDI install there) and the
+  # directories of libblas.so.3 / liblapack.so.3, which on an installed system update-alternatives
+  # links into the multiarch directory (dpkg -x runs no maintainer scripts).
+  set(_r ${VILRT_AARCH64_SYSROOT})
+  set(_vilrt_libdirs "${_r}/usr/lib/aarch64-linux-gnu:${_r}/lib/aarch64-linux-gnu:${_r}/usr/lib")
+  string(APPEND _vilrt_libdirs ":${_r}/usr/lib/aarch64-linux-gnu/blas:${_r}/usr/lib/aarch64-linux-gnu/lapack")
   set(CMAKE_EXE_LINKER_FLAGS_INIT "-Wl,-rpath-link,${_vilrt_libdirs}")
   set(CMAKE_SHARED_LINKER_FLAGS_INIT "-Wl,-rpath-link,${_vilrt_libdirs}")
 endif()

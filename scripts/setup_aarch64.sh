@@ -43,8 +43,10 @@ if ((cv_ok == 0)) && [[ ! -e "$SYSROOT/usr/lib/aarch64-linux-gnu/libopencv_imgco
     debs=$(awk '/^Inst/ && /arm64\]/ {print $2}' <<<"$sim" | sort -u)
     echo "setup(aarch64): OpenCV arm64 unpacked into $SYSROOT ($(wc -w <<<"$debs") packages; apt would remove host packages)"
     mkdir -p "$SYSROOT" build-aarch64/debs
-    (cd build-aarch64/debs && apt-get download $debs)
+    t0=$SECONDS
+    (cd build-aarch64/debs && apt-get download -q $debs)
     for f in build-aarch64/debs/*.deb; do dpkg -x "$f" "$SYSROOT"; done
+    echo "setup(aarch64): $(du -sm build-aarch64/debs | cut -f1) MB of .deb downloaded and unpacked in $((SECONDS - t0)) s"
   fi
 fi
 

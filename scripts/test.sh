@@ -7,6 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ "${1:-}" == "--target" ]]; then
   [[ "${2:-}" == "aarch64" ]] || { echo "test: --target takes aarch64, got '${2:-}'" >&2; exit 2; }
+  [[ -f build/CTestTestfile.cmake ]] || { echo "test: --target aarch64 runs on the plans of the native build/; run scripts/setup.sh (or scripts/test.sh) first" >&2; exit 2; }
   # The host side: plans and the host CPU's outputs in build/testdata/deploy.
   ctest --test-dir build --output-on-failure -j"$(nproc)" -R '^deploy\.'
   scripts/setup.sh --target aarch64
