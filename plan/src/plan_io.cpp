@@ -60,10 +60,16 @@ Offset<fbp::Attr> write_attr(FlatBufferBuilder& b, const std::string& k, const i
   return ab.Finish();
 }
 
+// Sub-objects are created one statement at a time: the order in which function arguments are
+// evaluated is unspecified (GCC goes right to left on x86-64, left to right on aarch64), and the
+// creation order is the byte layout. The order below is the one x86-64 plans have always had.
 Offset<fbp::IoTensor> write_io(FlatBufferBuilder& b, const IoTensor& t) {
-  return fbp::CreateIoTensor(b, b.CreateString(t.name), t.binding, b.CreateVector(t.shape), fbp::DType(t.dtype),
-                             fbp::Layout(t.layout), b.CreateVector(t.mean), b.CreateVector(t.std),
-                             b.CreateString(t.description));
+  const auto description = b.CreateString(t.description);
+  const auto std_ = b.CreateVector(t.std);
+  const auto mean = b.CreateVector(t.mean);
+  const auto shape = b.CreateVector(t.shape);
+  const auto name = b.CreateString(t.name);
+  return fbp::CreateIoTensor(b, name, t.binding, shape, fbp::DType(t.dtype), fbp::Layout(t.layout), mean, std_, description);
 }
 
 Offset<fbp::Kernel> write_kernel(FlatBufferBuilder& b, const Kernel& k) {
@@ -82,10 +88,17 @@ Offset<fbp::Kernel> write_kernel(FlatBufferBuilder& b, const Kernel& k) {
     const auto& e = k.epilogue;
     epi = fbp::CreateEpilogue(b, uint8_t(e.activation), e.alpha, e.beta, e.has_bias, e.has_residual, e.has_blend);
   }
-  return fbp::CreateKernel(b, uint16_t(k.kind), b.CreateString(k.name), strings(b, k.fused_from), b.CreateVectorOfStructs(ops),
-                           b.CreateVector(k.outputs), b.CreateVector(attrs), conv, epi, fbp::DType(k.storage),
-                           fbp::DType(k.accumulate), b.CreateString(k.fp32_reason), b.CreateVector(k.dispatch),
-                           b.CreateVector(k.workgroup), b.CreateVectorOfStructs(spec), k.macs);
+  const auto spec_v = b.CreateVectorOfStructs(spec);
+  const auto workgroup = b.CreateVector(k.workgroup);
+  const auto dispatch = b.CreateVector(k.dispatch);
+  const auto fp32_reason = b.CreateString(k.fp32_reason);
+  const auto attrs_v = b.CreateVector(attrs);
+  const auto outputs = b.CreateVector(k.outputs);
+  const auto ops_v = b.CreateVectorOfStructs(ops);
+  const auto fused_from = strings(b, k.fused_from);
+  const auto name = b.CreateString(k.name);
+  return fbp::CreateKernel(b, uint16_t(k.kind), name, fused_from, ops_v, outputs, attrs_v, conv, epi, fbp::DType(k.storage),
+                           fbp::DType(k.accumulate), fp32_reason, dispatch, workgroup, spec_v, k.macs);
 }
 
 [[noreturn]] void bad(const std::string& origin, const std::string& msg) {
@@ -165,30 +178,46 @@ void build_payload(FlatBufferBuilder& b, const Plan& p, bool with_weights) {
   for (const auto& t : p.inputs) ins.push_back(write_io(b, t));
   for (const auto& t : p.outputs) outs.push_back(write_io(b, t));
   std::vector<Offset<fbp::Binding>> binds;
-  for (const auto& x : p.bindings)
-    binds.push_back(fbp::CreateBinding(b, b.CreateString(x.name), fbp::DType(x.dtype), fbp::Layout(x.layout),
-                                       b.CreateVector(x.shape), b.CreateVector(x.strides), x.offset, x.extent, x.buffer,
-                                       x.view_of));
+  for (const auto& x : p.bindings) {
+    const auto strides = b.CreateVector(x.strides);
+    const auto shape = b.CreateVector(x.shape);
+    const auto name = b.CreateString(x.name);
+    binds.push_back(fbp::CreateBinding(b, name, fbp::DType(x.dtype), fbp::Layout(x.layout), shape, strides, x.offset, x.extent,
+                                       x.buffer, x.view_of));
+  }
   std::vector<Offset<fbp::Kernel>> kernels;
   for (const auto& k : p.kernels) kernels.push_back(write_kernel(b, k));
   std::vector<Offset<fbp::Buffer>> bufs;
   for (const auto& x : p.memory.buffers) bufs.push_back(fbp::CreateBuffer(b, x.offset, x.size, x.first_kernel, x.last_kernel));
   auto mem = fbp::CreateMemoryPlan(b, p.memory.arena_bytes, p.memory.alignment, p.memory.no_reuse_bytes, b.CreateVector(bufs));
   std::vector<Offset<fbp::WeightRef>> wrefs;
-  for (const auto& w : p.weight_refs)
-    wrefs.push_back(fbp::CreateWeightRef(b, b.CreateString(w.name), fbp::DType(w.dtype), b.CreateVector(w.shape), w.offset, w.size));
+  for (const auto& w : p.weight_refs) {
+    const auto shape = b.CreateVector(w.shape);
+    const auto name = b.CreateString(w.name);
+    wrefs.push_back(fbp::CreateWeightRef(b, name, fbp::DType(w.dtype), shape, w.offset, w.size));
+  }
   Offset<flatbuffers::Vector<uint8_t>> blob;
   if (with_weights) {
     b.ForceVectorAlignment(p.weights.size(), sizeof(uint8_t), kWeightAlignment);
     blob = b.CreateVector(p.weights);
   }
   std::vector<Offset<fbp::KeyValue>> meta;
-  for (const auto& [k, v] : p.metadata) meta.push_back(fbp::CreateKeyValue(b, b.CreateString(k), b.CreateString(v)));
+  for (const auto& [k, v] : p.metadata) {
+    const auto value = b.CreateString(v);
+    const auto key = b.CreateString(k);
+    meta.push_back(fbp::CreateKeyValue(b, key, value));
+  }
   auto feat = fbp::CreateDeviceFeatures(b, p.features.fp16_storage, p.features.fp16_arithmetic, p.features.subgroup_size);
-  auto root = fbp::CreatePlan(b, p.format_version, b.CreateString(p.compiler_version), b.CreateString(p.model_name),
-                              p.model_hash, fbp::Backend(p.backend), feat, p.fp16, b.CreateVector(ins), b.CreateVector(outs),
-                              b.CreateVector(binds), b.CreateVector(kernels), mem, b.CreateVector(wrefs), blob,
-                              b.CreateVector(meta));
+  const auto meta_v = b.CreateVector(meta);
+  const auto wrefs_v = b.CreateVector(wrefs);
+  const auto kernels_v = b.CreateVector(kernels);
+  const auto binds_v = b.CreateVector(binds);
+  const auto outs_v = b.CreateVector(outs);
+  const auto ins_v = b.CreateVector(ins);
+  const auto model_name = b.CreateString(p.model_name);
+  const auto compiler_version = b.CreateString(p.compiler_version);
+  auto root = fbp::CreatePlan(b, p.format_version, compiler_version, model_name, p.model_hash, fbp::Backend(p.backend), feat,
+                              p.fp16, ins_v, outs_v, binds_v, kernels_v, mem, wrefs_v, blob, meta_v);
   fbp::FinishPlanBuffer(b, root);
 }
 
