@@ -1,9 +1,9 @@
 // The deployment suite: a LiteViLNet 96x320 plan compiled on the host (x86-64), loaded and run by
 // this build's runtime (natively, or the aarch64 lean runtime under qemu-aarch64). Checks: the plan
-// loader's errors, byte-identical re-serialization (the plan has no host-specific content), the CPU
-// backend at every ISA level this CPU has against the reference plan executor, and agreement with
-// the host's outputs (FP32: max |dlogit| <= 1e-5 max |logit|; FP16: the same decision on >= 99.99 %
-// of pixels). The host build writes its outputs beside the plans (test WriteHostOutputs).
+// loader's errors, byte-identical re-serialization (the plan has no host-specific content), and the
+// CPU backend at every ISA level this CPU has against the host's outputs (FP32: max |dlogit| <=
+// 1e-5 max |logit|; FP16: the same decision on >= 99.99 % of pixels). The host build writes its
+// outputs beside the plans (test WriteHostOutputs).
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -17,7 +17,6 @@
 #include "vilrt/cpu/isa.h"
 #include "vilrt/error.h"
 #include "vilrt/plan/plan.h"
-#include "vilrt/plan_exec/plan_executor.h"
 #include "vilrt/runtime/engine.h"
 
 namespace vilrt {
@@ -162,10 +161,11 @@ TEST(DeployHost, WriteHostOutputs) {
 }
 #else
 // One plan at every CPU level this build has and this CPU supports (under qemu-aarch64 7.2: scalar,
-// neon, neon-fp16), each level run once and compared both with the reference plan executor on the
-// same plan and inputs (FP32 1e-4, FP16 2e-2 of max|ref|) and with the host's recorded outputs
-// (FP32: max |dlogit| <= 1e-5 max |logit|; FP16: the same decision on >= 99.99 % of pixels). Every
-// kernel must run a CPU fast path (none on the reference fallback) at the vector levels.
+// neon, neon-fp16), each level run once and compared with the host's recorded outputs (FP32:
+// max |dlogit| <= 1e-5 max |logit|; FP16: the same decision on >= 99.99 % of pixels). Every kernel
+// must run a CPU fast path (none on the reference fallback) at the vector levels. The kernels
+// against the reference kernels, level by level, are the CPU kernel harness's (deploy.cpu_kernels_*);
+// the whole-network reference executor is left out here: under qemu it costs more than all levels.
 void check_plan_on_every_level(const char* name) {
   const auto lv = levels();
 #if defined(__aarch64__)
@@ -177,17 +177,13 @@ void check_plan_on_every_level(const char* name) {
   std::vector<float> want(raw.size() / sizeof(float));
   std::memcpy(want.data(), raw.data(), want.size() * sizeof(float));
   const plan::Plan p = plan::load_plan(kDir / name);
-  const auto ref_all = plan_exec::run_plan(p, inputs_for(p));
-  const std::vector<float>& ref = ref_all.at(p.outputs.at(0).name).data;
-  ASSERT_EQ(ref.size(), want.size()) << name;
   const auto& s = p.outputs.at(0).shape;
   const int64_t c = s.size() == 4 ? s[1] : 1;
   const bool fp16 = p.fp16;
   for (rt::CpuIsa isa : lv) {
     std::string d;
     const auto got = run_cpu(kDir / name, isa, &d);
-    ASSERT_EQ(got.size(), ref.size()) << name << " at " << rt::to_string(isa);
-    EXPECT_LT(rel_diff(got, ref), fp16 ? 2e-2 : 1e-4) << name << " at " << rt::to_string(isa) << " vs the reference";
+    ASSERT_EQ(got.size(), want.size()) << name << " at " << rt::to_string(isa);
     if (isa != rt::CpuIsa::Scalar)
       EXPECT_NE(d.find("(0 on the reference fallback"), std::string::npos) << name << " at " << rt::to_string(isa) << "\n" << d;
     if (!fp16) {
