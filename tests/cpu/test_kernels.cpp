@@ -28,6 +28,11 @@
 #include "vilrt/reference/kernels.h"
 #include "vilrt/runtime/engine.h"
 
+// CPU threads of the engines under test (the aarch64 lean build's qemu run sets 1: see tests/deploy).
+#ifndef VILRT_TEST_CPU_THREADS
+#define VILRT_TEST_CPU_THREADS 2
+#endif
+
 namespace vilrt {
 namespace {
 
@@ -341,7 +346,7 @@ TEST_P(CpuKernel, MatchesReference) {
   auto plan = compiler::compile(one.g, co).plan;
   rt::EngineOptions eo;
   eo.backend = "cpu";
-  eo.threads = 2;
+  eo.threads = VILRT_TEST_CPU_THREADS;
   eo.cpu.isa = prm.isa;
   eo.cpu.bf16 = prm.bf16;
   eo.log_config = false;

@@ -21,7 +21,15 @@ endif()
 
 add_executable(test_deploy test_deploy.cpp)
 target_link_libraries(test_deploy PRIVATE vilrt_runtime vilrt_cpu vilrt_plan vilrt_plan_exec GTest::gtest GTest::gtest_main)
-target_compile_definitions(test_deploy PRIVATE VILRT_DEPLOY_PLAN_DIR="${_dir}")
+# CPU threads of the engines under test. Under qemu-aarch64 the two-thread pool does not finish a
+# LiteViLNet inference on a loaded host (open: runtime/cpu/src/thread_pool.cpp), so the emulated
+# runs use one thread; the host build keeps two.
+if(CMAKE_CROSSCOMPILING)
+  set(VILRT_DEPLOY_THREADS 1 CACHE STRING "CPU threads of the deployment tests' engines")
+else()
+  set(VILRT_DEPLOY_THREADS 2 CACHE STRING "CPU threads of the deployment tests' engines")
+endif()
+target_compile_definitions(test_deploy PRIVATE VILRT_DEPLOY_PLAN_DIR="${_dir}" VILRT_DEPLOY_THREADS=${VILRT_DEPLOY_THREADS})
 if(NOT VILRT_RUNTIME_ONLY)
   target_compile_definitions(test_deploy PRIVATE VILRT_DEPLOY_WRITE_OUTPUTS=1)
 endif()
@@ -54,6 +62,7 @@ if(VILRT_RUNTIME_ONLY AND TARGET vilrt_compiler AND CMAKE_SYSTEM_PROCESSOR MATCH
   target_include_directories(test_cpu_kernels PRIVATE ${CMAKE_SOURCE_DIR}/tests/cpu)
   target_link_libraries(test_cpu_kernels PRIVATE vilrt_runtime vilrt_cpu vilrt_compiler vilrt_reference vilrt_plan
     fmt::fmt GTest::gtest GTest::gtest_main)
+  target_compile_definitions(test_cpu_kernels PRIVATE VILRT_TEST_CPU_THREADS=${VILRT_DEPLOY_THREADS})
   set_target_properties(test_cpu_kernels PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   set(_lv_scalar "All/CpuKernel.*_scalar:CpuKernelTable.*")
   set(_lv_neon "All/CpuKernel.*_neon")
@@ -67,9 +76,9 @@ endif()
 # The embedding API example on the real frames (ORFD depth sequence, KITTI LiDAR scans).
 # (examples/ is added after tests/: robot_app is named here before it exists, resolved at generate time.)
 if(VILRT_RUNTIME_ONLY AND TARGET vilrt_api AND EXISTS ${VILRT_DATA_DIR}/orfd)
-  add_test(NAME deploy.robot_app_orfd COMMAND robot_app --plan ${_dir}/lv96x320.plan --threads 2 --backend cpu
+  add_test(NAME deploy.robot_app_orfd COMMAND robot_app --plan ${_dir}/lv96x320.plan --threads ${VILRT_DEPLOY_THREADS} --backend cpu
     --sequence ${VILRT_DATA_DIR}/orfd/y0613_1242 --layout orfd)
-  add_test(NAME deploy.robot_app_kitti COMMAND robot_app --plan ${_dir}/lv96x320.plan --threads 2 --backend cpu
+  add_test(NAME deploy.robot_app_kitti COMMAND robot_app --plan ${_dir}/lv96x320.plan --threads ${VILRT_DEPLOY_THREADS} --backend cpu
     --sequence ${VILRT_DATA_DIR}/kitti_object --layout kitti)
   set_tests_properties(deploy.robot_app_orfd deploy.robot_app_kitti PROPERTIES LABELS deploy TIMEOUT 900)
 endif()

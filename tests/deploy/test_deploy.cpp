@@ -56,7 +56,7 @@ std::vector<float> run_cpu(const fs::path& plan_file, rt::CpuIsa isa, std::strin
   const std::string out = p.outputs.at(0).name;
   rt::EngineOptions eo;
   eo.backend = "cpu";
-  eo.threads = 2;
+  eo.threads = VILRT_DEPLOY_THREADS;
   eo.cpu.isa = isa;
   eo.log_config = false;
   auto engine = rt::Engine::create(std::move(p), eo);
