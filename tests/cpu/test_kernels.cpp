@@ -28,6 +28,11 @@
 #include "vilrt/reference/kernels.h"
 #include "vilrt/runtime/engine.h"
 
+// CPU threads of the engines under test (the aarch64 lean build's qemu run sets 1: see tests/deploy).
+#ifndef VILRT_TEST_CPU_THREADS
+#define VILRT_TEST_CPU_THREADS 2
+#endif
+
 namespace vilrt {
 namespace {
 
@@ -317,7 +322,7 @@ std::vector<Param> params() {
   std::vector<Param> v;
   const size_t n = specs().size();
   for (size_t s = 0; s < n; ++s)
-    for (rt::CpuIsa isa : {rt::CpuIsa::Avx512, rt::CpuIsa::Avx2, rt::CpuIsa::Scalar})
+    for (rt::CpuIsa isa : {rt::CpuIsa::Avx512, rt::CpuIsa::Avx2, rt::CpuIsa::NeonFp16, rt::CpuIsa::Neon, rt::CpuIsa::Scalar})
       for (bool fp16 : {false, true}) v.push_back({s, fp16, false, isa, compiler::LayoutPolicy::Plain});
   for (size_t s = 0; s < n; s += 7) v.push_back({s, false, false, rt::CpuIsa::Auto, compiler::LayoutPolicy::Packed});
   const auto all = specs();
@@ -353,7 +358,7 @@ TEST_P(CpuKernel, MatchesReference) {
   auto plan = compiler::compile(one.g, co).plan;
   rt::EngineOptions eo;
   eo.backend = "cpu";
-  eo.threads = 2;
+  eo.threads = VILRT_TEST_CPU_THREADS;
   eo.cpu.isa = prm.isa;
   eo.cpu.bf16 = prm.bf16;
   eo.log_config = false;
