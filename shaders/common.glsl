@@ -77,10 +77,17 @@ float erf_approx(float x) {
   return x >= 0.0 ? 1.0 - r : r - 1.0;
 }
 float sigmoid_f(float x) { return 1.0 / (1.0 + exp(-x)); }
+// clamp(x, lo, hi) that returns NaN for NaN (GLSL's min/max/clamp leave NaN undefined and drivers
+// return an operand): comparisons with NaN are false, so x passes through. IEEE / PyTorch semantics.
+float clamp_nan(float x, float lo, float hi) { return x < lo ? lo : (x > hi ? hi : x); }
+vec4 clamp_nan(vec4 x, vec4 lo, vec4 hi) { return mix(mix(x, lo, lessThan(x, lo)), hi, greaterThan(x, hi)); }
+// FP32 -> FP16 range: finite values saturate at +-65504; NaN and +-Inf pass (as the CPU's f2h).
+float sat_f16(float x) { return isinf(x) ? x : clamp_nan(x, -65504.0, 65504.0); }
+vec4 sat_f16(vec4 x) { return mix(clamp_nan(x, vec4(-65504.0), vec4(65504.0)), x, isinf(x)); }
 float activate(int act, float x, float alpha, float beta) {
-  if (act == ACT_RELU) return max(x, 0.0);
-  if (act == ACT_HARDSWISH) return x * clamp(x / 6.0 + 0.5, 0.0, 1.0);
-  if (act == ACT_HARDSIGMOID) return clamp(alpha * x + beta, 0.0, 1.0);
+  if (act == ACT_RELU) return x < 0.0 ? 0.0 : x;
+  if (act == ACT_HARDSWISH) return x * clamp_nan(x / 6.0 + 0.5, 0.0, 1.0);
+  if (act == ACT_HARDSIGMOID) return clamp_nan(alpha * x + beta, 0.0, 1.0);
   if (act == ACT_SIGMOID) return sigmoid_f(x);
   if (act == ACT_SILU) return x * sigmoid_f(x);
   if (act == ACT_GELU) {
@@ -94,7 +101,7 @@ float activate(int act, float x, float alpha, float beta) {
   }
   if (act == ACT_GELU_TANH) {
     const float u = 0.7978845608028654 * (x + 0.044715 * x * x * x);
-    return 0.5 * x * (1.0 + tanh(clamp(u, -15.0, 15.0)));
+    return 0.5 * x * (1.0 + tanh(clamp_nan(u, -15.0, 15.0)));
   }
   return x;
 }

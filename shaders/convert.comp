@@ -16,6 +16,6 @@ void main() {
   const int w = int(gl_GlobalInvocationID.x), h = int(gl_WorkGroupID.y);  // local y = z = 1
   const int nc = int(gl_WorkGroupID.z), n = nc / C, c = nc - n * C;
   if (w >= W || h >= H) return;
-  if (DIR == 0) Y16[vat(0, n, c, h, w)] = float16_t(clamp(X32[vat(1, n, c, h, w)], -65504.0, 65504.0));
+  if (DIR == 0) Y16[vat(0, n, c, h, w)] = float16_t(sat_f16(X32[vat(1, n, c, h, w)]));
   else Y32[vat(2, n, c, h, w)] = float(X16[vat(3, n, c, h, w)]);
 }

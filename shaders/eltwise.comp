@@ -55,7 +55,7 @@ void main_texel() {
   vec4 v;
   if (OP == 0) {
 #if defined(SFP_F16)
-    v = clamp(a, vec4(-65504.0), vec4(65504.0));  // a copy may convert an FP32 source (make_copy)
+    v = sat_f16(a);  // a copy may convert an FP32 source (make_copy)
 #else
     v = a;
 #endif

@@ -211,7 +211,12 @@ struct Pipeline::Impl {
     const std::span<const float> logits = ctx->output(opt.output);
     r.prob_input.create(out_h, out_w, CV_32F);
     float* po = r.prob_input.ptr<float>();
-    for (size_t i = 0; i < logits.size(); ++i) po[i] = stable_sigmoid(logits[i]);
+    size_t nonfinite = 0;
+    for (size_t i = 0; i < logits.size(); ++i) {
+      nonfinite += std::isfinite(logits[i]) ? 0 : 1;
+      po[i] = stable_sigmoid(logits[i]);
+    }
+    r.nonfinite_logits = nonfinite;
     if (r.prob_input.size() != cam) cv::resize(r.prob_input, r.prob, cam, 0, 0, cv::INTER_LINEAR);
     else r.prob_input.copyTo(r.prob);
     mask_small.create(out_h, out_w, CV_8U);

@@ -198,7 +198,7 @@ inline half_t f2h(float f) { return vilrt::plan::float_to_half(f); }
 
 // exp(x), relative error ~2e-7 over the float range (Cephes polynomial after range reduction).
 inline V::R vexp(V::R x) {
-  x = V::min(V::max(x, V::set1(-87.3f)), V::set1(88.3f));
+  x = V::min(V::set1(88.3f), V::max(V::set1(-87.3f), x));  // x second: NaN stays NaN (see max / min)
   const V::R fx = V::round(V::mul(x, V::set1(1.44269504088896341f)));
   x = V::fnma(fx, V::set1(0.693359375f), x);
   x = V::fnma(fx, V::set1(-2.12194440e-4f), x);

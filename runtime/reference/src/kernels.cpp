@@ -12,8 +12,12 @@ using ir::Node;
 using ir::OpType;
 using Inputs = std::vector<const Tensor*>;
 
-float relu(float x) { return x > 0.f ? x : 0.f; }
-float hardsigmoid(float x, float alpha, float beta) { return std::clamp(alpha * x + beta, 0.f, 1.f); }
+// NaN in, NaN out (IEEE / PyTorch): every activation below passes NaN through.
+float relu(float x) { return std::isnan(x) ? x : (x > 0.f ? x : 0.f); }
+float hardsigmoid(float x, float alpha, float beta) {
+  const float v = alpha * x + beta;
+  return std::isnan(v) ? v : std::clamp(v, 0.f, 1.f);
+}
 float hardswish(float x) { return x * hardsigmoid(x); }
 float sigmoid(float x) { return float(1.0 / (1.0 + std::exp(-double(x)))); }
 float gelu(float x) { return float(0.5 * double(x) * (1.0 + std::erf(double(x) / std::sqrt(2.0)))); }

@@ -106,6 +106,10 @@ struct Result {
   pipeline::CenterPath path;
   pipeline::DriveCommand command;  // valid = false without intrinsics or without a path
   Latency latency;
+  // Logits that are NaN or Inf (a sensor fault such as a NaN input pixel, or damaged weights; the
+  // network propagates NaN as PyTorch does). Their pixels are not road in the mask; callers should
+  // treat a non-zero count as a fault (`vilrt segment` warns).
+  size_t nonfinite_logits = 0;
 };
 
 class Pipeline {

@@ -46,14 +46,17 @@ inline float ldt(const half_t* p) { return h2f(*p); }
 
 // ------------------------------------------------------------------ activations
 
+// NaN propagates through every activation (IEEE / PyTorch semantics): V::max / V::min return their
+// second operand when either is NaN (as _mm*_max_ps / _mm*_min_ps do), so the value that may be NaN
+// is always passed second. Same instruction count as the other order.
 inline R act_apply(R v, const Act& a) {
   switch (a.kind) {
     case Activation::None: return v;
-    case Activation::Relu: return V::max(v, V::zero());
+    case Activation::Relu: return V::max(V::zero(), v);
     case Activation::HardSwish:
-      return V::mul(v, V::min(V::max(V::fma(v, V::set1(1.f / 6.f), V::set1(0.5f)), V::zero()), V::set1(1.f)));
+      return V::mul(v, V::min(V::set1(1.f), V::max(V::zero(), V::fma(v, V::set1(1.f / 6.f), V::set1(0.5f)))));
     case Activation::HardSigmoid:
-      return V::min(V::max(V::fma(v, V::set1(a.alpha), V::set1(a.beta)), V::zero()), V::set1(1.f));
+      return V::min(V::set1(1.f), V::max(V::zero(), V::fma(v, V::set1(a.alpha), V::set1(a.beta))));
     case Activation::Sigmoid: return vsigmoid(v);
     case Activation::SiLU: return V::mul(v, vsigmoid(v));
     case Activation::Gelu:
