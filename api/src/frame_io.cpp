@@ -40,6 +40,26 @@ Frame LoadedFrame::frame() const {
   return f;
 }
 
+namespace {
+
+// The calib's principal point must lie in the middle half of the image in both axes (KITTI: about
+// (610, 173) in 1242x375; ORFD: (625, 376) in 1280x720). An image of another size than the calib
+// was made for (a resized or cropped frame, another camera's calib) puts it elsewhere, and every
+// projected point, ground distance and steering command would be wrong without a visible fault.
+void check_image_matches_calib(const FrameFiles& files, const LoadedFrame& f) {
+  const auto k = f.kitti_calib ? pipeline::CameraIntrinsics::from_kitti(*f.kitti_calib)
+                               : pipeline::CameraIntrinsics::from_orfd(*f.orfd_calib);
+  const double W = f.bgr.cols, H = f.bgr.rows;
+  const bool ok = k.cx >= 0.25 * W && k.cx <= 0.75 * W && k.cy >= 0.25 * H && k.cy <= 0.75 * H;
+  if (!ok)
+    fail(ErrorCategory::InvalidArgument,
+         "image '{}' is {}x{} (W x H) but calib '{}' has its principal point at ({:.1f}, {:.1f}), outside the middle "
+         "half of that image: the image does not match the calib (resized, cropped, or another camera's calib)",
+         files.rgb.string(), f.bgr.cols, f.bgr.rows, files.calib.string(), k.cx, k.cy);
+}
+
+}  // namespace
+
 LoadedFrame load_frame(const FrameFiles& files) {
   if (files.rgb.empty()) fail(ErrorCategory::InvalidArgument, "frame: no camera image given");
   LoadedFrame f;
@@ -55,11 +75,14 @@ LoadedFrame load_frame(const FrameFiles& files) {
       fail(ErrorCategory::Io, "calib '{}': neither a KITTI calib (key P2 missing) nor an ORFD calib (key cam_K missing)",
            files.calib.string());
   }
+  if (f.kitti_calib || f.orfd_calib) check_image_matches_calib(files, f);
   if (!files.lidar.empty()) {
     if (!f.kitti_calib)
       fail(ErrorCategory::InvalidArgument, "LiDAR scan '{}' needs a KITTI calib file (P2, R0_rect, Tr_velo_to_cam){}",
            files.lidar.string(), files.calib.empty() ? "" : fmt::format("; '{}' is an ORFD calib", files.calib.string()));
     f.points = pipeline::read_kitti_velodyne(files.lidar);
+    if (f.points.empty())
+      fail(ErrorCategory::Io, "LiDAR scan '{}' is empty (0 points): no geometry for the frame", files.lidar.string());
     f.lidar = true;
   }
   if (!files.depth.empty()) {
@@ -76,7 +99,8 @@ void write_raw_f32(const std::filesystem::path& file, const float* data, size_t 
   std::ofstream o(file, std::ios::binary);
   if (!o) fail(ErrorCategory::Io, "cannot open '{}' for writing", file.string());
   o.write(reinterpret_cast<const char*>(data), std::streamsize(count * sizeof(float)));
-  if (!o) fail(ErrorCategory::Io, "cannot write '{}'", file.string());
+  o.close();  // a full disk shows at the final flush
+  if (!o) fail(ErrorCategory::Io, "cannot write '{}' ({} bytes; disk full?)", file.string(), count * sizeof(float));
 }
 
 namespace {
@@ -107,12 +131,33 @@ cv::Mat camera_adi(const LoadedFrame& frame, const Pipeline& p) {
   return cv::Mat::zeros(frame.bgr.size(), CV_32F);  // empty geometry
 }
 
+// Files written by one call; unless dismissed, removes them all (a failed write leaves no set of
+// partial files that looks complete).
+class WrittenFiles {
+ public:
+  std::vector<std::filesystem::path> paths;
+  ~WrittenFiles() {
+    if (done_) return;
+    std::error_code ec;
+    for (const auto& p : paths)
+      if (std::filesystem::is_regular_file(p, ec)) std::filesystem::remove(p, ec);
+  }
+  std::vector<std::filesystem::path> keep() {
+    done_ = true;
+    return paths;
+  }
+
+ private:
+  bool done_ = false;
+};
+
 }  // namespace
 
 std::vector<std::filesystem::path> write_segment_outputs(const std::filesystem::path& dir, const LoadedFrame& frame,
                                                          const Result& r, const Pipeline& p) {
   make_dir(dir);
-  std::vector<std::filesystem::path> out;
+  WrittenFiles written;
+  auto& out = written.paths;
   auto png = [&](const char* name, const cv::Mat& m) {
     out.push_back(dir / name);
     pipeline::write_png(out.back(), m);
@@ -134,13 +179,14 @@ std::vector<std::filesystem::path> write_segment_outputs(const std::filesystem::
   }
   out.push_back(dir / "path.json");
   pipeline::write_path_json(out.back(), r.path, r.command, p.options().path_options, p.options().pursuit);
-  return out;
+  return written.keep();
 }
 
 std::vector<std::filesystem::path> dump_inputs(const std::filesystem::path& dir, const LoadedFrame& frame,
                                                const Result& r, const Pipeline& p) {
   make_dir(dir);
-  std::vector<std::filesystem::path> out;
+  WrittenFiles written;
+  auto& out = written.paths;
   if (r.geometry == GeometryKind::Adi) {
     cv::Mat a = camera_adi(frame, p);
     if (!a.isContinuous()) a = a.clone();
@@ -157,7 +203,7 @@ std::vector<std::filesystem::path> dump_inputs(const std::filesystem::path& dir,
     out.push_back(dir / (name + ".f32"));
     write_raw_f32(out.back(), in.data(), in.size());
   }
-  return out;
+  return written.keep();
 }
 
 }  // namespace vilrt

@@ -4,6 +4,9 @@
 // prints the drive command and the latency breakdown.
 #include <fmt/core.h>
 
+#include <cmath>
+#include <utility>
+
 #include "commands.h"
 #include "vilrt/error.h"
 #include "vilrt/vilrt.h"
@@ -18,7 +21,17 @@ struct SegmentArgs {
   double camera_height = 1.65, lookahead = 8.0, speed = 1.0;
 };
 
+// Commanded speeds above this are refused: LiteViLNet's robots are slow ground vehicles, and a
+// typo (or "inf") must not become a command.
+constexpr double kMaxSpeedMps = 20.0;
+
 void segment(const SegmentArgs& a) {
+  if (!std::isfinite(a.speed) || a.speed < 0 || a.speed > kMaxSpeedMps)
+    fail(ErrorCategory::InvalidArgument, "segment: --speed {} m/s is out of range (expected a finite value in [0, {}])",
+         a.speed, kMaxSpeedMps);
+  for (const auto& [name, v] : {std::pair{"--camera-height", a.camera_height}, std::pair{"--lookahead", a.lookahead}})
+    if (!std::isfinite(v) || !(v > 0))
+      fail(ErrorCategory::InvalidArgument, "segment: {} {} is out of range (expected a finite value > 0, in m)", name, v);
   if (a.lidar.empty() == a.depth.empty())
     fail(ErrorCategory::InvalidArgument, "segment: give the geometry as either --lidar BIN --calib TXT or --depth PNG");
   if (!a.lidar.empty() && a.calib.empty())
@@ -63,6 +76,9 @@ void segment(const SegmentArgs& a) {
     for (const auto& p : dumped) fmt::print("dumped    {}\n", p.string());
   }
   for (const auto& p : written) fmt::print("wrote     {}\n", p.string());
+  if (r.nonfinite_logits > 0)
+    fmt::print(stderr, "WARNING   {} of {} logits are NaN or Inf (frame {}: a sensor value or a weight is NaN/Inf); those "
+               "pixels are marked not drivable\n", r.nonfinite_logits, r.prob_input.total(), frame.id);
   const double road = 100.0 * cv::countNonZero(r.mask) / double(r.mask.total());
   fmt::print("mask      {} geometry, road {:.1f} % of {}x{} pixels, path {} rows\n", to_string(r.geometry), road,
              r.camera_size.width, r.camera_size.height, r.path.points.size());
@@ -101,7 +117,7 @@ void add_segment(CLI::App& app) {
   c->add_option("--threshold", a->threshold, "road where p > threshold")->default_val(0.5f);
   c->add_option("--camera-height", a->camera_height, "camera height above the ground (m), pure pursuit")->default_val(1.65);
   c->add_option("--lookahead", a->lookahead, "pure-pursuit look-ahead distance (m)")->default_val(8.0);
-  c->add_option("--speed", a->speed, "commanded speed (m/s)")->default_val(1.0);
+  c->add_option("--speed", a->speed, "commanded speed (m/s, finite, 0 to 20)")->default_val(1.0);
   c->add_option("--repeat", a->repeat, "time N end-to-end runs of the frame (after --warmup) and print the summary")
       ->default_val(1)
       ->check(CLI::PositiveNumber);

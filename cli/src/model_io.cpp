@@ -13,6 +13,9 @@
 namespace vilrt::cli {
 
 bool is_plan_file(const std::filesystem::path& file) {
+  // A .plan file is read as a plan whatever its contents, so an empty or damaged one gets the plan
+  // loader's message (not the ONNX importer's).
+  if (file.extension() == ".plan") return true;
 #ifdef VILRT_HAVE_ONNX
   return onnx::is_plan_file(file);
 #else

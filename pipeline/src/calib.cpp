@@ -4,6 +4,8 @@
 #include <charconv>
 #include <cmath>
 
+#include <Eigen/LU>
+
 #include "internal.h"
 
 namespace vilrt::pipeline {
@@ -30,6 +32,24 @@ Eigen::Matrix<double, R, C> row_major(const std::vector<double>& v) {
   for (int r = 0; r < R; ++r)
     for (int c = 0; c < C; ++c) m(r, c) = v[static_cast<std::size_t>(r) * C + c];
   return m;
+}
+
+// A rigid rotation: R^T R = I and det R = +1, to `tol` (calib files print 6-9 digits). A zero,
+// scaled or singular matrix would project every point to garbage (or divide by zero) downstream.
+void require_rotation(const Eigen::Matrix3d& r, std::string_view source, std::string_view what) {
+  const double orth = (r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  const double det = r.determinant();
+  constexpr double tol = 1e-2;
+  if (!(orth <= tol) || !(std::fabs(det - 1.0) <= tol))
+    fail(ErrorCategory::Io,
+         "calib '{}': {} is not a rotation (max |R^T R - I| = {:.3g}, det = {:.3g}; expected an orthonormal matrix with "
+         "det +1, within {})",
+         source, what, orth, det, tol);
+}
+
+void require_focal(double fx, double fy, std::string_view source, std::string_view key) {
+  if (!(fx > 0 && fy > 0))
+    fail(ErrorCategory::Io, "calib '{}': {} focal lengths must be > 0 (fx = {}, fy = {})", source, key, fx, fy);
 }
 
 }  // namespace
@@ -86,6 +106,9 @@ KittiCalib parse_kitti_calib(std::string_view text, std::string_view source) {
   c.P2 = row_major<3, 4>(require(kv, "P2", 12, source));
   c.R0_rect = row_major<3, 3>(require(kv, "R0_rect", 9, source));
   c.Tr_velo_to_cam = row_major<3, 4>(require(kv, "Tr_velo_to_cam", 12, source));
+  require_focal(c.P2(0, 0), c.P2(1, 1), source, "P2");
+  require_rotation(c.R0_rect, source, "R0_rect");
+  require_rotation(c.Tr_velo_to_cam.leftCols<3>(), source, "the rotation of Tr_velo_to_cam");
   return c;
 }
 
@@ -100,6 +123,9 @@ OrfdCalib parse_orfd_calib(std::string_view text, std::string_view source) {
   c.cam_RT = row_major<4, 4>(require(kv, "cam_RT", 16, source));
   c.lidar_R = row_major<3, 3>(require(kv, "lidar_R", 9, source));
   c.lidar_T = row_major<3, 1>(require(kv, "lidar_T", 3, source));
+  require_focal(c.cam_K(0, 0), c.cam_K(1, 1), source, "cam_K");
+  require_rotation(c.cam_RT.topLeftCorner<3, 3>(), source, "the rotation of cam_RT");
+  require_rotation(c.lidar_R, source, "lidar_R");
   return c;
 }
 

@@ -99,7 +99,9 @@ CenterPath extract_center_path(const cv::Mat& mask, const PathOptions& o) {
 }
 
 std::optional<GroundPoint> pixel_to_ground(double u, double v, const CameraIntrinsics& k, const PurePursuitOptions& o) {
-  if (!(k.fx > 0 && k.fy > 0)) fail(ErrorCategory::InvalidArgument, "pixel_to_ground: focal lengths must be > 0");
+  if (!(k.fx > 0 && k.fy > 0))
+    fail(ErrorCategory::InvalidArgument,
+         "pixel_to_ground: camera intrinsics focal lengths must be > 0 (fx = {}, fy = {}; from the frame's calib)", k.fx, k.fy);
   if (!(o.camera_height_m > 0)) fail(ErrorCategory::InvalidArgument, "pixel_to_ground: camera_height_m must be > 0");
   // Ray in the camera frame (x right, y down, z forward), rotated into a level frame by the pitch.
   const double rx = (u - k.cx) / k.fx, ry = (v - k.cy) / k.fy, rz = 1.0;
@@ -112,8 +114,11 @@ std::optional<GroundPoint> pixel_to_ground(double u, double v, const CameraIntri
 }
 
 DriveCommand pure_pursuit(const CenterPath& path, const CameraIntrinsics& k, const PurePursuitOptions& o) {
-  if (!(o.lookahead_m > 0) || !(o.speed_mps >= 0) || !(o.max_omega_rad_s > 0))
-    fail(ErrorCategory::InvalidArgument, "pure pursuit: lookahead_m and max_omega_rad_s must be > 0, speed_mps >= 0");
+  if (!(o.lookahead_m > 0) || !(o.speed_mps >= 0) || !std::isfinite(o.speed_mps) || !(o.max_omega_rad_s > 0) ||
+      !std::isfinite(o.lookahead_m) || !std::isfinite(o.max_omega_rad_s))
+    fail(ErrorCategory::InvalidArgument,
+         "pure pursuit: lookahead_m ({}) and max_omega_rad_s ({}) must be finite and > 0, speed_mps ({}) finite and >= 0",
+         o.lookahead_m, o.max_omega_rad_s, o.speed_mps);
   DriveCommand cmd;
   bool any = false;
   for (const PathPoint& p : path.points) {

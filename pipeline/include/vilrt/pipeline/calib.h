@@ -2,7 +2,9 @@
 //
 // Ownership: returns values. Thread-safety: free functions without shared state.
 // Failure modes: vilrt::Error (Io) naming the file and the problem: file missing/unreadable, a
-// required key missing, a non-numeric value, or a wrong number of values for a key.
+// required key missing, a non-numeric value, or a wrong number of values for a key; a focal length
+// <= 0 (P2 / cam_K) or a rotation (R0_rect, Tr_velo_to_cam's, cam_RT's, lidar_R) that is not
+// orthonormal with det +1 (zero, scaled or singular matrices), with the values found.
 #pragma once
 
 #include <filesystem>

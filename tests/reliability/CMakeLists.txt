@@ -1,0 +1,30 @@
+# tests/reliability: NaN visibility across backends, concurrency (several contexts and engines),
+# faults (pipeline cache, unwritable outputs). docs/reliability.md.
+if(TARGET vilrt_models AND TARGET vilrt_compiler AND TARGET vilrt_plan_exec)
+  set(_rel_libs vilrt_runtime vilrt_cpu vilrt_compiler vilrt_plan_exec vilrt_reference vilrt_models)
+  if(TARGET vilrt_vulkan)
+    list(APPEND _rel_libs vilrt_vulkan)
+  endif()
+  vilrt_add_gtest(test_reliability_nan SOURCES test_nan.cpp LIBS ${_rel_libs})
+endif()
+if(TARGET vilrt_api)
+  vilrt_add_gtest(test_reliability_sanity SOURCES test_sanity.cpp LIBS vilrt_api vilrt_pipeline fmt::fmt)
+endif()
+
+# The command line refusing nonsense (the plan and fixtures of tests/cli).
+if(TARGET vilrt AND TARGET vilrt_api)
+  set(_cli ${CMAKE_BINARY_DIR}/testdata/cli)
+  set(_ko ${VILRT_DATA_DIR}/kitti_object)
+  file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/testdata/reliability)
+  file(WRITE ${CMAKE_BINARY_DIR}/testdata/reliability/empty.plan "")
+  add_test(NAME reliability.inspect_empty_plan COMMAND vilrt inspect ${CMAKE_BINARY_DIR}/testdata/reliability/empty.plan)
+  set_tests_properties(reliability.inspect_empty_plan PROPERTIES
+    PASS_REGULAR_EXPRESSION "empty\\.plan': the plan file is empty \\(0 bytes\\)" FAIL_REGULAR_EXPRESSION "ONNX")
+  foreach(speed inf nan -1 1e9)
+    add_test(NAME reliability.segment_speed_${speed} COMMAND vilrt segment --plan ${_cli}/lv64.plan
+      --rgb ${_ko}/image_2/000000.png --lidar ${_ko}/velodyne/000000.bin --calib ${_ko}/calib/000000.txt
+      --speed ${speed} -o ${CMAKE_BINARY_DIR}/testdata/reliability/seg_speed)
+    set_tests_properties(reliability.segment_speed_${speed} PROPERTIES FIXTURES_REQUIRED "cli_model;cli_plan"
+      PASS_REGULAR_EXPRESSION "--speed [^ ]+ m/s is out of range \\(expected a finite value in \\[0, 20\\]\\)|--speed: .*(not|could not|failed)")
+  endforeach()
+endif()
