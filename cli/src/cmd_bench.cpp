@@ -14,6 +14,7 @@
 #include "vilrt/compiler/compile.h"
 #include "vilrt/error.h"
 #include "vilrt/harness/bench.h"
+#include "vilrt/harness/contexts.h"
 #include "vilrt/models/litevilnet.h"
 #include "vilrt/vilrt.h"
 
@@ -26,6 +27,7 @@ struct BenchArgs {
   bool fp16 = false;
   std::string shape, isa = "auto", fallback = "allow-cpu", inputs, trace, json, save;
   bool peak_only = false, no_peak = false, end_to_end = false, no_fuse = false;
+  int contexts = 0;  // --contexts N (0 = the single-context protocol)
   // --end-to-end frame (default: the KITTI scan 000001 in the shared data folder)
   std::string rgb, lidar, calib, depth, depth_format = "kitti";
 };
@@ -148,6 +150,9 @@ void add_bench(CLI::App& app) {
   c->add_option("--trace", a->trace, "write Chrome-trace / Perfetto JSON of one run");
   c->add_option("--export-json", a->json, "write every figure as JSON");
   c->add_option("--save-outputs", a->save, "write the outputs as NAME.f32 into this directory");
+  c->add_option("--contexts", a->contexts, "N contexts of one engine on N threads: aggregate FPS, per-context latency, "
+                                           "outputs checked bit-identical against a single-context run")
+      ->check(CLI::Range(1, 256));
   c->add_flag("--peak", a->peak_only, "only measure the machine's FMA peak");
   c->add_flag("--no-peak", a->no_peak, "skip the FMA peak measurement");
   c->callback([a] {
@@ -186,6 +191,14 @@ void add_bench(CLI::App& app) {
 #else
       fail(ErrorCategory::Unsupported, "bench --end-to-end needs the embedding API, which this build leaves out");
 #endif
+    }
+    if (a->contexts > 0) {
+      const bench::ContextsResult r = bench::run_contexts_bench(bench_plan(*a), o, a->contexts);
+      fmt::print("{}", bench::format_contexts(r));
+      if (!r.bit_identical())
+        fail(ErrorCategory::Internal, "bench --contexts {}: outputs differ across contexts ({} of {} runs; first: {})",
+             a->contexts, r.mismatched_runs, r.compared_runs, r.first_mismatch);
+      return;
     }
     const bench::BenchResult r = bench::run_bench(bench_plan(*a), o);
     fmt::print("{}", bench::format_results(r));

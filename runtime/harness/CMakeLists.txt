@@ -1,8 +1,9 @@
 # runtime/harness: the latency harness behind `vilrt bench` (library vilrt_harness): the paper's
 # model-only FPS protocol over a compiled plan — measure.cpp (engine, repeats, profile, outputs),
-# report.cpp (the printed report), json.cpp (--export-json, --trace), peak.cpp (FMA peak). It takes
+# report.cpp (the printed report), json.cpp (--export-json, --trace), peak.cpp (FMA peak), contexts.cpp
+# (--contexts N: N contexts of one engine on N threads, outputs checked bitwise). It takes
 # plans only, so it needs no compiler. The ISA-specific peak loops are built for x86-64 alone.
-add_library(vilrt_harness STATIC src/measure.cpp src/report.cpp src/json.cpp src/peak.cpp)
+add_library(vilrt_harness STATIC src/measure.cpp src/report.cpp src/json.cpp src/peak.cpp src/contexts.cpp)
 target_include_directories(vilrt_harness PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(vilrt_harness PUBLIC vilrt_runtime vilrt_plan PRIVATE vilrt_cpu

@@ -28,3 +28,23 @@ if(TARGET vilrt AND TARGET vilrt_api)
       PASS_REGULAR_EXPRESSION "--speed [^ ]+ m/s is out of range \\(expected a finite value in \\[0, 20\\]\\)|--speed: .*(not|could not|failed)")
   endforeach()
 endif()
+if(TARGET vilrt_models AND TARGET vilrt_compiler)
+  set(_conc_libs vilrt_runtime vilrt_cpu vilrt_compiler vilrt_models Threads::Threads)
+  if(TARGET vilrt_vulkan)
+    list(APPEND _conc_libs vilrt_vulkan)
+  endif()
+  vilrt_add_gtest(test_reliability_concurrency SOURCES test_concurrency.cpp LIBS ${_conc_libs})
+  # the full 4 x 200 on Vulkan (minutes on lavapipe): ctest -L slow
+  vilrt_add_gtest(test_reliability_concurrency_slow SOURCES test_concurrency.cpp LIBS ${_conc_libs} PROPERTIES LABELS slow)
+  target_compile_definitions(test_reliability_concurrency_slow PRIVATE VILRT_VK_RUNS=200)
+endif()
+# vilrt bench --contexts N: N contexts of one engine on N threads, outputs checked bitwise.
+if(TARGET vilrt)
+  add_test(NAME reliability.bench_contexts_cpu COMMAND vilrt bench ${CMAKE_BINARY_DIR}/testdata/cli/lv64.plan --backend cpu
+    --contexts 4 --threads 1 --warmup 2 --iterations 25 --repeats 1 --no-peak)
+  add_test(NAME reliability.bench_contexts_vulkan COMMAND vilrt bench ${CMAKE_BINARY_DIR}/testdata/cli/lv64.plan --backend vulkan
+    --contexts 2 --threads 1 --warmup 1 --iterations 5 --repeats 1 --no-peak)
+  set_tests_properties(reliability.bench_contexts_cpu reliability.bench_contexts_vulkan PROPERTIES
+    FIXTURES_REQUIRED "cli_model;cli_plan" TIMEOUT 300
+    PASS_REGULAR_EXPRESSION "aggregate [0-9.]+ FPS .*context 0 +latency ms: median .*outputs bit-identical across [24] contexts")
+endif()
