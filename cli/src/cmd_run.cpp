@@ -138,7 +138,25 @@ void run(const RunArgs& a) {
   }
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   fmt::print("{}: {:.1f} ms\n", engine, ms);
-  if (!a.dump_dir.empty()) std::filesystem::create_directories(a.dump_dir);
+  if (!a.dump_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(a.dump_dir, ec);
+    if (ec || !std::filesystem::is_directory(a.dump_dir))
+      fail(ErrorCategory::Io, "--dump-outputs '{}': cannot create the directory ({})", a.dump_dir,
+           ec ? ec.message() : "not a directory");
+  }
+  // On a failed write, the outputs already written by this run are removed: no partial set is left.
+  std::vector<std::filesystem::path> written;
+  struct Cleanup {
+    std::vector<std::filesystem::path>* files;
+    bool done = false;
+    ~Cleanup() {
+      std::error_code ec;
+      if (!done)
+        for (const auto& f : *files)
+          if (std::filesystem::is_regular_file(f, ec)) std::filesystem::remove(f, ec);
+    }
+  } cleanup{&written};
   for (const auto& [name, t] : out) {
     float mn = INFINITY, mx = -INFINITY;
     double sum = 0;
@@ -148,11 +166,13 @@ void run(const RunArgs& a) {
       std::string fname = name;
       for (char& c : fname) if (c == '/' || c == ':') c = '_';
       const auto path = std::filesystem::path(a.dump_dir) / (fname + ".f32");
+      written.push_back(path);
       save_raw_f32(path, t);
       fmt::print(" -> {}", path.string());
     }
     fmt::print("\n");
   }
+  cleanup.done = true;
 }
 }  // namespace
 

@@ -46,7 +46,8 @@ void save_raw_f32(const std::filesystem::path& file, const Tensor& t) {
   std::ofstream out(file, std::ios::binary | std::ios::trunc);
   if (!out) fail(ErrorCategory::Io, "'{}': cannot open for writing", file.string());
   out.write(reinterpret_cast<const char*>(t.ptr()), std::streamsize(t.data.size() * sizeof(float)));
-  if (!out) fail(ErrorCategory::Io, "'{}': write failed", file.string());
+  out.close();  // a full disk shows at the final flush
+  if (!out) fail(ErrorCategory::Io, "'{}': write failed ({} bytes; disk full?)", file.string(), t.data.size() * sizeof(float));
 }
 
 void fill_uniform(Tensor& t, uint64_t seed, float lo, float hi) {

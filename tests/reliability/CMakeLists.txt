@@ -48,3 +48,12 @@ if(TARGET vilrt)
     FIXTURES_REQUIRED "cli_model;cli_plan" TIMEOUT 300
     PASS_REGULAR_EXPRESSION "aggregate [0-9.]+ FPS .*context 0 +latency ms: median .*outputs bit-identical across [24] contexts")
 endif()
+if(TARGET vilrt_models AND TARGET vilrt_compiler AND TARGET vilrt_vulkan)
+  vilrt_add_gtest(test_reliability_faults SOURCES test_faults.cpp LIBS vilrt_runtime vilrt_vulkan vilrt_compiler vilrt_models fmt::fmt)
+endif()
+if(TARGET vilrt AND TARGET vilrt_api)
+  add_test(NAME reliability.output_faults COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/output_faults.sh $<TARGET_FILE:vilrt>
+    ${CMAKE_BINARY_DIR}/testdata/cli/lv64.plan ${VILRT_DATA_DIR}/kitti_object ${CMAKE_BINARY_DIR}/testdata/reliability/out_faults)
+  set_tests_properties(reliability.output_faults PROPERTIES FIXTURES_REQUIRED "cli_model;cli_plan"
+    PASS_REGULAR_EXPRESSION "output faults: all passed" TIMEOUT 300)
+endif()

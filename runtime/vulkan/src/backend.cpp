@@ -326,7 +326,9 @@ class VulkanSegment final : public rt::PreparedSegment {
     dev_->pipelines().prepare(keys);
     st.pipeline_seconds = dev_->pipelines().compile_seconds() - pc0;
     st.pipelines = dev_->pipelines().size();
-    dev_->pipeline_cache().save();
+    std::string save_why;
+    if (!dev_->pipeline_cache().save(&save_why)) why += (why.empty() ? "" : "; ") + save_why;
+    st.cache_note = why;
     stats_ = st;
   }
   ~VulkanSegment() override { dev_->allocator().release(weights_); }
@@ -342,11 +344,12 @@ class VulkanSegment final : public rt::PreparedSegment {
       (pr == shaders::Precision::F32 ? f32 : pr == shaders::Precision::F16Storage ? f16s : f16a)++;
     }
     return fmt::format("vulkan: {} ({}), kernels {}..{} (f32 {}, f16s {}, f16a {}), {} pipelines in {:.2f} s, pipeline cache {}, "
-                       "texel buffers {}{}{}",
+                       "texel buffers {}{}{}{}",
                        dev_->caps().name, device_type_name(dev_->caps().type), first_, last_, f32, f16s, f16a, stats_.pipelines,
                        stats_.pipeline_seconds, stats_.pipeline_cache, dev_->caps().texel_f32 ? "on" : "off",
                        dev_->host_allocator_tuned() ? ", host malloc thresholds fixed for the CPU driver" : "",
-                       dev_->validation_enabled() ? ", validation layer on" : "");
+                       dev_->validation_enabled() ? ", validation layer on" : "",
+                       stats_.cache_note.empty() ? "" : " (pipeline cache note: " + stats_.cache_note + ")");
   }
 
   DTensor weight(uint32_t index, plan::DType dt, WeightPack pack) const {

@@ -3,6 +3,8 @@
 #include <cstring>
 #include <fstream>
 
+#include <unistd.h>
+
 #include <fmt/format.h>
 
 #include "vilrt/error.h"
@@ -54,7 +56,8 @@ std::string PipelineCache::check_header(const std::vector<uint8_t>& d, const Cap
   if (d.size() < 32) return fmt::format("{} bytes, shorter than the 32-byte header", d.size());
   uint32_t w[4];
   std::memcpy(w, d.data(), 16);
-  if (w[0] < 32 || w[0] > d.size()) return fmt::format("header size {} invalid", w[0]);
+  // VkPipelineCacheHeaderVersionOne: headerSize must be 32 (VUID-...-headerSize-04967)
+  if (w[0] != 32) return fmt::format("header size {} invalid (expected 32)", w[0]);
   if (w[1] != VK_PIPELINE_CACHE_HEADER_VERSION_ONE) return fmt::format("header version {} (expected 1)", w[1]);
   if (w[2] != caps.vendor_id || w[3] != caps.device_id)
     return fmt::format("made by vendor 0x{:x} device 0x{:x}, this is 0x{:x} 0x{:x}", w[2], w[3], caps.vendor_id, caps.device_id);
@@ -113,12 +116,17 @@ bool PipelineCache::save(std::string* why) {
   std::error_code ec;
   std::filesystem::create_directories(dir_, ec);
   const auto f = file();
-  const auto tmp = f.string() + fmt::format(".tmp{}", uintptr_t(this));
+  // Atomic: a temp file of this process (pid + object, so two processes or two devices never share
+  // one) renamed over the cache file; readers see the old file or the complete new one.
+  const auto tmp = f.string() + fmt::format(".tmp{}-{:x}", ::getpid(), uintptr_t(this));
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out.write(reinterpret_cast<const char*>(data.data()), std::streamsize(data.size()));
+    if (out) out.write(reinterpret_cast<const char*>(data.data()), std::streamsize(data.size()));
+    if (out) out.flush();
     if (!out) {
-      if (why) *why = fmt::format("cannot write {}", tmp);
+      if (why) *why = fmt::format("cannot write {} (the cache is not saved; the engine runs without it)", tmp);
+      out.close();
+      std::filesystem::remove(tmp, ec);
       return false;
     }
   }

@@ -92,6 +92,9 @@ struct PrepareStats {
   size_t pipelines = 0;             // device backends: pipelines on the device after this segment
   std::string pipeline_cache = "";  // device backends: "disabled", "miss", "hit", "rejected"
   std::string cache_file;           // device backends: the pipeline-cache file ("" = none)
+  // device backends: why the cache file was rejected, or could not be written ("" = nothing to
+  // say); the engine runs either way (a bad or unwritable cache only costs pipeline compiles).
+  std::string cache_note;
 };
 
 struct Availability {
