@@ -18,11 +18,18 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
 option(VILRT_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(VILRT_BUILD_BENCH "Build benchmarks" ON)
-option(VILRT_SANITIZE "Build with address/undefined sanitizers" OFF)
-
-if(VILRT_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+# Sanitizers (docs/reliability.md): "address" (or ON) = ASan + UBSan, every finding fatal
+# (-fno-sanitize-recover=all); "thread" = TSan. scripts/test.sh --sanitize / --tsan use them.
+set(VILRT_SANITIZE "OFF" CACHE STRING "Sanitizer build: OFF, address (ASan + UBSan; ON is the same) or thread (TSan)")
+string(TOLOWER "${VILRT_SANITIZE}" _vilrt_san)
+if(_vilrt_san STREQUAL "address" OR _vilrt_san STREQUAL "on")
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
+elseif(_vilrt_san STREQUAL "thread")
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+elseif(NOT _vilrt_san STREQUAL "off" AND NOT _vilrt_san STREQUAL "")
+  message(FATAL_ERROR "VILRT_SANITIZE='${VILRT_SANITIZE}': expected OFF, address or thread")
 endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
