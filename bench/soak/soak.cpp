@@ -3,7 +3,7 @@
 // (/proc/self/fd) and latency percentiles per window. Prints the RSS slope (least squares over the
 // windows after the first, kB per 1,000 inferences, and the total growth) and the p99 drift (last
 // window's p99 against the first's). Targets (issue 16): RSS growth < 1 MB, p99 within 10 %.
-//   bench_soak --backend cpu [--runs N] [--windows W] [--height H --width W] [--threads T]
+//   bench_soak --backend cpu [--runs N] [--windows W] [--warmup N] [--height H --width W] [--threads T]
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
 #include <unistd.h>
@@ -49,13 +49,14 @@ int main(int argc, char** argv) {
   CLI::App app{"bench_soak: N inferences in one process; RSS, fds and latency percentiles over time"};
   std::string backend = "cpu";
   long runs = -1;
-  int windows = 20, height = 96, width = 320, threads = 0;
+  int windows = 20, height = 96, width = 320, threads = 0, warmup = 10;
   app.add_option("--backend", backend, "cpu | vulkan")->check(CLI::IsMember({"cpu", "vulkan"}));
   app.add_option("--runs", runs, "inferences (default 100000 cpu, 10000 vulkan)");
   app.add_option("--windows", windows, "sampling windows")->check(CLI::Range(2, 10000));
   app.add_option("--height", height, "input height");
   app.add_option("--width", width, "input width");
   app.add_option("--threads", threads, "CPU worker threads (0 = all cores)");
+  app.add_option("--warmup", warmup, "untimed runs before window 0 (the first Vulkan run compiles lazily)");
   CLI11_PARSE(app, argc, argv);
   if (runs < 0) runs = backend == "cpu" ? 100000 : 10000;
   if (runs < windows) runs = windows;
@@ -81,6 +82,7 @@ int main(int argc, char** argv) {
       in.push_back(std::move(t));
     }
     fmt::print("soak      {} at {}x{}, {} inferences in {} windows; {}\n", backend, height, width, runs, windows, engine->describe());
+    for (int i = 0; i < warmup; ++i) ctx->run();
     fmt::print("{:>6} {:>9} {:>10} {:>5} {:>9} {:>9} {:>9}\n", "window", "runs", "rss_kB", "fds", "p50_ms", "p99_ms", "max_ms");
     const long per = runs / windows;
     std::vector<double> wx, wrss, p99;

@@ -229,7 +229,7 @@ void reseal(std::vector<uint8_t>& bytes) {
 
 Plan deserialize(std::span<const uint8_t> bytes, const std::string& origin) {
   // 1. size and header
-  if (bytes.empty()) bad(origin, "the plan file is empty (0 bytes) (size check)");
+  if (bytes.empty()) bad(origin, "truncated: the plan file is empty (0 bytes) (size check)");
   if (bytes.size() < kHeaderBytes)
     bad(origin, fmt::format("truncated: {} bytes, the header alone is {} (size check)", bytes.size(), kHeaderBytes));
   if (std::memcmp(bytes.data(), kMagic, 8) != 0) bad(origin, "not a vilrt plan: magic 'VILRTPLN' missing (header check)");

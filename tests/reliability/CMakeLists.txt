@@ -19,7 +19,7 @@ if(TARGET vilrt AND TARGET vilrt_api)
   file(WRITE ${CMAKE_BINARY_DIR}/testdata/reliability/empty.plan "")
   add_test(NAME reliability.inspect_empty_plan COMMAND vilrt inspect ${CMAKE_BINARY_DIR}/testdata/reliability/empty.plan)
   set_tests_properties(reliability.inspect_empty_plan PROPERTIES
-    PASS_REGULAR_EXPRESSION "empty\\.plan': the plan file is empty \\(0 bytes\\)" FAIL_REGULAR_EXPRESSION "ONNX")
+    PASS_REGULAR_EXPRESSION "empty\\.plan': truncated: the plan file is empty \\(0 bytes\\)" FAIL_REGULAR_EXPRESSION "ONNX")
   foreach(speed inf nan -1 1e9)
     add_test(NAME reliability.segment_speed_${speed} COMMAND vilrt segment --plan ${_cli}/lv64.plan
       --rgb ${_ko}/image_2/000000.png --lidar ${_ko}/velodyne/000000.bin --calib ${_ko}/calib/000000.txt
