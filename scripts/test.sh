@@ -5,6 +5,10 @@
 #                                      on plans the native build compiles (needs build/ set up)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# --sanitize: ASan + UBSan build (build-asan/) and the fast tests; --tsan: TSan build of the
+# threaded runtime tests (build-tsan/). docs/reliability.md.
+case "${1:-}" in --sanitize) VILRT_SETUP_NO_BUILD=1 scripts/setup.sh; exec scripts/sanitize.sh address ;;
+  --tsan) VILRT_SETUP_NO_BUILD=1 scripts/setup.sh; exec scripts/sanitize.sh thread ;; esac
 if [[ "${1:-}" == "--target" ]]; then
   [[ "${2:-}" == "aarch64" ]] || { echo "test: --target takes aarch64, got '${2:-}'" >&2; exit 2; }
   [[ -f build/CTestTestfile.cmake ]] || { echo "test: --target aarch64 runs on the plans of the native build/; run scripts/setup.sh (or scripts/test.sh) first" >&2; exit 2; }
