@@ -28,6 +28,7 @@ struct Backend {
   bool fp16 = false;
   const char* label;
 };
+void PrintTo(const Backend& b, std::ostream* os) { *os << b.label; }  // ctest lists the label, not the bytes
 
 const ir::Graph& net() {
   static const ir::Graph g = [] {

@@ -89,7 +89,7 @@ compiler::CompileOptions unfused(plan::Backend b, bool fp16) {
   compiler::CompileOptions co;
   co.backend = b;
   co.fp16 = fp16;
-  co.disable_passes = {"squeeze-excite", "eca", "coord-attention", "global-query-attention", "gate-blend", "conv-epilogue"};
+  co.disable_passes = {"equivalent-forms", "squeeze-excite", "eca", "coord-attention", "global-query-attention", "gate-blend", "conv-epilogue"};
   return co;
 }
 
