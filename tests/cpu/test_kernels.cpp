@@ -321,8 +321,14 @@ std::string param_name(const ::testing::TestParamInfo<Param>& i) {
 std::vector<Param> params() {
   std::vector<Param> v;
   const size_t n = specs().size();
+  // The levels built for this architecture (a level this CPU lacks is reported as skipped).
+#if defined(__aarch64__)
+  const rt::CpuIsa levels[] = {rt::CpuIsa::NeonFp16, rt::CpuIsa::Neon, rt::CpuIsa::Scalar};
+#else
+  const rt::CpuIsa levels[] = {rt::CpuIsa::Avx512, rt::CpuIsa::Avx2, rt::CpuIsa::Scalar};
+#endif
   for (size_t s = 0; s < n; ++s)
-    for (rt::CpuIsa isa : {rt::CpuIsa::Avx512, rt::CpuIsa::Avx2, rt::CpuIsa::NeonFp16, rt::CpuIsa::Neon, rt::CpuIsa::Scalar})
+    for (rt::CpuIsa isa : levels)
       for (bool fp16 : {false, true}) v.push_back({s, fp16, false, isa, compiler::LayoutPolicy::Plain});
   for (size_t s = 0; s < n; s += 7) v.push_back({s, false, false, rt::CpuIsa::Auto, compiler::LayoutPolicy::Packed});
   const auto all = specs();
