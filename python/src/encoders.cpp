@@ -58,6 +58,15 @@ pipeline::ChannelNormalization norm_from(const std::array<float, 3>& mean, const
   return {mean, std_};
 }
 
+// A depth image in millimetres (H x W uint16 or float32), checked, as a C-contiguous array (the input
+// itself, or one copy); array_to_mat views it, so it must outlive the Mat's use.
+pyb::array depth_mm_array(const pyb::handle& depth_mm) {
+  auto a = pyb::array::ensure(depth_mm);
+  if (!a || a.ndim() != 2 || !(a.dtype().is(pyb::dtype::of<uint16_t>()) || a.dtype().is(pyb::dtype::of<float>())))
+    fail(ErrorCategory::InvalidArgument, "depth_mm: expected an H x W uint16 or float32 array (millimetres)");
+  return pyb::array::ensure(a, pyb::array::c_style);
+}
+
 }  // namespace
 
 void register_encoders(pyb::module_& m) {
@@ -119,26 +128,18 @@ void register_encoders(pyb::module_& m) {
 
   m.def("encode_depth3",
         [](const pyb::handle& depth_mm, double max_depth_mm) {
-          auto a = pyb::array::ensure(depth_mm);
-          if (!a || a.ndim() != 2 || !(a.dtype().is(pyb::dtype::of<uint16_t>()) || a.dtype().is(pyb::dtype::of<float>())))
-            fail(ErrorCategory::InvalidArgument, "depth_mm: expected an H x W uint16 or float32 array (millimetres)");
-          auto c = pyb::array::ensure(a, pyb::array::c_style);
           pipeline::Depth3Options o;
           o.max_depth_mm = max_depth_mm;
-          return mat_to_array(pipeline::encode_depth3(array_to_mat(c, "depth_mm"), o));
+          return mat_to_array(pipeline::encode_depth3(array_to_mat(depth_mm_array(depth_mm), "depth_mm"), o));
         },
         pyb::arg("depth_mm"), pyb::kw_only(), pyb::arg("max_depth_mm") = 12000.0,
         "depth3 (H x W x 3 float32 in [-1, 1]: D_n, M, inverse depth) of a depth image in millimetres.");
 
   m.def("depth3_to_tensor",
         [](const pyb::handle& depth_mm, std::pair<int, int> input_size, double max_depth_mm) {
-          auto a = pyb::array::ensure(depth_mm);
-          if (!a || a.ndim() != 2 || !(a.dtype().is(pyb::dtype::of<uint16_t>()) || a.dtype().is(pyb::dtype::of<float>())))
-            fail(ErrorCategory::InvalidArgument, "depth_mm: expected an H x W uint16 or float32 array (millimetres)");
-          auto c = pyb::array::ensure(a, pyb::array::c_style);
           pipeline::Depth3Options o;
           o.max_depth_mm = max_depth_mm;
-          return planar_to_array(pipeline::depth3_to_tensor(array_to_mat(c, "depth_mm"), size_from(input_size, "input_size"), o));
+          return planar_to_array(pipeline::depth3_to_tensor(array_to_mat(depth_mm_array(depth_mm), "depth_mm"), size_from(input_size, "input_size"), o));
         },
         pyb::arg("depth_mm"), pyb::arg("input_size"), pyb::kw_only(), pyb::arg("max_depth_mm") = 12000.0,
         "The geo network input (3 x h x w float32) of a depth image: nearest resize, then depth3.");
