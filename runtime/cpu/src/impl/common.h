@@ -11,6 +11,19 @@
 
 namespace {
 
+// Work items of a conv: base_items (batch x groups x tiles) times the output-channel-block chunks
+// that cblocks is split into, only as far as `target` items overall needs (each split redoes the
+// tile's input packing or transform). Returns {chunks, blocks per chunk}.
+struct ChunkSplit {
+  int64_t chunks, per_chunk;
+};
+inline ChunkSplit split_cblocks(int64_t cblocks, int64_t base_items, int64_t target) {
+  int64_t chunks = 1;
+  if (base_items < target) chunks = std::min<int64_t>(cblocks, (target + base_items - 1) / base_items);
+  const int64_t per_chunk = (cblocks + chunks - 1) / chunks;
+  return {(cblocks + per_chunk - 1) / per_chunk, per_chunk};
+}
+
 using namespace vilrt::cpu;
 using vilrt::plan::Activation;
 using vilrt::plan::DType;

@@ -23,10 +23,8 @@ void conv_gemm_bf16_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& a
   const int64_t cin_g = d.cin / G, cout_g = d.cout / G;
   const int T = ex.pool->threads();
   const int64_t base_items = d.n * G * tiles;
-  int64_t chunks = 1;
-  if (base_items < 8 * T) chunks = std::min<int64_t>(cb, (8 * T + base_items - 1) / base_items);
-  const int64_t per_chunk = (cb + chunks - 1) / chunks;
-  chunks = (cb + per_chunk - 1) / per_chunk;
+  const ChunkSplit split = split_cblocks(cb, base_items, 8 * T);
+  const int64_t chunks = split.chunks, per_chunk = split.per_chunk;
   const Epi epi{&args, d.has_res, d.has_blend};
   const TX* x = static_cast<const TX*>(args.x.p);
   TY* y = static_cast<TY*>(args.y.p);

@@ -90,10 +90,8 @@ void conv_winograd_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& ar
   const int64_t base_items = d.n * nblocks;
   // Work items split the output-channel blocks only as far as the threads need (each split redoes
   // the block's input transform): about two items per thread.
-  int64_t chunks = 1;
-  if (base_items < 2 * T) chunks = std::min<int64_t>(cb, (2 * T + base_items - 1) / base_items);
-  const int64_t per_chunk = (cb + chunks - 1) / chunks;
-  chunks = (cb + per_chunk - 1) / per_chunk;
+  const ChunkSplit split = split_cblocks(cb, base_items, 2 * T);
+  const int64_t chunks = split.chunks, per_chunk = split.per_chunk;
   const Epi epi{&args, d.has_res, d.has_blend};
   const TX* x = static_cast<const TX*>(args.x.p);
   TY* y = static_cast<TY*>(args.y.p);
