@@ -4,7 +4,7 @@ find_package(Protobuf REQUIRED)
 find_package(ONNX CONFIG REQUIRED)
 
 add_library(vilrt_onnx STATIC
-  src/importer.cpp src/op_table.cpp src/ops_nn.cpp src/ops_shape.cpp src/context.cpp
+  src/importer.cpp src/op_table.cpp src/ops_nn.cpp src/ops_shape.cpp src/ops_einsum.cpp src/forms.cpp src/context.cpp
   src/const.cpp src/proto.cpp src/passes.cpp src/model_file.cpp)
 target_include_directories(vilrt_onnx PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)

@@ -29,6 +29,7 @@ import numpy as np
 
 REL_TOL = 1e-4
 NETWORK_KERNEL_SLACK = 2
+FP16_SIGN_AGREEMENT = 0.999  # FP16 plan: the same road decision (logit > 0) on >= 99.9 % of pixels
 
 
 def run(cmd: List[str]) -> Tuple[int, str]:
@@ -45,7 +46,28 @@ def kernel_histogram(log: str) -> Dict[str, int]:
 
 
 def config_key(e: Dict) -> Tuple:
-    return (e["family"], e["opset"], e["keep_bn"], e.get("height"), e.get("width"))
+    # a variant torch.onnx exports only from a higher opset (Einsum) is compared with the canonical
+    # form at the configuration it stands for
+    return (e["family"], e.get("compare_opset", e["opset"]), e["keep_bn"], e.get("height"), e.get("width"))
+
+
+def fp16_agreement(args, e: Dict, d: str, work: str, inputs: str, ref: np.ndarray):
+    """The share of outputs whose sign (logit > 0) the FP16 plan gives as PyTorch does, or the
+    failure as a string."""
+    plan = os.path.join(work, e["name"] + ".fp16.plan")
+    rc, log = run([args.vilrt, "compile", os.path.join(d, "model.onnx"), "-o", plan, "--backend", args.backend,
+                   "--precision", "fp16"])
+    if rc != 0:
+        return "compile failed: " + (log.strip().splitlines()[-1] if log.strip() else str(rc))
+    out_dir = os.path.join(work, e["name"] + ".fp16.out")
+    rc, rlog = run([args.vilrt, "run", plan, "--backend", args.backend, "--fallback", "strict",
+                    "--threads", str(args.threads), "--load-inputs", inputs, "--dump-outputs", out_dir])
+    if rc != 0:
+        return "run failed: " + (rlog.strip().splitlines()[-1] if rlog.strip() else str(rc))
+    got = np.fromfile(os.path.join(out_dir, "out.f32"), dtype="<f4")
+    if got.size != ref.size:
+        return f"output has {got.size} values, PyTorch {ref.size}"
+    return float(np.mean((got > 0) == (ref > 0)))
 
 
 def main(argv=None) -> int:
@@ -56,6 +78,8 @@ def main(argv=None) -> int:
     ap.add_argument("--kind", choices=("block", "network"), default=None)
     ap.add_argument("--table", help="also write the result table (markdown) here")
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--fp16", action="store_true",
+                    help="also compile each export with --precision fp16 and check the sign agreement")
     args = ap.parse_args(argv)
 
     with open(os.path.join(args.zoo, "manifest.json")) as f:
@@ -119,6 +143,13 @@ def main(argv=None) -> int:
             failures.append(f"{name}: max|d| {delta:.3e} > {REL_TOL:g} * max|ref| {scale:.3e}")
         if fallbacks:
             failures.append(f"{name}: {fallbacks} kernels on a fallback")
+        if args.fp16:
+            agree = fp16_agreement(args, e, d, work, inputs, ref)
+            rows[-1] = rows[-1] + (agree if isinstance(agree, str) else f"{100 * agree:.3f} %",)
+            if isinstance(agree, str):
+                failures.append(f"{name}: fp16: {agree}")
+            elif not agree >= FP16_SIGN_AGREEMENT:
+                failures.append(f"{name}: fp16 sign agreement {100 * agree:.3f} % < {100 * FP16_SIGN_AGREEMENT:g} %")
         if not e["canonical"]:
             canon = [c for c in manifest if c["canonical"] and config_key(c) == config_key(e)]
             if not canon or canon[0]["name"] not in hist:
@@ -130,8 +161,11 @@ def main(argv=None) -> int:
                                 + " ".join(f"{k}:{v}" for k, v in sorted(ch.items())))
             if e["kind"] == "network" and abs(nk - sum(ch.values())) > NETWORK_KERNEL_SLACK:
                 failures.append(f"{name}: {nk} kernels, canonical {canon[0]['name']} {sum(ch.values())} (+-{NETWORK_KERNEL_SLACK})")
-    table = [f"| export ({args.backend}) | kernels | kinds | fallbacks | max abs diff | max abs ref |", "|---|---|---|---|---|---|"]
-    table += [f"| {' | '.join(str(c) for c in r)} |" for r in sorted(rows)]
+    head = f"| export ({args.backend}) | kernels | kinds | fallbacks | max abs diff | max abs ref |"
+    if args.fp16:
+        head += " fp16 sign agreement |"
+    table = [head, "|---" * head.count(" | ") + "|---|"]
+    table += [f"| {' | '.join(str(c) for c in r)} |" for r in sorted(rows, key=lambda r: r[0])]
     print("\n".join(table))
     if args.table:
         with open(args.table, "w") as f:

@@ -8,6 +8,7 @@
 
 #include <onnx/onnx_pb.h>
 
+#include "forms.h"
 #include "op_table.h"
 #include "passes.h"
 #include "proto.h"
@@ -145,10 +146,16 @@ ir::Graph import_model(const ::onnx::ModelProto& m, const std::string& origin, c
   ctx.external_dir = ext_dir;
   std::vector<Problem> probs;
 
+  // Other exporters' forms (torch.lerp's Where, a written-out softmax / sigmoid, ReLU6 HardSwish)
+  // rewritten to the ops that mean the same (forms.h); node i below is nodes[i].
+  std::map<std::string, int> form_counts;
+  const std::vector<::onnx::NodeProto> nodes = rewrite_exporter_forms(gp, opset, ext_dir, form_counts);
+  for (const auto& [form, count] : form_counts) g.metadata["onnx.forms." + form] = std::to_string(count);
+
   // Reserve every ONNX tensor name so that importer-made names never collide.
   for (const auto& t : gp.initializer()) ctx.reserve_name(t.name());
   for (const auto& vi : gp.input()) ctx.reserve_name(vi.name());
-  for (const auto& n : gp.node())
+  for (const auto& n : nodes)
     for (const auto& o : n.output()) ctx.reserve_name(o);
 
   for (int k = 0; k < gp.sparse_initializer_size(); ++k) {
@@ -183,11 +190,11 @@ ir::Graph import_model(const ::onnx::ModelProto& m, const std::string& origin, c
   }
 
   // Phase 1: static checks of every node, so that all unsupported nodes are listed at once.
-  const size_t nn = size_t(gp.node_size());
+  const size_t nn = nodes.size();
   std::vector<const OpEntry*> entry(nn, nullptr);
   std::vector<std::string> names(nn);
   for (size_t i = 0; i < nn; ++i) {
-    const auto& node = gp.node(int(i));
+    const auto& node = nodes[i];
     names[i] = node.name().empty() ? fmt::format("{}_{}", node.op_type(), i) : node.name();
     const size_t order = 1 + i;
     if (!node.domain().empty() && node.domain() != "ai.onnx") {
@@ -217,7 +224,7 @@ ir::Graph import_model(const ::onnx::ModelProto& m, const std::string& origin, c
 
   // Phase 2: import in order (ONNX graphs are topologically sorted).
   for (size_t i = 0; i < nn; ++i) {
-    const auto& node = gp.node(int(i));
+    const auto& node = nodes[i];
     const size_t order = 1 + i;
     auto poison_outputs = [&] { for (const auto& o : node.output()) ctx.poison(o); };
     if (!entry[i]) { poison_outputs(); continue; }

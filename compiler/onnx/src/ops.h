@@ -13,6 +13,12 @@ void check_batchnorm(const NodeCtx&);
 void import_batchnorm(NodeCtx&);
 void import_gemm(NodeCtx&);
 void import_matmul(NodeCtx&);
+void import_clip(NodeCtx&);
+
+// ops_einsum.cpp
+void import_einsum(NodeCtx&);
+
+// ops_nn.cpp (cont.)
 void import_unary(NodeCtx&);        // Relu Sigmoid Erf Sqrt HardSigmoid HardSwish Neg Reciprocal + const-only
 void import_binary(NodeCtx&);       // Add Sub Mul Div Pow + const-only comparisons
 void check_reduce_mean(const NodeCtx&);

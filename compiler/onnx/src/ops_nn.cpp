@@ -1,4 +1,7 @@
 // Importers of compute ops: convolution, normalisation, dense, activations, elementwise, reductions.
+#include <algorithm>
+#include <cmath>
+
 #include <onnx/onnx_pb.h>
 
 #include "ops.h"
@@ -73,9 +76,20 @@ void import_gemm(NodeCtx& n) {
   ir::Attrs a;
   a["alpha"] = n.attr_float("alpha", 1.f);
   a["beta"] = n.attr_float("beta", 1.f);
-  a["transA"] = n.attr_int("transA", 0);
+  a["transA"] = int64_t(0);
   a["transB"] = n.attr_int("transB", 0);
-  std::vector<std::string> ins{n.data(0), n.data(1)};
+  std::string x = n.data(0);
+  if (n.attr_int("transA", 0) != 0) {
+    // transA (onnxoptimizer's fuse_transpose_into_gemm writes it): A is transposed explicitly, as a
+    // Reshape when one of its dims is 1, so that the lowering and the block matchers see a plain Gemm
+    const Shape& s = n.shape(0);
+    if (s.size() != 2) invalid("input 0 has rank {} (shape {}); Gemm needs 2-D A", s.size(), shape_str(s));
+    if (s[0] == 1 || s[1] == 1)
+      x = n.emit(OpType::Reshape, {x}, {{"shape", std::vector<int64_t>{s[1], s[0]}}}, -1, "a_t");
+    else
+      x = n.emit(OpType::Transpose, {x}, {{"perm", std::vector<int64_t>{1, 0}}}, -1, "a_t");
+  }
+  std::vector<std::string> ins{x, n.data(1)};
   if (n.has_input(2) && n.attr_float("beta", 1.f) != 0.f) ins.push_back(n.data(2));
   n.emit(OpType::Gemm, ins, a);
 }
@@ -139,6 +153,66 @@ void import_binary(NodeCtx& n) {
   if (!bt) unsupported("{} is only supported on constants (shape computations); here an input depends on the graph inputs", op);
   const OpType t = *bt;
   n.emit(t, {n.data(0), n.data(1, t == OpType::Pow)});
+}
+
+// ---- Clip ----
+
+// Clip(x, lo, hi) with constant bounds (inputs 1 and 2 from opset 11; attributes 'min' / 'max' in
+// the opset 6-10 form): Relu for [0, inf); else hi > lo finite as (hi - lo) * HardSigmoid(x;
+// 1 / (hi - lo), -lo / (hi - lo)) + lo (ReLU6: 6 * HardSigmoid(x; 1/6, 0)); one-sided bounds by Relu.
+void import_clip(NodeCtx& n) {
+  auto bound = [&](size_t k, const char* attr, float def) {
+    if (n.has_input(k)) {
+      if (!n.is_const(k)) unsupported("input {} (the {} bound) depends on the graph inputs; only constant bounds are supported", k, attr);
+      const auto v = n.const_floats(k);
+      if (v.size() != 1) invalid("input {} (the {} bound) has {} values, expected 1", k, attr, v.size());
+      return v[0];
+    }
+    return n.has_attr(attr) ? n.attr_float(attr, def) : def;
+  };
+  const float lo = bound(1, "min", -INFINITY), hi = bound(2, "max", INFINITY);
+  if (std::isnan(lo) || std::isnan(hi)) invalid("a bound is NaN (min {}, max {})", lo, hi);
+  if (hi < lo) invalid("max {} is below min {}", hi, lo);
+  if (n.is_const(0)) {
+    Const c = n.constant(0);
+    if (!is_float_dtype(c.dtype)) unsupported("integer Clip of a constant is not supported");
+    for (auto& v : c.f) v = std::min(std::max(v, lo), hi);
+    n.set_const(0, std::move(c));
+    return;
+  }
+  const std::string x = n.data(0);
+  if (lo == -INFINITY && hi == INFINITY) {
+    n.alias(0, 0);
+    return;
+  }
+  if (lo == 0.f && hi == INFINITY) {
+    n.emit(OpType::Relu, {x});
+    return;
+  }
+  if (std::isfinite(lo) && std::isfinite(hi)) {
+    if (hi == lo) unsupported("min = max = {} (a constant output) is not supported", lo);
+    const float r = hi - lo;
+    const std::string h = n.emit(OpType::HardSigmoid, {x}, {{"alpha", 1.f / r}, {"beta", -lo / r}}, -1, "hardsigmoid");
+    if (lo == 0.f) {
+      n.emit(OpType::Mul, {h, scalar_weight(n, r, "range")});
+      return;
+    }
+    const std::string m = n.emit(OpType::Mul, {h, scalar_weight(n, r, "range")}, {}, -1, "scaled");
+    n.emit(OpType::Add, {m, scalar_weight(n, lo, "min")});
+    return;
+  }
+  if (std::isfinite(lo)) {  // max(x, lo) = relu(x - lo) + lo
+    const std::string s = n.emit(OpType::Add, {x, scalar_weight(n, -lo, "minus_min")}, {}, -1, "shift");
+    const std::string r = n.emit(OpType::Relu, {s}, {}, -1, "relu");
+    n.emit(OpType::Add, {r, scalar_weight(n, lo, "min")});
+    return;
+  }
+  // min(x, hi) = hi - relu(hi - x)
+  const std::string negx = n.emit(OpType::Mul, {x, scalar_weight(n, -1.f, "minus_one")}, {}, -1, "neg");
+  const std::string s = n.emit(OpType::Add, {negx, scalar_weight(n, hi, "max")}, {}, -1, "shift");
+  const std::string r = n.emit(OpType::Relu, {s}, {}, -1, "relu");
+  const std::string nr = n.emit(OpType::Mul, {r, scalar_weight(n, -1.f, "minus_one_2")}, {}, -1, "neg_relu");
+  n.emit(OpType::Add, {nr, scalar_weight(n, hi, "max_2")});
 }
 
 // ---- reductions ----

@@ -96,8 +96,14 @@ void import_gather(NodeCtx& n) {
   if (idx.shape.size() > 1) unsupported("Gather of a data tensor with indices of rank {}", idx.shape.size());
   ir::Attrs a{{"starts", std::vector<int64_t>{j.front()}}, {"ends", std::vector<int64_t>{j.back() + 1}},
               {"axes", std::vector<int64_t>{ax}}};
-  if (!idx.shape.empty()) { n.emit(OpType::Slice, {n.data(0)}, a); return; }
-  const std::string sl = n.emit(OpType::Slice, {n.data(0)}, a, -1, "slice");
+  // the whole axis (index 0 of a dim of size 1): no Slice, the data itself
+  const bool whole = j.front() == 0 && j.back() + 1 == len;
+  if (!idx.shape.empty()) {
+    if (whole) n.alias(0, 0);
+    else n.emit(OpType::Slice, {n.data(0)}, a);
+    return;
+  }
+  const std::string sl = whole ? n.data(0) : n.emit(OpType::Slice, {n.data(0)}, a, -1, "slice");
   Shape out = s;
   out.erase(out.begin() + ax);
   n.emit(OpType::Reshape, {sl}, {{"shape", std::vector<int64_t>(out.begin(), out.end())}});

@@ -537,3 +537,10 @@ def init_block(m: nn.Module, seed: int) -> nn.Module:
             mod.running_mean.copy_((torch.rand(mod.running_mean.shape, generator=g) - 0.5) * 0.4)
             mod.running_var.copy_(torch.rand(mod.running_var.shape, generator=g) * 1.5 + 0.5)
     return m.eval()
+
+
+# Variants written with other exporters' ops (Clip, Einsum, lerp, written-out softmax / sigmoid,
+# Gemm transA): models/python/zoo/blocks_forms.py adds them to the table.
+import blocks_forms as _forms  # noqa: E402
+
+_forms.extend(FAMILIES)

@@ -37,7 +37,7 @@ INPUT_SEED = 1234
 
 
 def export_one(model: torch.nn.Module, inputs: Sequence[torch.Tensor], names: List[str], out_dir: str,
-               opset: int, keep_bn: bool) -> Dict:
+               opset: int, keep_bn: bool, fuse_transposes: bool = False) -> Dict:
     os.makedirs(out_dir, exist_ok=True)
     model.eval()
     kwargs = dict(input_names=names, output_names=["out"], opset_version=opset,
@@ -49,6 +49,8 @@ def export_one(model: torch.nn.Module, inputs: Sequence[torch.Tensor], names: Li
         warnings.simplefilter("ignore")
         torch.onnx.export(model, tuple(inputs), buf, **kwargs)
     proto = onnx.load_from_string(buf.getvalue())
+    if fuse_transposes:
+        fuse_transpose_into_gemm(proto)
     onnx.checker.check_model(proto)
     onnx.save(proto, os.path.join(out_dir, "model.onnx"))
     with torch.no_grad():
@@ -61,6 +63,41 @@ def export_one(model: torch.nn.Module, inputs: Sequence[torch.Tensor], names: Li
         raise RuntimeError(f"{out_dir}: BN was to be kept but the export has none")
     return {"inputs": names, "output_shape": list(out.shape), "onnx_nodes": len(proto.graph.node),
             "bn_nodes": bn_nodes, "max_abs_out": float(out.abs().max())}
+
+
+def fuse_transpose_into_gemm(proto) -> int:
+    """Folds a 2-D Transpose feeding a Gemm's A or B into transA / transB, as onnxoptimizer's
+    fuse_transpose_into_gemm pass does (not a Debian package, so written out here). Returns the
+    number folded."""
+    g = proto.graph
+    producer = {o: n for n in g.node for o in n.output}
+    readers: Dict[str, int] = {}
+    for n in g.node:
+        for i in n.input:
+            readers[i] = readers.get(i, 0) + 1
+    graph_outputs = {o.name for o in g.output}
+    folded, dead = 0, []
+    for n in g.node:
+        if n.op_type != "Gemm":
+            continue
+        for k, attr in ((0, "transA"), (1, "transB")):
+            t = producer.get(n.input[k])
+            if t is None or t.op_type != "Transpose" or readers[t.output[0]] != 1 or t.output[0] in graph_outputs:
+                continue
+            perm = [list(a.ints) for a in t.attribute if a.name == "perm"]
+            if perm and perm[0] != [1, 0]:
+                continue
+            old = [a for a in n.attribute if a.name == attr]
+            flag = old[0].i if old else 0
+            if old:
+                n.attribute.remove(old[0])
+            n.attribute.append(onnx.helper.make_attribute(attr, 1 - flag))
+            n.input[k] = t.input[0]
+            dead.append(t)
+            folded += 1
+    for t in dead:
+        g.node.remove(t)
+    return folded
 
 
 def seeded_inputs(shapes: Sequence[Sequence[int]], seed: int) -> List[torch.Tensor]:
@@ -93,12 +130,17 @@ def main(argv=None) -> int:
             if only and fam not in only:
                 continue
             for vi, var in enumerate(variants):
-                for opset, keep_bn in (configs or BLOCK_CONFIGS):
-                    name = f"{fam}.{var}.op{opset}{'.bn' if keep_bn else ''}"
+                for cfg_opset, keep_bn in (configs or BLOCK_CONFIGS):
                     m = B.init_block(B.make(fam, var, d), seed=100 + vi)
+                    # a form torch.onnx cannot write at this opset (Einsum: 12) is exported at its
+                    # lowest and compared with the canonical form at the configuration asked for
+                    opset = max(cfg_opset, getattr(m, "MIN_OPSET", cfg_opset))
+                    name = f"{fam}.{var}.op{opset}{'.bn' if keep_bn else ''}"
                     ins = seeded_inputs([(1, d, h, w)] * len(names), INPUT_SEED)
-                    e = export_one(m, ins, names, os.path.join(args.out, name), opset, keep_bn)
+                    fuse = getattr(m, "FUSE_TRANSPOSE_INTO_GEMM", False)
+                    e = export_one(m, ins, names, os.path.join(args.out, name), opset, keep_bn, fuse)
                     e.update(name=name, kind="block", family=fam, variant=var, opset=opset, keep_bn=keep_bn,
+                             compare_opset=cfg_opset,
                              canonical=(vi == 0), height=h, width=w, params=sum(p.numel() for p in m.parameters()))
                     manifest.append(e)
                     print(f"{name}: {e['onnx_nodes']} ONNX nodes, out {e['output_shape']}", flush=True)
