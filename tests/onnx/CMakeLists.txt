@@ -66,3 +66,8 @@ if(VILRT_FUZZ)
   target_compile_options(fuzz_onnx_import PRIVATE -fsanitize=fuzzer,address)
   target_link_options(fuzz_onnx_import PRIVATE -fsanitize=fuzzer,address)
 endif()
+
+# Other exporters' forms (Clip, Einsum, Gemm transA, torch.lerp's Where, written-out softmax /
+# sigmoid, ReLU6 HardSwish) on the reference executor.
+vilrt_add_gtest(test_onnx_forms SOURCES test_onnx_forms.cpp
+  LIBS vilrt_onnx vilrt_reference vilrt_ir onnx_proto protobuf::libprotobuf)
