@@ -68,6 +68,6 @@ if(VILRT_FUZZ)
 endif()
 
 # Other exporters' forms (Clip, Einsum, Gemm transA, torch.lerp's Where, written-out softmax /
-# sigmoid, ReLU6 HardSwish) on the reference executor.
+# sigmoid, ReLU6 HardSwish) on the reference executor; partial batch broadcasting on the CPU engine.
 vilrt_add_gtest(test_onnx_forms SOURCES test_onnx_forms.cpp
-  LIBS vilrt_onnx vilrt_reference vilrt_ir onnx_proto protobuf::libprotobuf)
+  LIBS vilrt_onnx vilrt_compiler vilrt_runtime vilrt_reference vilrt_ir onnx_proto protobuf::libprotobuf)

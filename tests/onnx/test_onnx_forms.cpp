@@ -10,9 +10,11 @@
 
 #include <onnx/onnx_pb.h>
 
+#include "vilrt/compiler/compile.h"
 #include "vilrt/error.h"
 #include "vilrt/onnx/importer.h"
 #include "vilrt/reference/executor.h"
+#include "vilrt/runtime/engine.h"
 
 using namespace vilrt;
 namespace vo = vilrt::onnx;
@@ -366,4 +368,37 @@ TEST(onnx_forms, WrittenOutSigmoidAndRelu6HardSwish) {
   const Tensor y = run1(g, {{"x", x}});
   for (size_t i = 0; i < y.data.size(); ++i)
     ASSERT_NEAR(y.data[i], x.data[i] * std::min(std::max(x.data[i] + 3.f, 0.f), 6.f) / 6.f, 1e-5);
+}
+
+// Batch dims broadcast in part ([2,1,..] against [1,3,..]) in MatMul and element-wise ops: the CPU
+// engine runs them with its own kernels (none on the reference fallback) and matches the reference.
+TEST(onnx_forms, PartialBatchBroadcastRunsOnCpuKernels) {
+  struct Case { std::string op; Shape a, b; };
+  for (const Case& c : {Case{"MatMul", {2, 1, 3, 4}, {1, 3, 4, 5}}, Case{"MatMul", {2, 3, 3, 4}, {2, 1, 4, 5}},
+                        Case{"MatMul", {3, 1, 4}, {2, 1, 4, 6}}, Case{"Mul", {2, 1, 4, 5}, {1, 3, 4, 5}},
+                        Case{"Sub", {2, 1, 3, 4, 5}, {2, 6, 1, 4, 5}}}) {
+    Model m(13);
+    m.input("a", c.a);
+    m.input("b", c.b);
+    m.node(c.op, {"a", "b"}, "y");
+    m.output("y");
+    const ir::Graph g = m.import();
+    const Tensor a = random(c.a, 21), b = random(c.b, 22);
+    const Tensor want = run1(g, {{"a", a}, {"b", b}});
+    compiler::CompileOptions co;
+    const plan::Plan plan = compiler::compile(g, co).plan;
+    rt::EngineOptions eo;
+    eo.backend = "cpu";
+    eo.threads = 2;
+    eo.log_config = false;
+    auto e = rt::Engine::create(plan, eo);
+    EXPECT_NE(e->describe().find("(0 on the reference fallback"), std::string::npos) << c.op << ": " << e->describe();
+    auto ctx = e->create_context();
+    ctx->set_input("a", rt::ConstTensorView(a));
+    ctx->set_input("b", rt::ConstTensorView(b));
+    ctx->run();
+    const auto got = ctx->output(g.outputs[0]);
+    ASSERT_EQ(got.size(), want.data.size());
+    for (size_t i = 0; i < got.size(); ++i) ASSERT_NEAR(got[i], want.data[i], 1e-5) << c.op << " at " << i;
+  }
 }

@@ -1,8 +1,9 @@
-// Dense algebra: MatMul (batched, any rank, activation or weight operands) and Gemm (constant B,
-// transposed at load).
+// Dense algebra: MatMul (batched, any rank, activation or weight operands, batch dims broadcast in
+// full or in part) and Gemm (constant B, transposed at load).
 #include "factories.h"
 
 #include <algorithm>
+#include <array>
 #include <cstring>
 
 namespace vilrt::cpu {
@@ -14,6 +15,9 @@ class MatMulOp final : public Op {
   std::vector<float> w[2];  // A / B when it is a weight (FP32; the ref's binding index is unused)
   int64_t batch = 1, m = 1, k = 1, n = 1;
   const KernelTable* t = nullptr;
+  // An operand broadcasting only some batch dims ([2,1,M,K] x [1,3,K,N]): one matrix product per
+  // output batch item at these element offsets of A, B and Y (empty: one strided batch).
+  std::vector<std::array<int64_t, 3>> items;
   Strided operand(size_t i, const RunEnv& e) const {
     const StridedRef& r = i == 0 ? a : b;
     if (w[i].empty()) return r.at(e);
@@ -23,7 +27,18 @@ class MatMulOp final : public Op {
     std::memcpy(s.st, r.st, sizeof(s.st));
     return s;
   }
-  void run(const RunEnv& e) const override { t->matmul(operand(0, e), operand(1, e), y.at(e), batch, m, k, n, e.ex); }
+  void run(const RunEnv& e) const override {
+    if (items.empty()) {
+      t->matmul(operand(0, e), operand(1, e), y.at(e), batch, m, k, n, e.ex);
+      return;
+    }
+    const Strided sa = operand(0, e), sb = operand(1, e), sy = y.at(e);
+    auto at = [](Strided s, int64_t off) {
+      s.p = static_cast<uint8_t*>(s.p) + off * int64_t(plan::dtype_size(s.dt));
+      return s;
+    };
+    for (const auto& it : items) t->matmul(at(sa, it[0]), at(sb, it[1]), at(sy, it[2]), 1, m, k, n, e.ex);
+  }
   uint64_t weight_bytes() const override { return (w[0].size() + w[1].size()) * 4; }
   const char* impl() const override { return "matmul"; }
 };
@@ -69,6 +84,31 @@ MatView mat_view(const Shape& s, const std::vector<int64_t>& st, bool is_a) {
 // The one stride of the flattened batch index over `ob` (right-aligned against the output batch
 // `yb`): 0 when ob is all ones (broadcast); NoFast when the operand broadcasts only some batch dims
 // or its batch dims do not collapse into one stride.
+// Whether ob (right-aligned against yb) broadcasts some batch dims but not all.
+bool partial_broadcast(const Shape& yb, const Shape& ob) {
+  if (numel(ob) == 1 || ob.size() > yb.size()) return false;
+  for (size_t i = 0; i < ob.size(); ++i)
+    if (ob[ob.size() - 1 - i] != yb[yb.size() - 1 - i]) return true;
+  return numel(ob) != numel(yb);
+}
+
+// The element offset of each output batch item (row-major over yb) in an operand with batch dims
+// ob (right-aligned; a dim of 1 broadcasts) and batch strides ost.
+std::vector<int64_t> batch_offsets(const Shape& yb, const Shape& ob, const std::vector<int64_t>& ost) {
+  std::vector<int64_t> r(size_t(numel(yb)), 0);
+  const size_t lead = yb.size() - ob.size();
+  for (int64_t item = 0; item < numel(yb); ++item) {
+    int64_t rem = item, off = 0;
+    for (size_t d = yb.size(); d-- > 0;) {
+      const int64_t idx = rem % yb[d];
+      rem /= yb[d];
+      if (d >= lead && ob[d - lead] != 1) off += idx * ost[d - lead];
+    }
+    r[size_t(item)] = off;
+  }
+  return r;
+}
+
 int64_t batch_stride(const Shape& yb, const Shape& ob, const std::vector<int64_t>& ost, const std::string& what) {
   if (numel(ob) == 1) return 0;
   if (numel(ob) != numel(yb)) no_fast("matmul " + what + " broadcasts part of the batch");
@@ -119,7 +159,8 @@ std::unique_ptr<Op> make_matmul(const Plan& p, const Kernel& kn, const KernelTab
   if (yb.shape.size() < tail) no_fast("matmul output rank");
   const Shape ybatch(yb.shape.begin(), yb.shape.end() - std::ptrdiff_t(tail));
   const std::vector<int64_t> ybst(yb.strides.begin(), yb.strides.end() - std::ptrdiff_t(tail));
-  if (numel(ybatch) != std::max(numel(v[0].batch), numel(v[1].batch))) no_fast("matmul batch extents");
+  const bool partial = partial_broadcast(ybatch, v[0].batch) || partial_broadcast(ybatch, v[1].batch);
+  if (!partial && numel(ybatch) != std::max(numel(v[0].batch), numel(v[1].batch))) no_fast("matmul batch extents");
   const int64_t ysr = a_vec ? 0 : yb.strides[yb.shape.size() - (b_vec ? 1 : 2)];
   const int64_t ysc = b_vec ? 0 : yb.strides.back();
   op->batch = numel(ybatch);
@@ -130,6 +171,23 @@ std::unique_ptr<Op> make_matmul(const Plan& p, const Kernel& kn, const KernelTab
     r.st[1] = s1;
     r.st[2] = s2;
   };
+  if (partial) {
+    for (size_t i = 0; i < 2; ++i)
+      for (size_t d = 0; d < v[i].batch.size(); ++d) {
+        const int64_t od = v[i].batch[v[i].batch.size() - 1 - d];
+        if (d >= ybatch.size() || (od != 1 && od != ybatch[ybatch.size() - 1 - d])) no_fast("matmul batch extents");
+      }
+    const auto oa = batch_offsets(ybatch, v[0].batch, v[0].bst), ob = batch_offsets(ybatch, v[1].batch, v[1].bst);
+    const auto oy = batch_offsets(ybatch, ybatch, ybst);
+    for (size_t it = 0; it < oa.size(); ++it) op->items.push_back({oa[it], ob[it], oy[it]});
+    for (size_t i = 0; i < 2; ++i) {
+      StridedRef& r = i == 0 ? op->a : op->b;
+      if (is_weight(kn, i)) fill(r, 0, DType::F32, 0, v[i].sr, v[i].sc);
+      else fill(r, kn.operands[i].index, bind_of(p, kn, i).dtype, 0, v[i].sr, v[i].sc);
+    }
+    fill(op->y, kn.outputs[0], yb.dtype, 0, ysr, ysc);
+    return op;
+  }
   for (size_t i = 0; i < 2; ++i) {
     const int64_t sb = batch_stride(ybatch, v[i].batch, v[i].bst, i == 0 ? "A" : "B");
     StridedRef& r = i == 0 ? op->a : op->b;
