@@ -402,3 +402,40 @@ TEST(onnx_forms, PartialBatchBroadcastRunsOnCpuKernels) {
     for (size_t i = 0; i < got.size(); ++i) ASSERT_NEAR(got[i], want.data[i], 1e-5) << c.op << " at " << i;
   }
 }
+
+// Sub / Div with a constant first input outside any fused form: 6 - x runs (as -x + 6); c / x is
+// refused at compile time naming the node (not a plan-verification failure).
+TEST(onnx_forms, ConstantFirstSubRunsDivIsRefusedNamingTheNode) {
+  for (const char* op : {"Sub", "Div"}) {
+    Model m(13);
+    m.input("x", {1, 4, 3, 3});
+    m.init("six", {}, {6.f});
+    m.node("Relu", {"x"}, "r");
+    m.node(op, {"six", "r"}, "y", "const_first");
+    m.output("y");
+    const ir::Graph g = m.import();
+    compiler::CompileOptions co;
+    if (std::string(op) == "Div") {
+      try {
+        compiler::compile(g, co);
+        ADD_FAILURE() << "Div(c, x) compiled";
+      } catch (const Error& e) {
+        EXPECT_EQ(int(e.category()), int(ErrorCategory::Unsupported)) << e.what();
+        EXPECT_NE(e.message().find("'const_first' (Div)"), std::string::npos) << e.message();
+      }
+      continue;
+    }
+    const plan::Plan plan = compiler::compile(g, co).plan;
+    rt::EngineOptions eo;
+    eo.backend = "cpu";
+    eo.threads = 1;
+    eo.log_config = false;
+    auto e = rt::Engine::create(plan, eo);
+    const Tensor x = random({1, 4, 3, 3}, 31);
+    auto ctx = e->create_context();
+    ctx->set_input("x", rt::ConstTensorView(x));
+    ctx->run();
+    const auto got = ctx->output(g.outputs[0]);
+    for (size_t i = 0; i < got.size(); ++i) ASSERT_EQ(got[i], 6.f - std::max(x.data[i], 0.f)) << i;
+  }
+}

@@ -20,6 +20,7 @@ const std::vector<Pass>& default_pipeline() {
       {"coord-attention", "directional pools, shared 1x1, two gates -> CoordAttention", fuse_coord_attention},
       {"global-query-attention", "one-query softmax attention -> GlobalQueryAttention", fuse_global_query_attention},
       {"gate-blend", "s*a + (1-s)*b -> GateBlend", fuse_gate_blend},
+      {"operand-order", "Sub(c, x) -> Add(Mul(x, -1), c) for a constant c; Div(c, x) refused", reorder_constant_operands},
       {"conv-epilogue", "activation, gate blend and residual into the conv", fuse_conv_epilogue},
       {"dead-code-final", "whatever the fusions left unread", eliminate_dead_code},
   };

@@ -71,6 +71,9 @@ int fuse_eca(ir::Graph& g, PassContext& ctx);
 int fuse_coord_attention(ir::Graph& g, PassContext& ctx);
 int fuse_global_query_attention(ir::Graph& g, PassContext& ctx);
 int fuse_gate_blend(ir::Graph& g, PassContext& ctx);
+// Sub(c, x) with a constant c that no fusion took -> Add(Mul(x, -1), c); Div(c, x) is refused
+// (Unsupported, naming the node): the plan's element-wise kernels read a computed operand first.
+int reorder_constant_operands(ir::Graph& g, PassContext& ctx);
 // Conv -> FusedConv, then folds into it a following activation, a GateBlend whose gate it
 // produces, and a residual Add.
 int fuse_conv_epilogue(ir::Graph& g, PassContext& ctx);
