@@ -17,6 +17,7 @@ import torch.nn.functional as F
 import torchvision
 
 import blocks as B
+import blocks_forms as F_
 import litevilnet as L
 
 
@@ -125,6 +126,13 @@ class NetB(NetA):
     GELU = staticmethod(_erf_gelu_mul)
 
 
+class NetC(NetA):
+    """Other exporters' ops in a whole network: attention by torch.einsum (ONNX Einsum), the gate
+    by torch.lerp (torch.onnx's Where form), ECA by reshapes, CA by transpose / flatten."""
+
+    ECA, CA, ATTN, GATE = B.EcaReshape, B.CaFlatten, F_.AttnEinsum, F_.GateTorchLerp
+
+
 @torch.no_grad()
 def _seeded(m: nn.Module) -> nn.Module:
     """init_seeded by module type, then the bare parameters a module type does not cover (the
@@ -148,4 +156,5 @@ VARIANTS = {
     "canonical": lambda: L.build_model(),
     "net_a": lambda: _seeded(NetA()),
     "net_b": lambda: _seeded(NetB()),
+    "net_c": lambda: _seeded(NetC()),
 }
