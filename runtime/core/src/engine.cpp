@@ -62,9 +62,11 @@ BackendOptions backend_options(const EngineOptions& o) {
 
 // The options that shape the engine, for its configuration line (what describe() of a segment
 // does not already say).
-std::string options_summary(const EngineOptions& o, const std::vector<std::string>& backends) {
+// bf16 is the effective setting: the option, or a plan compiled with --precision bf16.
+std::string options_summary(const EngineOptions& o, const plan::Plan& p, const std::vector<std::string>& backends) {
+  const char* bf16 = o.cpu.bf16 ? "on" : p.bf16 ? "on (the plan's precision)" : "off";
   std::string s = fmt::format("fallback {}, cpu: isa {}, bf16 {}, fuse {}", o.fallback == FallbackPolicy::Strict ? "strict" : "allow-cpu",
-                              to_string(o.cpu.isa), o.cpu.bf16 ? "on" : "off", o.cpu.fuse ? "on" : "off");
+                              to_string(o.cpu.isa), bf16, o.cpu.fuse ? "on" : "off");
   if (std::find(backends.begin(), backends.end(), "vulkan") == backends.end()) return s;
   const VulkanOptions& v = o.vulkan;
   std::string kinds;
@@ -228,9 +230,9 @@ std::string Engine::describe() const {
   for (size_t i = 0; i < prepared_.size(); ++i) segs += (i ? "; " : "") + prepared_[i]->describe();
   return fmt::format("engine: plan '{}' ({} kernels, {}{}), backend {}{}, {} thread(s), arena {:.1f} MiB, weights {:.1f} MiB, profile {}, "
                      "{} [{}]",
-                     plan_.model_name, plan_.kernels.size(), plan_.fp16 ? "fp16" : "fp32", "", backend_names_[0],
+                     plan_.model_name, plan_.kernels.size(), plan::precision_name(plan_), "", backend_names_[0],
                      backend_names_.size() > 1 ? " + cpu fallback" : "", opts_.threads, double(arena_bytes()) / 1048576.0,
-                     double(weight_bytes()) / 1048576.0, opts_.profile ? "on" : "off", options_summary(opts_, backend_names_), segs);
+                     double(weight_bytes()) / 1048576.0, opts_.profile ? "on" : "off", options_summary(opts_, plan_, backend_names_), segs);
 }
 
 uint64_t Engine::weight_bytes() const {
