@@ -83,7 +83,7 @@ class ZooNetworks(unittest.TestCase):
         rgb, geo = torch.randn(1, 3, TEST_H, TEST_W, generator=g), torch.randn(1, 3, TEST_H, TEST_W, generator=g)
         with torch.no_grad():
             want = canon(rgb, geo)
-        for var in ("net_a", "net_b"):
+        for var in ("net_a", "net_b", "net_c"):
             with self.subTest(variant=var):
                 m = N.VARIANTS[var]()
                 self.assertEqual(sum(p.numel() for p in m.parameters()), L.EXPECTED_PARAMS["total"])
