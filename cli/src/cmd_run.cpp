@@ -5,7 +5,12 @@
 // backend cannot run, naming them), printing which backend ran each segment.
 #include <fmt/core.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 
 #include "commands.h"
@@ -106,7 +111,22 @@ std::map<std::string, Tensor> run_engine(const RunArgs& a, plan::Plan p, const s
   return out;
 }
 
+// --dump-outputs DIR is created and checked writable (a probe file created and removed) before the
+// inference, so an unusable directory fails at once instead of after a long run.
+void prepare_dump_dir(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir))
+    fail(ErrorCategory::Io, "--dump-outputs '{}': cannot create the directory ({})", dir, ec ? ec.message() : "not a directory");
+  const auto probe = std::filesystem::path(dir) / fmt::format(".vilrt-write-probe-{}", ::getpid());
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
+  if (fd < 0) fail(ErrorCategory::Io, "--dump-outputs '{}': the directory is not writable ({})", dir, std::strerror(errno));
+  ::close(fd);
+  std::filesystem::remove(probe, ec);
+}
+
 void run(const RunArgs& a) {
+  if (!a.dump_dir.empty()) prepare_dump_dir(a.dump_dir);
   std::map<std::string, Tensor> out;
   const auto t0 = std::chrono::steady_clock::now();
   std::string engine;
@@ -138,13 +158,6 @@ void run(const RunArgs& a) {
   }
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   fmt::print("{}: {:.1f} ms\n", engine, ms);
-  if (!a.dump_dir.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(a.dump_dir, ec);
-    if (ec || !std::filesystem::is_directory(a.dump_dir))
-      fail(ErrorCategory::Io, "--dump-outputs '{}': cannot create the directory ({})", a.dump_dir,
-           ec ? ec.message() : "not a directory");
-  }
   // On a failed write, the outputs already written by this run are removed: no partial set is left.
   std::vector<std::filesystem::path> written;
   struct Cleanup {

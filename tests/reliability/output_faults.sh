@@ -20,6 +20,15 @@ check run_uncreatable_dir $rc 2 "$out" "--dump-outputs '$T/file/out': cannot cre
 out=$("$VILRT" segment --plan "$PLAN" $FRAME --threads 2 -o "$T/file/seg" 2>&1); rc=$?
 check segment_uncreatable_dir $rc 2 "$out" "output directory '$T/file/seg': cannot create"
 
+# 1b. an existing directory that cannot be written: refused before the inference runs (no timing
+# line). As root, permission bits do not stop writes, so /proc (no files can be created) stands in.
+if [ "$(id -u)" -eq 0 ]; then RO=/proc; else RO="$T/readonly"; mkdir -p "$RO"; chmod 0555 "$RO"; fi
+out=$("$VILRT" run "$PLAN" --dump-outputs "$RO" 2>&1); rc=$?
+check run_unwritable_dir $rc 2 "$out" "--dump-outputs '$RO': the directory is not writable"
+if printf '%s' "$out" | grep -Eq "executor: [0-9.]+ ms"; then
+  echo "FAIL run_unwritable_dir_before_inference: the inference ran first"; fails=$((fails + 1))
+else echo "ok   run_unwritable_dir_before_inference"; fi
+
 # 2. one file of the set cannot be written (a directory in its place): the others are removed
 mkdir -p "$T/seg/prob.png"
 out=$("$VILRT" segment --plan "$PLAN" $FRAME --threads 2 -o "$T/seg" 2>&1); rc=$?
