@@ -50,6 +50,8 @@ if(TARGET vilrt)
 endif()
 if(TARGET vilrt_models AND TARGET vilrt_compiler AND TARGET vilrt_vulkan)
   vilrt_add_gtest(test_reliability_faults SOURCES test_faults.cpp LIBS vilrt_runtime vilrt_vulkan vilrt_compiler vilrt_models fmt::fmt)
+  # injected allocation / submission failures, the memory budget on Vulkan
+  vilrt_add_gtest(test_reliability_device_faults SOURCES test_device_faults.cpp LIBS vilrt_runtime vilrt_vulkan vilrt_compiler vilrt_models)
 endif()
 if(TARGET vilrt AND TARGET vilrt_api)
   add_test(NAME reliability.output_faults COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/output_faults.sh $<TARGET_FILE:vilrt>

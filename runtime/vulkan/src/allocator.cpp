@@ -14,9 +14,10 @@ VkDeviceSize align_up(VkDeviceSize v, VkDeviceSize a) { return (v + a - 1) / a *
 }  // namespace
 
 Allocator::Allocator(const InstanceTable& vi, const DeviceTable& vd, VkPhysicalDevice pd, VkDevice dev, const Capabilities& caps,
-                     VkDeviceSize block_bytes)
+                     VkDeviceSize block_bytes, int64_t fail_allocation_at)
     : fn_(vd), pd_(pd), dev_(dev), block_bytes_(block_bytes),
-      align_(std::max<VkDeviceSize>({16, caps.min_storage_offset_alignment, caps.min_uniform_offset_alignment})) {
+      align_(std::max<VkDeviceSize>({16, caps.min_storage_offset_alignment, caps.min_uniform_offset_alignment})),
+      fail_at_(fail_allocation_at) {
   vi.vkGetPhysicalDeviceMemoryProperties(pd_, &mem_);
   device_host_visible_ = caps.unified_memory;
 }
@@ -64,10 +65,15 @@ int32_t Allocator::new_block(VkDeviceSize bytes, MemoryUsage usage) {
   VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
   ai.allocationSize = req.size;
   ai.memoryTypeIndex = memory_type(req.memoryTypeBits, usage, host, b.coherent);
-  VkResult r = fn_.vkAllocateMemory(dev_, &ai, nullptr, &b.memory);
+  const int64_t n = allocations_++;
+  const bool injected = n == fail_at_;
+  VkResult r = injected ? VK_ERROR_OUT_OF_DEVICE_MEMORY : fn_.vkAllocateMemory(dev_, &ai, nullptr, &b.memory);
   if (r != VK_SUCCESS) {
     fn_.vkDestroyBuffer(dev_, b.buffer, nullptr);
-    fail(ErrorCategory::Device, "vkAllocateMemory of {} bytes ({} memory) failed: {}", req.size, usage_name(usage), result_name(r));
+    const uint32_t heap = mem_.memoryTypes[ai.memoryTypeIndex].heapIndex;
+    fail(ErrorCategory::Device, "vkAllocateMemory of {} bytes ({} memory: memory type {}, heap {} of {} bytes; allocation {}) failed: {}{}",
+         req.size, usage_name(usage), ai.memoryTypeIndex, heap, mem_.memoryHeaps[heap].size, n, result_name(r),
+         injected ? " (injected by DeviceOptions::fail_allocation_after)" : "");
   }
   check(fn_.vkBindBufferMemory(dev_, b.buffer, b.memory, 0), "vkBindBufferMemory");
   if (host) {

@@ -71,12 +71,17 @@ DeviceOptions device_options(const rt::VulkanOptions& v) {
   o.submit_timeout_ns = v.submit_timeout_ns;
   o.texel_buffers = v.texel_buffers;
   o.tune_host_allocator = v.tune_host_allocator;
+  o.fail_allocation_after = v.fail_allocation_after;
+  o.fail_submit_after = v.fail_submit_after;
   return o;
 }
 
 std::string device_key(const DeviceOptions& o) {
-  return fmt::format("{}|{}|{}{}{}{}{}|{}|{}|{}", o.index, o.name, int(o.validation), int(o.require_validation), int(o.allow_cpu_device),
-                     int(o.texel_buffers), int(o.tune_host_allocator), o.loader_library, o.descriptor_sets, o.submit_timeout_ns);
+  std::string k = fmt::format("{}|{}|{}{}{}{}{}|{}|{}|{}", o.index, o.name, int(o.validation), int(o.require_validation), int(o.allow_cpu_device),
+                              int(o.texel_buffers), int(o.tune_host_allocator), o.loader_library, o.descriptor_sets, o.submit_timeout_ns);
+  if (o.fail_allocation_after >= 0 || o.fail_submit_after >= 0)  // a fault-injecting device is never shared with others
+    k += fmt::format("|fail {} {}", o.fail_allocation_after, o.fail_submit_after);
+  return k;
 }
 
 std::shared_ptr<Device> shared_device(const rt::VulkanOptions& v) {

@@ -232,7 +232,7 @@ std::shared_ptr<Device> Device::create(const DeviceOptions& opts) {
   d->fn_ = DeviceTable::load(vi, d->dev_);
   d->fn_.vkGetDeviceQueue(d->dev_, d->caps_.compute_queue_family, 0, &d->queue_);
 
-  d->allocator_ = std::make_unique<Allocator>(vi, d->fn_, d->pd_, d->dev_, d->caps_);
+  d->allocator_ = std::make_unique<Allocator>(vi, d->fn_, d->pd_, d->dev_, d->caps_, 64ull << 20, opts.fail_allocation_after);
   d->cache_ = std::make_unique<PipelineCache>(d->fn_, d->dev_, d->caps_);
   d->pipelines_ = std::make_unique<PipelineLibrary>(d->fn_, d->dev_, *d->cache_);
   return d;
@@ -302,13 +302,20 @@ void Device::free_sets(const std::vector<VkDescriptorSet>& sets) {
   }
 }
 
-void Device::submit_and_wait(VkCommandBuffer cmd, VkFence fence) {
+void Device::submit_and_wait(VkCommandBuffer cmd, VkFence fence, bool* queued) {
   if (lost_) fail(ErrorCategory::Device, "Vulkan device '{}' was lost; rebuild the context", caps_.name);
   std::lock_guard lock(queue_mutex_);
+  const int64_t n = submits_++;
+  if (n == opts_.fail_submit_after) {  // test-only injection: the fence is left as it was
+    lost_ = true;
+    fail(ErrorCategory::Device, "vkQueueSubmit (submission {}) on '{}' failed: {} (injected by DeviceOptions::fail_submit_after); "
+         "device treated as lost", n, caps_.name, result_name(VK_ERROR_DEVICE_LOST));
+  }
   check(fn_.vkResetFences(dev_, 1, &fence), "vkResetFences");
   VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
   si.commandBufferCount = 1;
   si.pCommandBuffers = &cmd;
+  if (queued) *queued = true;
   VkResult r = fn_.vkQueueSubmit(queue_, 1, &si, fence);
   if (r == VK_SUCCESS) r = fn_.vkWaitForFences(dev_, 1, &fence, VK_TRUE, opts_.submit_timeout_ns);
   if (r == VK_SUCCESS) return;
@@ -316,7 +323,7 @@ void Device::submit_and_wait(VkCommandBuffer cmd, VkFence fence) {
   if (r == VK_TIMEOUT)
     fail(ErrorCategory::Device, "Vulkan submission on '{}' did not finish within {} s; device treated as lost",
          caps_.name, double(opts_.submit_timeout_ns) * 1e-9);
-  fail(ErrorCategory::Device, "vkQueueSubmit/vkWaitForFences on '{}' failed: {}", caps_.name, result_name(r));
+  fail(ErrorCategory::Device, "vkQueueSubmit/vkWaitForFences (submission {}) on '{}' failed: {}", n, caps_.name, result_name(r));
 }
 
 }  // namespace vilrt::vk

@@ -235,8 +235,7 @@ void Program::record() {
 }
 
 void Program::run() {
-  submitted_ = submitted_ || !dev_->lost();  // (on a lost device submit_and_wait refuses before submitting)
-  dev_->submit_and_wait(cmd_, fence_);
+  dev_->submit_and_wait(cmd_, fence_, &submitted_);  // submitted_ once the fence reached the queue
 }
 
 std::vector<double> Program::step_ms() const {

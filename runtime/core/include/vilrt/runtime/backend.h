@@ -75,6 +75,10 @@ struct VulkanOptions {
   bool texel_buffers = true;         // false: the conv families use their storage-buffer shaders only
   // On a CPU device, fix glibc's mmap/trim thresholds for the process once (see vk::DeviceOptions).
   bool tune_host_allocator = true;
+  // Fault injection, for tests only (see vk::DeviceOptions): >= 0 makes that device-memory
+  // allocation (0-based, counted per device) / that queue submission fail once.
+  int64_t fail_allocation_after = -1;
+  int64_t fail_submit_after = -1;
   std::filesystem::path pipeline_cache_dir;  // "" = ($XDG_CACHE_HOME or ~/.cache)/vilrt; "-" = off
   std::vector<plan::KernelKind> cpu_kinds;   // kinds forced onto the CPU (tests, bisecting)
   bool timestamps = true;            // per-kernel timestamp queries when profiling

@@ -5,7 +5,9 @@
 // Ownership: the Allocator owns every block; an Allocation is a handle (buffer + range) that its user
 // must give back with release() before the allocator dies (Device destroys it last).
 // Thread-safety: allocate/release are serialised by a mutex. Failure: Error(Device) naming the
-// request (bytes, usage) and the VkResult.
+// request (bytes, usage, memory type and heap with its size) and the VkResult; the allocator stays
+// usable (a failed block is not kept). `fail_allocation_at` >= 0 (tests only,
+// DeviceOptions::fail_allocation_after) makes that vkAllocateMemory call (0-based) fail once.
 #pragma once
 
 #include <cstdint>
@@ -36,7 +38,7 @@ class Allocator {
  public:
   // `vd` (the device's dispatch table) must outlive the allocator (the owning Device holds both).
   Allocator(const InstanceTable& vi, const DeviceTable& vd, VkPhysicalDevice pd, VkDevice dev, const Capabilities& caps,
-            VkDeviceSize block_bytes = 64ull << 20);
+            VkDeviceSize block_bytes = 64ull << 20, int64_t fail_allocation_at = -1);
   ~Allocator();
   Allocator(const Allocator&) = delete;
   Allocator& operator=(const Allocator&) = delete;
@@ -69,6 +71,7 @@ class Allocator {
   VkPhysicalDevice pd_;
   VkDevice dev_;
   VkDeviceSize block_bytes_, align_;
+  int64_t fail_at_ = -1, allocations_ = 0;  // fault injection; vkAllocateMemory calls so far
   VkPhysicalDeviceMemoryProperties mem_{};
   bool device_host_visible_ = false;
   mutable std::mutex mutex_;

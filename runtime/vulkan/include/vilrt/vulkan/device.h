@@ -45,6 +45,13 @@ struct DeviceOptions {
   // slower inference, depending on the process's earlier allocations). true: on a CPU device, fix
   // glibc's mmap threshold at 32 MiB and trim threshold at 64 MiB for the process (mallopt), once.
   bool tune_host_allocator = true;
+  // Fault injection, for tests only. fail_allocation_after = N >= 0: the device's allocation number N
+  // (0-based count of vkAllocateMemory calls) reports VK_ERROR_OUT_OF_DEVICE_MEMORY without calling
+  // the driver, once; later allocations are real. fail_submit_after = N >= 0: submission number N
+  // reports VK_ERROR_DEVICE_LOST without reaching the queue, and the device is then lost (every later
+  // submit fails at once; rebuild the engine, which gets a new device). -1 = off.
+  int64_t fail_allocation_after = -1;
+  int64_t fail_submit_after = -1;
 };
 
 struct PhysicalDeviceInfo {
@@ -91,7 +98,8 @@ class Device {
 
   // Submits one command buffer and waits for it (bounded by submit_timeout_ns). Throws Error(Device)
   // on failure, timeout or a lost device; afterwards lost() is true and the device must be rebuilt.
-  void submit_and_wait(VkCommandBuffer cmd, VkFence fence);
+  // `queued` (optional) is set to true once `fence` has been handed to vkQueueSubmit.
+  void submit_and_wait(VkCommandBuffer cmd, VkFence fence, bool* queued = nullptr);
   bool lost() const { return lost_.load(); }
   void mark_lost() { lost_ = true; }
 
@@ -120,6 +128,7 @@ class Device {
   mutable std::mutex val_mutex_;
   ValidationStats val_;
   std::atomic<bool> lost_{false};
+  int64_t submits_ = 0;  // submissions so far (under queue_mutex_), for fail_submit_after
   bool host_allocator_tuned_ = false;
 };
 
