@@ -5,9 +5,9 @@
 #                                      on plans the native build compiles (needs build/ set up)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-# --sanitize: ASan + UBSan build (build-asan/) and the fast tests; --tsan: TSan build of the
-# threaded runtime tests (build-tsan/). docs/reliability.md.
-case "${1:-}" in --sanitize) VILRT_SETUP_NO_BUILD=1 scripts/setup.sh; exec scripts/sanitize.sh address ;;
+# --sanitize: ASan + UBSan build (build-asan/) and the fast tests (--sanitize --ci: the CI subset,
+# scripts/sanitize.sh); --tsan: TSan build of the threaded runtime tests (build-tsan/). docs/reliability.md.
+case "${1:-}" in --sanitize) VILRT_SETUP_NO_BUILD=1 scripts/setup.sh; exec scripts/sanitize.sh address "${@:2}" ;;
   --tsan) VILRT_SETUP_NO_BUILD=1 scripts/setup.sh; exec scripts/sanitize.sh thread ;; esac
 if [[ "${1:-}" == "--target" ]]; then
   [[ "${2:-}" == "aarch64" ]] || { echo "test: --target takes aarch64, got '${2:-}'" >&2; exit 2; }
