@@ -2,7 +2,7 @@
 # Sanitizer builds of the suite (docs/reliability.md), called by scripts/test.sh --sanitize | --tsan.
 #   address:      build-asan/ (ASan + UBSan, every finding fatal): every suite, the CLI and the CPU and
 #                 Vulkan backends included, then every fast test (ctest -LE slow).
-#   address --ci: what .ci/run runs (its time budget): the areas of CI_AREAS only (ctest labels = the
+#   address --ci: the CI subset (its time budget): the areas of CI_AREAS only (ctest labels = the
 #                 tests/ folder names). Left out, and why:
 #                   zoo     PyTorch exports of the equivalence zoo run through the CLI: minutes of
 #                           Python per run, and the CLI paths it drives are covered by cli/onnx
