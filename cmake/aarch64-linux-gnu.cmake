@@ -33,11 +33,26 @@ if(VILRT_AARCH64_SYSROOT)
   set(CMAKE_SHARED_LINKER_FLAGS_INIT "-Wl,-rpath-link,${_vilrt_libdirs}")
 endif()
 
-# qemu-aarch64 runs the test executables: the arm64 loader and libc from the cross toolchain's
-# prefix, the multiarch libraries from /usr/lib/aarch64-linux-gnu, and the extra prefix's libraries.
+# qemu-aarch64 runs the test executables. The arm64 loader must come from the same glibc build as
+# the libc.so.6 it loads. It reads the host's /etc/ld.so.cache, which lists the multiarch
+# directories, so with libc6:arm64 installed (every :arm64 -dev package pulls it in) libc.so.6 is
+# /lib/aarch64-linux-gnu's and the loader must be that package's too: -L /, the binaries'
+# /lib/ld-linux-aarch64.so.1 as it is. The cross toolchain's loader (/usr/aarch64-linux-gnu/lib,
+# libc6-arm64-cross) is another Debian build of glibc: with it, the first pthread_create walked the
+# stack-cache list at the wrong offset of the loader's private _rtld_global and never returned
+# (every test with a second thread hung). Without libc6:arm64, the cross prefix's loader and libc.
 find_program(VILRT_QEMU_AARCH64 qemu-aarch64)
 if(VILRT_QEMU_AARCH64)
-  set(CMAKE_CROSSCOMPILING_EMULATOR ${VILRT_QEMU_AARCH64} -L /usr/aarch64-linux-gnu)
+  if(EXISTS /lib/ld-linux-aarch64.so.1)  # the interpreter the binaries name, from libc6:arm64
+    set(CMAKE_CROSSCOMPILING_EMULATOR ${VILRT_QEMU_AARCH64} -L /)
+  else()
+    set(CMAKE_CROSSCOMPILING_EMULATOR ${VILRT_QEMU_AARCH64} -L /usr/aarch64-linux-gnu)
+    if(_vilrt_libdirs)
+      set(_vilrt_libdirs "/usr/aarch64-linux-gnu/lib:${_vilrt_libdirs}")
+    else()
+      set(_vilrt_libdirs /usr/aarch64-linux-gnu/lib)
+    endif()
+  endif()
   if(_vilrt_libdirs)
     list(APPEND CMAKE_CROSSCOMPILING_EMULATOR -E LD_LIBRARY_PATH=${_vilrt_libdirs})
   endif()
