@@ -5,15 +5,22 @@
 // calling thread, workers are 1..threads-1 (use it to index per-thread scratch). Dynamic claiming
 // keeps a descheduled worker from stalling a kernel on a busy machine: whatever it has not claimed,
 // the caller runs. `work` (approximate element operations) lets tiny jobs run inline.
-// Workers spin briefly between jobs, then sleep (futex wait). No allocation per call.
+// Every wait is bounded: workers between jobs, and the caller for the chunks still running on
+// workers, spin briefly, then yield, then sleep (workers on the job counter's futex, the caller on
+// a condition variable that the worker finishing the last chunk signals). A job's parameters are
+// read only by a participant that has claimed one of its chunks (an acquire RMW on the state word
+// the caller published with release), so the pool needs no stronger ordering than C++'s: it is the
+// same on x86-64 and aarch64. No allocation per call.
 // Ownership: owns its threads; the destructor joins them. Thread-safety: one caller at a time (a
 // pool belongs to one ExecutionContext). Failure: an exception thrown by f is captured and rethrown
 // on the caller after every claimed chunk has finished.
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
 #include <cstdint>
 #include <exception>
+#include <mutex>
 #include <thread>
 #include <vector>
 
@@ -44,6 +51,8 @@ class ThreadPool {
   }
 
  private:
+  // Written by the caller before it publishes the job; read by a participant only after it has
+  // claimed a chunk, and never again after its last `done` increment.
   struct Job {
     Fn fn = nullptr;
     void* ctx = nullptr;
@@ -52,12 +61,17 @@ class ThreadPool {
   };
   void worker(int tid);
   void participate(uint32_t job, int tid);
+  void wait_done(const Job& j);
 
   int nthreads_;
   std::vector<std::thread> workers_;
   Job jobs_[2];  // alternating slots: a late worker of job j never sees job j+1's parameters
-  alignas(64) std::atomic<uint64_t> state_{0};  // (job id << 32) | next chunk
+  alignas(64) std::atomic<uint64_t> state_{0};  // (job id << 32) | chunks not yet claimed
   alignas(64) std::atomic<uint32_t> generation_{0};
+  // The caller's sleep once spinning and yielding have not seen its job finish.
+  std::atomic<bool> caller_sleeping_{false};
+  std::mutex mu_;
+  std::condition_variable done_cv_;
   std::atomic<bool> stop_{false};
   std::exception_ptr error_;
   std::atomic<bool> has_error_{false};
