@@ -47,31 +47,57 @@ std::string str(const flatbuffers::String* s) { return s ? s->str() : std::strin
 
 }  // namespace
 
+// Each sub-object is created in its own statement: the order of nested Create* calls inside one
+// argument list is unspecified (GCC evaluates them right to left on x86-64 and left to right on
+// aarch64), and it decides the layout. The statements follow the order x86-64 builds have always
+// used (last argument first), so .vgraph files are the bytes they were, on every target.
 std::vector<uint8_t> serialize(const Graph& g) {
   flatbuffers::FlatBufferBuilder b(1 << 20);
   std::vector<flatbuffers::Offset<fb::TensorInfo>> inputs;
-  for (const auto& in : g.inputs)
-    inputs.push_back(fb::CreateTensorInfo(b, b.CreateString(in.name), to_fb(in.dtype), b.CreateVector(in.shape)));
+  for (const auto& in : g.inputs) {
+    const auto shape = b.CreateVector(in.shape);
+    const auto name = b.CreateString(in.name);
+    inputs.push_back(fb::CreateTensorInfo(b, name, to_fb(in.dtype), shape));
+  }
   std::vector<flatbuffers::Offset<fb::Weight>> weights;
   for (const auto& [nm, w] : g.weights) {
     const size_t nbytes = w.data.size() * sizeof(float);
     b.ForceVectorAlignment(nbytes, sizeof(uint8_t), 16);  // 16-byte aligned payload
-    auto data = b.CreateVector(reinterpret_cast<const uint8_t*>(w.data.data()), nbytes);
-    weights.push_back(fb::CreateWeight(b, b.CreateString(nm), fb::DType::F32, b.CreateVector(w.shape), data));
+    const auto data = b.CreateVector(reinterpret_cast<const uint8_t*>(w.data.data()), nbytes);
+    const auto shape = b.CreateVector(w.shape);
+    const auto name = b.CreateString(nm);
+    weights.push_back(fb::CreateWeight(b, name, fb::DType::F32, shape, data));
   }
   std::vector<flatbuffers::Offset<fb::Node>> nodes;
   for (const auto& n : g.nodes) {
     std::vector<flatbuffers::Offset<fb::Attribute>> attrs;
     for (const auto& [k, v] : n.attrs) attrs.push_back(write_attr(b, k, v));
-    nodes.push_back(fb::CreateNode(b, b.CreateString(n.name), b.CreateString(op_name(n.op)),
-                                   b.CreateVector(strings(b, n.inputs)), b.CreateVector(strings(b, n.outputs)),
-                                   b.CreateVector(attrs), n.training_only));
+    const auto attr_vec = b.CreateVector(attrs);
+    const auto out_strs = strings(b, n.outputs);
+    const auto outs = b.CreateVector(out_strs);
+    const auto in_strs = strings(b, n.inputs);
+    const auto ins = b.CreateVector(in_strs);
+    const auto op = b.CreateString(op_name(n.op));
+    const auto name = b.CreateString(n.name);
+    nodes.push_back(fb::CreateNode(b, name, op, ins, outs, attr_vec, n.training_only));
   }
   std::vector<flatbuffers::Offset<fb::KeyValue>> meta;
-  for (const auto& [k, v] : g.metadata) meta.push_back(fb::CreateKeyValue(b, b.CreateString(k), b.CreateString(v)));
-  auto root = fb::CreateGraph(b, g.ir_version, b.CreateString(g.name), b.CreateString(g.producer), b.CreateVector(inputs),
-                              b.CreateVector(strings(b, g.outputs)), b.CreateVector(strings(b, g.training_outputs)),
-                              b.CreateVector(weights), b.CreateVector(nodes), b.CreateVector(meta));
+  for (const auto& [k, v] : g.metadata) {
+    const auto value = b.CreateString(v);
+    const auto key = b.CreateString(k);
+    meta.push_back(fb::CreateKeyValue(b, key, value));
+  }
+  const auto meta_vec = b.CreateVector(meta);
+  const auto node_vec = b.CreateVector(nodes);
+  const auto weight_vec = b.CreateVector(weights);
+  const auto train_strs = strings(b, g.training_outputs);
+  const auto train_vec = b.CreateVector(train_strs);
+  const auto out_strs = strings(b, g.outputs);
+  const auto out_vec = b.CreateVector(out_strs);
+  const auto input_vec = b.CreateVector(inputs);
+  const auto producer = b.CreateString(g.producer);
+  const auto name = b.CreateString(g.name);
+  auto root = fb::CreateGraph(b, g.ir_version, name, producer, input_vec, out_vec, train_vec, weight_vec, node_vec, meta_vec);
   fb::FinishGraphBuffer(b, root);
   return {b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()};
 }

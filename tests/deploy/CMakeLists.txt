@@ -20,15 +20,10 @@ else()
 endif()
 
 add_executable(test_deploy test_deploy.cpp)
-target_link_libraries(test_deploy PRIVATE vilrt_runtime vilrt_cpu vilrt_plan vilrt_plan_exec GTest::gtest GTest::gtest_main)
-# CPU threads of the engines under test. Under qemu-aarch64 the two-thread pool does not finish a
-# LiteViLNet inference on a loaded host (open: runtime/cpu/src/thread_pool.cpp), so the emulated
-# runs use one thread; the host build keeps two.
-if(CMAKE_CROSSCOMPILING)
-  set(VILRT_DEPLOY_THREADS 1 CACHE STRING "CPU threads of the deployment tests' engines")
-else()
-  set(VILRT_DEPLOY_THREADS 2 CACHE STRING "CPU threads of the deployment tests' engines")
-endif()
+target_link_libraries(test_deploy PRIVATE vilrt_runtime vilrt_cpu vilrt_plan vilrt_plan_exec vilrt_ir GTest::gtest GTest::gtest_main)
+# CPU threads of the engines under test: two, as natively, so the emulated runs go through the
+# thread pool's handoffs too.
+set(VILRT_DEPLOY_THREADS 2 CACHE STRING "CPU threads of the deployment tests' engines")
 target_compile_definitions(test_deploy PRIVATE VILRT_DEPLOY_PLAN_DIR="${_dir}" VILRT_DEPLOY_THREADS=${VILRT_DEPLOY_THREADS})
 if(NOT VILRT_RUNTIME_ONLY)
   target_compile_definitions(test_deploy PRIVATE VILRT_DEPLOY_WRITE_OUTPUTS=1)
@@ -36,9 +31,9 @@ endif()
 set_target_properties(test_deploy PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 # One ctest entry per suite or plan (discovery would run the emulator at build time).
 if(VILRT_RUNTIME_ONLY)
-  set(_suites DeployPlanLoader DeployPlan DeployCpu.Fp32Plan DeployCpu.Fp16Plan)
+  set(_suites DeployPlanLoader DeployPlan DeployGraph DeployCpu.Fp32Plan DeployCpu.Fp16Plan)
 else()
-  set(_suites DeployPlanLoader DeployPlan DeployHost)
+  set(_suites DeployPlanLoader DeployPlan DeployGraph DeployHost)
 endif()
 foreach(s ${_suites})
   string(REPLACE "." "_" _n ${s})
@@ -71,6 +66,16 @@ if(VILRT_RUNTIME_ONLY AND TARGET vilrt_compiler AND CMAKE_SYSTEM_PROCESSOR MATCH
     add_test(NAME deploy.cpu_kernels_${l} COMMAND test_cpu_kernels --gtest_filter=${_lv_${l}})
     set_tests_properties(deploy.cpu_kernels_${l} PROPERTIES LABELS deploy TIMEOUT 900)
   endforeach()
+endif()
+
+# The CPU backend's thread pool alone under stress (tests/runtime/test_thread_pool.cpp), for the
+# emulated build; the native build runs it in tests/runtime.
+if(VILRT_RUNTIME_ONLY)
+  add_executable(test_thread_pool ${CMAKE_SOURCE_DIR}/tests/runtime/test_thread_pool.cpp)
+  target_link_libraries(test_thread_pool PRIVATE vilrt_cpu GTest::gtest GTest::gtest_main)
+  set_target_properties(test_thread_pool PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_test(NAME deploy.thread_pool COMMAND test_thread_pool)
+  set_tests_properties(deploy.thread_pool PROPERTIES LABELS deploy TIMEOUT 600)
 endif()
 
 # The embedding API example on the real frames (ORFD depth sequence, KITTI LiDAR scans).

@@ -16,6 +16,7 @@
 
 #include "vilrt/cpu/isa.h"
 #include "vilrt/error.h"
+#include "vilrt/ir/serialize.h"
 #include "vilrt/plan/plan.h"
 #include "vilrt/runtime/engine.h"
 
@@ -132,6 +133,69 @@ TEST(DeployPlan, ReserializesByteIdentically) {
     EXPECT_EQ(again.size(), bytes.size()) << name;
     EXPECT_EQ(first, bytes.size()) << name << ": first differing byte at offset " << first << " of " << bytes.size();
   }
+}
+
+// A small graph with every field the .vgraph writer has: metadata, inputs, outputs and training
+// outputs, weights, a training-only node and attributes of each kind. Not verified (serialize
+// needs no valid graph), so it stays small and fixed.
+ir::Graph every_field_graph() {
+  ir::Graph g;
+  g.name = "every_field";
+  g.producer = "tests/deploy";
+  g.metadata = {{"a.key", "a value"}, {"b.key", ""}};
+  g.add_input("rgb", {1, 3, 4, 5});
+  g.add_input("geo", {1, 2, 4, 5});
+  Tensor w({2, 3, 1, 1});
+  for (size_t i = 0; i < w.data.size(); ++i) w.data[i] = 0.25f * float(i) - 0.5f;
+  g.add_weight("conv.w", w);
+  g.add_weight("conv.b", Tensor({2}));
+  g.add_node(ir::OpType::Conv, "conv", {"rgb", "conv.w", "conv.b"},
+             {{"group", int64_t(1)}, {"strides", std::vector<int64_t>{1, 1}}});
+  g.add_node(ir::OpType::Resize, "up", {"conv"},
+             {{"mode", std::string("nearest")}, {"scales", std::vector<float>{1.f, 1.f, 1.f, 1.f}}});
+  g.add_node(ir::OpType::Add, "add", {"up", "geo"}, {}, {"sum"});
+  g.add_node(ir::OpType::HardSigmoid, "aux", {"sum"}, {{"alpha", 0.25f}});
+  g.nodes.back().training_only = true;
+  g.add_output("sum");
+  g.training_outputs.push_back("aux");
+  return g;
+}
+
+const char* kGraph = "lv96x320.vgraph";
+const char* kEveryField = "every_field.vgraph";
+
+size_t first_difference(const std::vector<uint8_t>& a, const std::vector<uint8_t>& b) {
+  size_t i = 0;
+  while (i < std::min(a.size(), b.size()) && a[i] == b[i]) ++i;
+  return i;
+}
+
+// The .vgraph writer gives the host's bytes on this target: the LiteViLNet graph the host exported,
+// loaded and written again, and the every-field graph written here and by the host. (The host build
+// writes the every-field file; under qemu-aarch64 this compares the aarch64 writer with x86-64's.)
+TEST(DeployGraph, SerializesTheHostsBytes) {
+  const auto lv = read_bytes(kDir / kGraph);
+  ASSERT_GT(lv.size(), 1024u) << kDir / kGraph;
+  const auto lv_again = ir::serialize(ir::deserialize(lv, kGraph));
+  EXPECT_EQ(lv_again.size(), lv.size()) << kGraph;
+  EXPECT_EQ(first_difference(lv_again, lv), lv.size()) << kGraph << ": first differing byte";
+  const auto ef = ir::serialize(every_field_graph());
+#if defined(VILRT_DEPLOY_WRITE_OUTPUTS)
+  write_bytes(kDir / kEveryField, ef.data(), ef.size());
+#endif
+  const auto host = read_bytes(kDir / kEveryField);
+  ASSERT_FALSE(host.empty()) << kDir / kEveryField << " (written by the host build's DeployGraph)";
+  EXPECT_EQ(ef.size(), host.size()) << kEveryField;
+  EXPECT_EQ(first_difference(ef, host), host.size()) << kEveryField << ": first differing byte";
+  // And it loads back with every field.
+  const ir::Graph back = ir::deserialize(host, kEveryField);
+  EXPECT_EQ(back.metadata.size(), 2u);
+  EXPECT_EQ(back.training_outputs, std::vector<std::string>{"aux"});
+  ASSERT_EQ(back.nodes.size(), 4u);
+  EXPECT_EQ(back.nodes[1].attr_string("mode"), "nearest");
+  EXPECT_EQ(back.nodes[1].attr_floats("scales").size(), 4u);
+  EXPECT_EQ(back.nodes[3].attr_float("alpha", 0.f), 0.25f);
+  EXPECT_TRUE(back.nodes[3].training_only);
 }
 
 // The decision per pixel: logit > 0 (one channel) or the argmax class.
