@@ -226,6 +226,16 @@ std::string unsupported_reason(const plan::Plan& p, uint32_t k, const Device& de
   return "";
 }
 
+std::vector<KernelImpl> kernel_impls(const plan::Plan& p, uint32_t first, uint32_t last, const Device& dev) {
+  std::vector<KernelImpl> out;
+  for (uint32_t k = first; k < last && k < p.kernels.size(); ++k) {
+    KernelImpl ki{k, kernel_precision(p, k, dev.caps()), {}};
+    for (const Dispatch& d : dry_encode(p, k, dev.caps())) ki.dispatches.emplace_back(d.key.family, d.key.precision);
+    out.push_back(std::move(ki));
+  }
+  return out;
+}
+
 namespace {
 
 class VulkanSegment;

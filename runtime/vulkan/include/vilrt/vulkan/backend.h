@@ -20,6 +20,8 @@
 
 #include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "vilrt/plan/plan.h"
 #include "vilrt/runtime/backend.h"
@@ -40,5 +42,17 @@ std::string unsupported_reason(const plan::Plan& p, uint32_t k, const Device& de
 
 // Precision variant a plan kernel runs in on this device.
 shaders::Precision kernel_precision(const plan::Plan& p, uint32_t k, const Capabilities& caps);
+
+// What the device runs for one plan kernel: the kernel's variant and, in order, the shader family and
+// variant of every dispatch prepare() encodes for it (input conversions included; texel families:
+// conv4, dw4, pool4, scale4). Tests and tools assert what ran.
+struct KernelImpl {
+  uint32_t kernel = 0;
+  shaders::Precision precision = shaders::Precision::F32;
+  std::vector<std::pair<std::string, shaders::Precision>> dispatches;
+};
+// The implementation of kernels [first, last) of p on `dev`, encoded as prepare() encodes them.
+// Throws Error(Unsupported) naming a kernel the device cannot run (unsupported_reason is not empty).
+std::vector<KernelImpl> kernel_impls(const plan::Plan& p, uint32_t first, uint32_t last, const Device& dev);
 
 }  // namespace vilrt::vk
