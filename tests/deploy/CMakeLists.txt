@@ -54,21 +54,26 @@ foreach(s ${_suites})
   endif()
 endforeach()
 
-# The shared CPU kernel harness (tests/cpu/test_kernels.cpp: every kernel kind against the reference
-# kernels, FP32 and FP16 storage) at the ARM levels, one entry per level. The x86 levels are filtered
-# out, not skipped, so no skip is counted as a pass; the native build runs the harness in tests/cpu.
+# The CPU part of the conformance harness (tests/conformance: every case of the kernel table
+# against the reference executor, FP32 and FP16 storage, asserting which implementation ran) at the
+# ARM levels, one entry per level. The lean build has no compiler stage; the harness compiles its
+# one-op plans with compiler/passes, which the top-level CMakeLists adds for the lean build's tests
+# only (nothing of it is linked into the runtime or installed). The x86 levels are filtered out, not
+# skipped, so no skip is counted as a pass; the native build runs the harness in tests/conformance.
 if(VILRT_RUNTIME_ONLY AND TARGET vilrt_compiler AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64)$")
-  add_executable(test_cpu_kernels ${CMAKE_SOURCE_DIR}/tests/cpu/test_kernels.cpp)
-  target_include_directories(test_cpu_kernels PRIVATE ${CMAKE_SOURCE_DIR}/tests/cpu)
-  target_link_libraries(test_cpu_kernels PRIVATE vilrt_runtime vilrt_cpu vilrt_compiler vilrt_reference vilrt_plan
+  set(_conf ${CMAKE_SOURCE_DIR}/tests/conformance)
+  add_executable(test_conformance_cpu ${_conf}/case_table.cpp ${_conf}/cases_conv.cpp ${_conf}/cases_ops.cpp
+    ${_conf}/cases_large.cpp ${_conf}/harness.cpp ${_conf}/test_cpu.cpp)
+  target_include_directories(test_conformance_cpu PRIVATE ${_conf})
+  target_link_libraries(test_conformance_cpu PRIVATE vilrt_runtime vilrt_cpu vilrt_compiler vilrt_reference vilrt_plan vilrt_plan_exec
     fmt::fmt GTest::gtest GTest::gtest_main)
-  target_compile_definitions(test_cpu_kernels PRIVATE VILRT_TEST_CPU_THREADS=${VILRT_DEPLOY_THREADS})
-  set_target_properties(test_cpu_kernels PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  set(_lv_scalar "All/CpuKernel.*_scalar:CpuKernelTable.*")
-  set(_lv_neon "All/CpuKernel.*_neon")
-  set(_lv_neon_fp16 "All/CpuKernel.*_neon_fp16:All/CpuKernel.*_auto_nc4hw4")
+  target_compile_definitions(test_conformance_cpu PRIVATE VILRT_TEST_CPU_THREADS=${VILRT_DEPLOY_THREADS})
+  set_target_properties(test_conformance_cpu PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  set(_lv_scalar "All/ConformanceCpu.*_scalar:All/ConformanceReference.*:ConformanceCpuPlan.*:ConformanceTable.*:ConformanceCompleteness.*")
+  set(_lv_neon "All/ConformanceCpu.*_neon")
+  set(_lv_neon_fp16 "All/ConformanceCpu.*_neon_fp16:All/ConformanceCpu.*_auto_nc4hw4")
   foreach(l scalar neon neon_fp16)
-    add_test(NAME deploy.cpu_kernels_${l} COMMAND test_cpu_kernels --gtest_filter=${_lv_${l}})
+    add_test(NAME deploy.cpu_kernels_${l} COMMAND test_conformance_cpu --gtest_filter=${_lv_${l}})
     set_tests_properties(deploy.cpu_kernels_${l} PROPERTIES LABELS deploy TIMEOUT 900)
   endforeach()
 endif()

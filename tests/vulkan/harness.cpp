@@ -3,8 +3,6 @@
 #include <cmath>
 
 #include "vilrt/error.h"
-#include "vilrt/reference/kernels.h"
-#include "vilrt/vulkan/node_runner.h"
 
 namespace vilrt::vktest {
 
@@ -60,33 +58,6 @@ void expect_validation_clean() {
     EXPECT_EQ(v.warnings, 0u);
     for (const auto& m : v.messages) ADD_FAILURE() << m;
   }
-}
-
-void check_node(const Case& c, const std::string& what, Tolerance tol) {
-  auto dev = device();
-  if (!dev) GTEST_SKIP() << "no Vulkan device";
-  std::vector<const Tensor*> in;
-  for (const Tensor& t : c.inputs) in.push_back(t.shape.empty() ? nullptr : &t);
-  const Tensor ref = ref::run_node(c.node, in).at(0);
-  struct V { shaders::Precision p; double tol; bool ok; };
-  const V variants[] = {{shaders::Precision::F32, tol.f32, true},
-                        {shaders::Precision::F16Storage, tol.f16s, dev->caps().fp16_storage},
-                        {shaders::Precision::F16Arith, tol.f16a, dev->caps().fp16_storage && dev->caps().fp16_arithmetic}};
-  for (const V& v : variants) {
-    if (!v.ok) continue;
-    // FP16 variants are compared with the FP32 reference; their bound covers the input rounding too.
-    struct Run { std::shared_ptr<vk::Device> d; plan::Layout lay; const char* dev; };
-    std::vector<Run> runs = {{dev, plan::Layout::Plain, "texels"}, {dev, plan::Layout::NC4HW4, "texels"}};
-    if (dev->caps().texel_f32) runs.push_back({device_without_texels(), plan::Layout::NC4HW4, "storage buffers only"});
-    for (const Run& run : runs) {
-      vk::NodeRunner r(run.d, c.node, in, v.p, false, run.lay);
-      const Tensor got = r.run();
-      const double e = rel_error(got, ref);
-      EXPECT_LE(e, v.tol) << what << " variant " << shaders::to_string(v.p) << " layout " << plan::to_string(run.lay)
-                          << " (" << run.dev << "): normwise relative error " << e;
-    }
-  }
-  expect_validation_clean();
 }
 
 }  // namespace vilrt::vktest

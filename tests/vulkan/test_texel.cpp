@@ -1,7 +1,8 @@
 // The texel families (conv4, dw4, pool4, scale4): which kernels the encoders send to them (and
 // which stay on the storage-buffer shaders), the weight packings they read, and the epilogue's
 // element-load mode for operands that cannot be read as texels. Numerics of every family against
-// the reference are in test_kernels.cpp (NC4HW4 runs use the texel families there).
+// the reference are in the conformance table (tests/conformance: NC4HW4 runs with texels on use the
+// texel families there, and assert it).
 #include <gtest/gtest.h>
 
 #include "harness.h"
