@@ -5,7 +5,7 @@
 find_path(VULKAN_HEADERS_DIR vulkan/vulkan.h REQUIRED)
 add_library(vilrt_vulkan STATIC
   src/loader.cpp src/capabilities.cpp src/allocator.cpp src/pipeline_cache.cpp src/pipelines.cpp
-  src/device.cpp src/dispatch.cpp src/program.cpp src/kernel_table.cpp src/node_runner.cpp
+  src/device.cpp src/dispatch.cpp src/program.cpp src/kernel_table.cpp
   src/kernels_conv.cpp src/kernels_texel.cpp src/weight_pack.cpp src/kernels_eltwise.cpp src/kernels_reduce.cpp src/kernels_matmul.cpp src/backend.cpp)
 target_include_directories(vilrt_vulkan PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include> ${VULKAN_HEADERS_DIR})
