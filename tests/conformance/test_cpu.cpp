@@ -14,6 +14,7 @@
 #include "harness.h"
 #include "vilrt/cpu/cpu_backend.h"
 #include "vilrt/cpu/isa.h"
+#include "vilrt/error.h"
 #include "vilrt/reference/kernels.h"
 
 #ifndef VILRT_CONFORMANCE_SLOW
@@ -144,6 +145,38 @@ void expect_complete(Target t, const std::map<plan::KernelKind, std::string>& un
     EXPECT_FALSE(seen.count(kind) && listed) << plan::kernel_kind_name(kind) << " is covered but listed as unsupported";
   }
   EXPECT_TRUE(missing.empty()) << "kernel kinds no conformance case runs on " << target_name(t) << ":" << missing;
+}
+
+// FallbackPolicy::Strict: a case the table lists as a CPU reference fallback is refused at engine
+// creation, naming its kernel; the same plan loads under AllowCpu (checked by ConformanceCpu).
+TEST(ConformanceCpuPlan, StrictRefusesTheReferenceFallback) {
+  int checked = 0;
+  for (const auto& cs : cases()) {
+    Config c;
+    c.target = Target::Cpu;
+    bool listed = false;
+    for (const auto& f : cs.fallbacks) listed = listed || (f.target == Target::Cpu && f.when(c));
+    if (!listed || cs.slow) continue;
+    const Built b = cs.build();
+    const plan::Plan pl = compile_case(b, c);
+    rt::EngineOptions eo;
+    eo.backend = "cpu";
+    eo.threads = cpu_threads();
+    eo.log_config = false;
+    eo.fallback = rt::FallbackPolicy::Strict;
+    try {
+      (void)rt::Engine::create(pl, eo);
+      ADD_FAILURE() << cs.name << ": Strict accepted a plan with a kernel on the CPU's reference fallback";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.category(), ErrorCategory::Unsupported) << cs.name << ": " << e.what();
+      EXPECT_NE(std::string(e.what()).find("reference fallback"), std::string::npos) << e.what();
+      bool named = false;
+      for (const auto& k : pl.kernels) named = named || std::string(e.what()).find("'" + k.name + "'") != std::string::npos;
+      EXPECT_TRUE(named) << "the message names no kernel of the plan: " << e.what();
+    }
+    ++checked;
+  }
+  EXPECT_GE(checked, 1) << "the table lists no CPU reference fallback to check Strict with";
 }
 
 // The large sizes: at least one case per kind (matmul, softmax, mean, element-wise) beyond the

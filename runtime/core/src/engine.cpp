@@ -55,6 +55,7 @@ BackendOptions backend_options(const EngineOptions& o) {
   BackendOptions b;
   b.threads = o.threads;
   b.profile = o.profile;
+  b.strict = o.fallback == FallbackPolicy::Strict;
   b.cpu = o.cpu;
   b.vulkan = o.vulkan;
   return b;

@@ -49,6 +49,11 @@ class CpuSegment final : public rt::PreparedSegment {
       }
     }
     for (uint32_t k = first; k < last; ++k) ops_.push_back(make_op(*src, k, *table_, threads_, bf16_, o.cpu.winograd));
+    for (uint32_t k = first; k < last; ++k)
+      if (o.strict && ops_[k - first]->generic())
+        fail(ErrorCategory::Unsupported,
+             "kernel {} '{}' ({}): the CPU backend runs it only through its reference fallback, which FallbackPolicy::Strict refuses",
+             k, src->kernels[k].name, plan::kernel_kind_name(src->kernels[k].kind));
     if (o.cpu.fuse) fused_ = fuse_ops(*src, first, ops_, *table_);
     if (relaid_) {
       relaid_->weights.clear();

@@ -91,6 +91,9 @@ struct VulkanOptions {
 struct BackendOptions {
   int threads = 0;          // worker threads for CPU work; 0 = one per hardware core
   bool profile = false;     // contexts will pass a RunProfile
+  // FallbackPolicy::Strict: a kernel this backend can run only through its reference fallback is
+  // refused at prepare (Error(Unsupported) naming the kernel), as an unsupported kernel is.
+  bool strict = false;
   CpuOptions cpu;
   VulkanOptions vulkan;
 };
