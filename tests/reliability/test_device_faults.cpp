@@ -93,9 +93,10 @@ TEST(DeviceFaults, FailedSubmissionLosesTheDeviceWithoutAHangAndARebuiltEngineWo
     eo.vulkan.fail_submit_after = n;
     std::shared_ptr<const rt::Engine> e;
     std::unique_ptr<rt::ExecutionContext> ctx;
+    std::vector<Tensor> in;  // outlives ctx's input views (the second run below)
     try {
       e = rt::Engine::create(reltest::small_plan(), eo);
-      const auto in = reltest::small_inputs(*e);
+      in = reltest::small_inputs(*e);
       ctx = e->create_context();
       for (size_t i = 0; i < in.size(); ++i) ctx->set_input(e->inputs()[i].name, rt::ConstTensorView(in[i]));
       ctx->run();

@@ -528,6 +528,8 @@ VulkanContext::~VulkanContext() {
 }
 
 void VulkanContext::execute(const rt::RunArgs& args) {
+  // A lost device fails the run before any input is read (the caller's views may already be gone).
+  if (dev_->lost()) fail(ErrorCategory::Device, "Vulkan device '{}' was lost; rebuild the context", dev_->caps().name);
   auto& A = dev_->allocator();
   const int64_t t0 = rt::now_ns();
   uint8_t* up = arena_.mapped ? arena_.mapped : up_.mapped;
