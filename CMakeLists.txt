@@ -32,12 +32,15 @@ set(VILRT_SANITIZE "OFF" CACHE STRING "Sanitizer build: OFF, address (ASan + UBS
 string(TOLOWER "${VILRT_SANITIZE}" _vilrt_san)
 if(_vilrt_san STREQUAL "address" OR _vilrt_san STREQUAL "on")
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
+  set(VILRT_SANITIZE_LINK_OPTIONS -fsanitize=address,undefined -fno-sanitize-recover=all)
 elseif(_vilrt_san STREQUAL "thread")
   add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=thread)
+  set(VILRT_SANITIZE_LINK_OPTIONS -fsanitize=thread)
 elseif(NOT _vilrt_san STREQUAL "off" AND NOT _vilrt_san STREQUAL "")
   message(FATAL_ERROR "VILRT_SANITIZE='${VILRT_SANITIZE}': expected OFF, address or thread")
+endif()
+if(VILRT_SANITIZE_LINK_OPTIONS)
+  add_link_options(${VILRT_SANITIZE_LINK_OPTIONS})  # cmake/VilrtInstall.cmake exports them too
 endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)

@@ -39,6 +39,12 @@ if(NOT "${_pipeline_inc}" MATCHES "INSTALL_INTERFACE")
   set_property(TARGET vilrt_pipeline PROPERTY INTERFACE_INCLUDE_DIRECTORIES "${_inc}")
 endif()
 
+# A sanitizer build's static libraries call into the sanitizer runtime: an application linking the
+# installed package needs the same link flags, so the exported vilrt::vilrt carries them.
+foreach(f ${VILRT_SANITIZE_LINK_OPTIONS})
+  target_link_options(vilrt_api INTERFACE "$<INSTALL_INTERFACE:${f}>")
+endforeach()
+
 install(TARGETS ${_vilrt_install_targets} EXPORT vilrtTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}

@@ -52,7 +52,7 @@ case "$mode" in
     ;;
   thread)
     dir=build-tsan
-    targets=(test_runtime_engine test_reliability_concurrency test_cpu_litevilnet test_vulkan_plan)
+    targets=(test_thread_pool test_runtime_engine test_reliability_concurrency test_cpu_litevilnet test_vulkan_plan)
     configure "$dir" thread python
     cmake --build "$dir" -j"$jobs" --target "${targets[@]}"
     t1=$(date +%s)

@@ -59,27 +59,35 @@ int32_t Allocator::new_block(VkDeviceSize bytes, MemoryUsage usage) {
              VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
   bi.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
   check(fn_.vkCreateBuffer(dev_, &bi, nullptr, &b.buffer), "vkCreateBuffer");
-  VkMemoryRequirements req{};
-  fn_.vkGetBufferMemoryRequirements(dev_, b.buffer, &req);
-  bool host = false;
-  VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
-  ai.allocationSize = req.size;
-  ai.memoryTypeIndex = memory_type(req.memoryTypeBits, usage, host, b.coherent);
-  const int64_t n = allocations_++;
-  const bool injected = n == fail_at_;
-  VkResult r = injected ? VK_ERROR_OUT_OF_DEVICE_MEMORY : fn_.vkAllocateMemory(dev_, &ai, nullptr, &b.memory);
-  if (r != VK_SUCCESS) {
+  // From here on a failure (no memory type, a failed allocation, bind or map) releases what this
+  // call created before the error propagates, so a refused block leaks nothing.
+  try {
+    VkMemoryRequirements req{};
+    fn_.vkGetBufferMemoryRequirements(dev_, b.buffer, &req);
+    bool host = false;
+    VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+    ai.allocationSize = req.size;
+    ai.memoryTypeIndex = memory_type(req.memoryTypeBits, usage, host, b.coherent);
+    const int64_t n = allocations_++;
+    const bool injected = n == fail_at_;
+    VkResult r = injected ? VK_ERROR_OUT_OF_DEVICE_MEMORY : fn_.vkAllocateMemory(dev_, &ai, nullptr, &b.memory);
+    if (r != VK_SUCCESS) {
+      b.memory = VK_NULL_HANDLE;
+      const uint32_t heap = mem_.memoryTypes[ai.memoryTypeIndex].heapIndex;
+      fail(ErrorCategory::Device, "vkAllocateMemory of {} bytes ({} memory: memory type {}, heap {} of {} bytes; allocation {}) failed: {}{}",
+           req.size, usage_name(usage), ai.memoryTypeIndex, heap, mem_.memoryHeaps[heap].size, n, result_name(r),
+           injected ? " (injected by DeviceOptions::fail_allocation_after)" : "");
+    }
+    check(fn_.vkBindBufferMemory(dev_, b.buffer, b.memory, 0), "vkBindBufferMemory");
+    if (host) {
+      void* p = nullptr;
+      check(fn_.vkMapMemory(dev_, b.memory, 0, VK_WHOLE_SIZE, 0, &p), "vkMapMemory");
+      b.mapped = static_cast<uint8_t*>(p);
+    }
+  } catch (...) {
+    if (b.memory != VK_NULL_HANDLE) fn_.vkFreeMemory(dev_, b.memory, nullptr);
     fn_.vkDestroyBuffer(dev_, b.buffer, nullptr);
-    const uint32_t heap = mem_.memoryTypes[ai.memoryTypeIndex].heapIndex;
-    fail(ErrorCategory::Device, "vkAllocateMemory of {} bytes ({} memory: memory type {}, heap {} of {} bytes; allocation {}) failed: {}{}",
-         req.size, usage_name(usage), ai.memoryTypeIndex, heap, mem_.memoryHeaps[heap].size, n, result_name(r),
-         injected ? " (injected by DeviceOptions::fail_allocation_after)" : "");
-  }
-  check(fn_.vkBindBufferMemory(dev_, b.buffer, b.memory, 0), "vkBindBufferMemory");
-  if (host) {
-    void* p = nullptr;
-    check(fn_.vkMapMemory(dev_, b.memory, 0, VK_WHOLE_SIZE, 0, &p), "vkMapMemory");
-    b.mapped = static_cast<uint8_t*>(p);
+    throw;
   }
   b.free[0] = b.size;
   blocks_.push_back(std::move(b));
