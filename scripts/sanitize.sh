@@ -57,7 +57,11 @@ case "$mode" in
     cmake --build "$dir" -j"$jobs" --target "${targets[@]}"
     t1=$(date +%s)
     export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$supp/tsan.supp"
-    regex=$(IFS='|'; echo "^(${targets[*]})\\.")
+    # the tests that run threads: the pool's stress test, several contexts and engines, LiteViLNet on
+    # the pool at every ISA level and thread count, two engines sharing one Vulkan device and queue
+    regex='^(test_thread_pool\.|test_reliability_concurrency\.|test_cpu_litevilnet\.'
+    regex+='|test_runtime_engine\.Engine\.(TwoContextsInTwoThreadsMatchOneContext|ThreadCountsAndIsaLevelsAgree)'
+    regex+='|test_vulkan_plan\.VulkanEngines\.TwoEnginesShareOneDevice)'
     ctest --test-dir "$dir" --output-on-failure -j"$jobs" -R "$regex" -LE slow
     ;;
   *) echo "scripts/sanitize.sh: unknown mode '$mode' (address | thread)" >&2; exit 2 ;;

@@ -34,6 +34,9 @@ if(TARGET vilrt_models AND TARGET vilrt_compiler)
     list(APPEND _conc_libs vilrt_vulkan)
   endif()
   vilrt_add_gtest(test_reliability_concurrency SOURCES test_concurrency.cpp LIBS ${_conc_libs})
+  if(_vilrt_san STREQUAL "thread")  # scripts/test.sh --tsan: fewer runs, the same threads
+    target_compile_definitions(test_reliability_concurrency PRIVATE VILRT_CPU_RUNS=20 VILRT_VK_RUNS=4)
+  endif()
   # the full 4 x 200 on Vulkan (minutes on lavapipe): ctest -L slow
   vilrt_add_gtest(test_reliability_concurrency_slow SOURCES test_concurrency.cpp LIBS ${_conc_libs} PROPERTIES LABELS slow)
   target_compile_definitions(test_reliability_concurrency_slow PRIVATE VILRT_VK_RUNS=200)

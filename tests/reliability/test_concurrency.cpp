@@ -4,9 +4,14 @@
 // deterministic for a fixed thread count; contexts share only the immutable engine).
 // LiteViLNet at 64x96 (seeded weights). The CPU runs 4 x 200 in the fast suite; on lavapipe (a CPU
 // Vulkan driver, about 0.2-1 s per run on a loaded 2-core machine) the fast suite runs 4 x 10 and
-// test_reliability_concurrency_slow (label slow) the full 4 x 200.
+// test_reliability_concurrency_slow (label slow) the full 4 x 200. The TSan build (about 20x slower
+// per run) runs 4 x 20 on the CPU and 4 x 4 on Vulkan: the race detector needs the threads to
+// overlap, not hundreds of runs (tests/reliability/CMakeLists.txt).
 #ifndef VILRT_VK_RUNS
 #define VILRT_VK_RUNS 10
+#endif
+#ifndef VILRT_CPU_RUNS
+#define VILRT_CPU_RUNS 200
 #endif
 #include <gtest/gtest.h>
 
@@ -85,7 +90,7 @@ TEST_P(Concurrency, FourContextsOnFourThreadsAreBitIdentical) {
   const auto e = make_engine(GetParam());
   if (!e) GTEST_SKIP() << GetParam() << ": no device here";
   const auto want = single_run(*e);
-  const int runs = std::string(GetParam()) == "cpu" ? 200 : VILRT_VK_RUNS;
+  const int runs = std::string(GetParam()) == "cpu" ? VILRT_CPU_RUNS : VILRT_VK_RUNS;
   EXPECT_EQ(run_threads(*e, want, 4, runs), 0) << "runs differing from the single-thread run (of " << 4 * runs << ")";
 }
 
@@ -106,7 +111,7 @@ TEST_P(Concurrency, ContextsCreatedAndDestroyedWhileOthersRun) {
       }
     });
   // churn: contexts created, run twice and destroyed while the runners go on
-  const int churn = std::string(GetParam()) == "cpu" ? 25 : 5;
+  const int churn = std::string(GetParam()) == "cpu" ? std::max(5, VILRT_CPU_RUNS / 8) : 5;
   for (int i = 0; i < churn; ++i) {
     auto ctx = bound_context(*e);
     for (int k = 0; k < 2; ++k) {
