@@ -23,8 +23,14 @@ namespace vilrt::vk {
 namespace {
 
 // The shared devices (a cache of open devices, keyed by device_key; no configuration lives here).
+// They stay open until the process ends and are never torn down at exit: the driver's exit-time
+// handlers (Mesa's, LLVM's static destructors) and the loader's destructor run in an order this
+// library does not control. A device destroyed by a static destructor ran after them and crashed;
+// one released from an atexit handler unloaded the ICD inside the exit sequence (the thread
+// sanitizer stops the process when a library it was told to ignore goes away). The OS reclaims the
+// memory; a device that is lost is replaced and released at once (shared_device).
 std::mutex g_mutex;
-std::map<std::string, std::shared_ptr<Device>> g_devices;
+std::map<std::string, std::shared_ptr<Device>>& g_devices = *new std::map<std::string, std::shared_ptr<Device>>;
 
 std::filesystem::path cache_dir(const rt::VulkanOptions& c) {
   if (c.pipeline_cache_dir == "-") return {};
@@ -91,19 +97,6 @@ std::shared_ptr<Device> shared_device(const rt::VulkanOptions& v) {
   auto it = g_devices.find(key);
   if (it != g_devices.end() && !it->second->lost()) return it->second;
   auto d = Device::create(o);
-  // Release the shared devices before the driver's own exit-time destructors run (they were
-  // registered when the ICD was loaded, i.e. before this handler, so they run after it).
-  static const bool registered = [] {
-    std::atexit([] {
-      std::map<std::string, std::shared_ptr<Device>> devs;
-      {
-        std::lock_guard l2(g_mutex);
-        devs.swap(g_devices);
-      }
-    });
-    return true;
-  }();
-  (void)registered;
   g_devices[key] = d;
   return d;
 }
