@@ -17,8 +17,7 @@
 # -O1 -g1: cheaper to build than -O2 -g and still line-accurate reports (the CPU kernels keep their
 # own -O3). No benchmarks. The Python module is left out (a sanitized extension needs the runtime
 # preloaded into python3). Leaks and races inside the Vulkan driver (lavapipe / LLVM, not built with
-# sanitizers) are suppressed by library name in tests/sanitizers/*.supp (and the loader's tail-called
-# unlock in vk::Device::~Device, tsan.supp); nothing else of vilrt's.
+# sanitizers) are suppressed by library name in tests/sanitizers/*.supp; nothing of vilrt's is.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mode=${1:?usage: scripts/sanitize.sh address [--ci] | thread}

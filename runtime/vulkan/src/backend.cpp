@@ -28,7 +28,7 @@ namespace {
 // library does not control. A device destroyed by a static destructor ran after them and crashed;
 // one released from an atexit handler unloaded the ICD inside the exit sequence (the thread
 // sanitizer stops the process when a library it was told to ignore goes away). The OS reclaims the
-// memory; a device that is lost is replaced and released at once (shared_device).
+// memory; a lost device is replaced in the map and freed when its last engine lets go.
 std::mutex g_mutex;
 std::map<std::string, std::shared_ptr<Device>>& g_devices = *new std::map<std::string, std::shared_ptr<Device>>;
 
