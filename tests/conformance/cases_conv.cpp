@@ -23,8 +23,8 @@ Case conv(std::string name, ConvSpec c) {
   const bool depthwise = c.g == c.cin && c.g == c.cout && c.g > 1;
   const bool bf16 = !depthwise && c.cout / c.g >= 32 && c.cin / c.g * c.k * c.k >= 64;
   const int64_t oh = (c.h + 2 * c.p - c.d * (c.k - 1) - 1) / c.s + 1, ow = (c.w + 2 * c.p - c.d * (c.k - 1) - 1) / c.s + 1;
-  const bool wino = c.g == 1 && c.k == 3 && c.s == 1 && c.d == 1 && c.cin >= 32 && c.cout >= 32 && c.h + 2 * c.p - 2 >= 4 &&
-                    c.w + 2 * c.p - 2 >= 4;
+  // Winograd from 16 tiles of 4x4 outputs (a vector of tiles) up
+  const bool wino = c.g == 1 && c.k == 3 && c.s == 1 && c.d == 1 && c.cin >= 32 && c.cout >= 32 && ((oh + 3) / 4) * ((ow + 3) / 4) >= 16;
   Case out{std::move(name), [=] {
              Builder b;
              std::vector<std::string> ins{b.in({1, c.cin, c.h, c.w}), b.w({c.cout, c.cin / c.g, c.k, c.k}, -0.5f, 0.5f),
@@ -78,7 +78,13 @@ void add_conv_cases(std::vector<Case>& v) {
   v.push_back(conv("wino3x3_33to35_13x17_res", same(33, 35, 13, 17, 3, 1, 1, "hardswish", true)));
   v.push_back(conv("wino3x3_37to40_9x101_blend", same(37, 40, 9, 101, 3, 1, 1, "sigmoid", false, true)));
   v.push_back(conv("wino3x3_64to33_27x29_nobias", same(64, 33, 27, 29, 3, 1, 1, "relu", false, false, 1, false)));
-  v.push_back(conv("wino3x3_480to48_7x9_blendres", same(480, 48, 7, 9, 3, 1, 1, "gelu", true, true)));
+  v.push_back(conv("wino3x3_480to48_15x17_blendres", same(480, 48, 15, 17, 3, 1, 1, "gelu", true, true)));
+  // tile blocks of 1 and 2 vectors of tiles (16 and 30 tiles: LiteViLNet's 12x39 deep maps), with
+  // more output-channel blocks than threads (the shared input transform)
+  v.push_back(conv("wino3x3_48to72_16x16", same(48, 72, 16, 16, 3, 1, 1, "relu")));
+  v.push_back(conv("wino3x3_96to136_12x39_res", same(96, 136, 12, 39, 3, 1, 1, "hardswish", true)));
+  // below 16 tiles the GEMM conv takes it, also with a deep reduction
+  v.push_back(conv("conv3x3_480to48_7x9_blendres", same(480, 48, 7, 9, 3, 1, 1, "gelu", true, true)));
   // pointwise
   v.push_back(conv("pointwise_96to40_7x9_blend", same(96, 40, 7, 9, 1, 1, 1, "sigmoid", false, true)));
   v.push_back(conv("pointwise_13to24_17x23", same(13, 24, 17, 23, 1, 1, 1, "relu")));

@@ -84,7 +84,8 @@ void add_op_cases(std::vector<Case>& v) {
   gap.texel = true;
   v.push_back(gap);
   Case gap13 = one("GlobalAveragePool_13_17x19", [](Builder& b) { return b.done(OpType::GlobalAveragePool, {b.in({1, 13, 17, 19})}); });
-  gap13.fallbacks = gap.fallbacks;
+  // 13 channels: the CPU backend runs its packed one-op plan on its own kernels (observed when the
+  // NC4HW4 sample first reached this case), so no fallback is expected; the output is still checked.
   gap13.texel = true;
   v.push_back(gap13);
   v.push_back(one("ReduceMean_axis3", [](Builder& b) {

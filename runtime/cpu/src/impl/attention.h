@@ -31,6 +31,65 @@ inline void pool_into(const Planes& x, int64_t n, int64_t c, int64_t hw, float* 
   }, n * c * hw);
 }
 
+// C[r][j] = bias[r] + sum_k A[r][k] * B[k][j] for r < rows, j < N (A row-major K wide, B and C with
+// row strides ldb / ldc), vectorised over j, rows split across the pool: the small dense layers of
+// the attention blocks (SE's two FCs, CA's shared 1x1 conv and its two heads).
+inline void small_gemm(const float* A, const float* B, int64_t ldb, const float* bias, float* C, int64_t ldc, int64_t rows, int64_t K,
+                       int64_t N, const Exec& ex) {
+  ex.pool->parallel_for(rows, [&](int64_t rb, int64_t re, int) {
+    for (int64_t r = rb; r < re; ++r) {
+      const float* a = A + r * K;
+      for (int64_t j0 = 0; j0 < N; j0 += 4 * VW) {
+        R acc[4] = {V::zero(), V::zero(), V::zero(), V::zero()};
+        M m[4];
+        const int nv = int(std::min<int64_t>(4, (N - j0 + VW - 1) / VW));
+        for (int v = 0; v < nv; ++v) m[v] = V::first(int(std::min<int64_t>(VW, N - j0 - v * VW)));
+        for (int64_t k = 0; k < K; ++k) {
+          const R ak = V::set1(a[k]);
+          const float* b = B + k * ldb + j0;
+          for (int v = 0; v < nv; ++v) acc[v] = V::fma(ak, V::load(m[v], b + v * VW), acc[v]);
+        }
+        const R bv = V::set1(bias ? bias[r] : 0.f);
+        for (int v = 0; v < nv; ++v) V::store(m[v], C + r * ldc + j0 + v * VW, V::add(acc[v], bv));
+      }
+    }
+  }, rows * K * N);
+}
+
+// y[r] = bias[r] + dot(A[r][:], x) for r < rows (A row-major K wide), rows split across the pool.
+inline void small_matvec(const float* A, const float* x, const float* bias, float* y, int64_t rows, int64_t K, const Exec& ex) {
+  ex.pool->parallel_for(rows, [&](int64_t rb, int64_t re, int) {
+    for (int64_t r = rb; r < re; ++r) {
+      const float* a = A + r * K;
+      R a0 = V::zero(), a1 = V::zero();
+      int64_t k = 0;
+      for (; k + 2 * VW <= K; k += 2 * VW) {
+        a0 = V::fma(V::load(a + k), V::load(x + k), a0);
+        a1 = V::fma(V::load(a + k + VW), V::load(x + k + VW), a1);
+      }
+      for (; k < K; k += VW) {
+        const M m = V::first(int(std::min<int64_t>(VW, K - k)));
+        a0 = V::fma(V::load(m, a + k), V::load(m, x + k), a0);
+      }
+      y[r] = bias[r] + V::sum(V::add(a0, a1));
+    }
+  }, rows * K);
+}
+
+// v[i] = act(v[i]) for i < n, in place.
+inline void act_inplace(float* v, int64_t n, const Act& act) {
+  for (int64_t i = 0; i < n; i += VW) {
+    const M m = V::first(int(std::min<int64_t>(VW, n - i)));
+    V::store(m, v + i, act_apply(V::load(m, v + i), act));
+  }
+}
+inline void sigmoid_inplace(float* v, int64_t n) {
+  for (int64_t i = 0; i < n; i += VW) {
+    const M m = V::first(int(std::min<int64_t>(VW, n - i)));
+    V::store(m, v + i, vsigmoid(V::load(m, v + i)));
+  }
+}
+
 void squeeze_excite(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t hw, int64_t s, const float* w1, const float* b1,
                     const float* w2, const float* b2, const Act& act, const Act& gate, const Exec& ex) {
   float* pooled = ex.scratch[0];          // n*c
@@ -38,16 +97,10 @@ void squeeze_excite(const Planes& x, const Planes& y, int64_t n, int64_t c, int6
   float* scale = hidden + s;              // n*c
   pool_into(x, n, c, hw, pooled, ex);
   for (int64_t ni = 0; ni < n; ++ni) {
-    for (int64_t j = 0; j < s; ++j) {
-      double acc = b1[j];
-      for (int64_t ci = 0; ci < c; ++ci) acc += double(w1[j * c + ci]) * pooled[ni * c + ci];
-      hidden[j] = act1(float(acc), act);
-    }
-    for (int64_t ci = 0; ci < c; ++ci) {
-      double acc = b2[ci];
-      for (int64_t j = 0; j < s; ++j) acc += double(w2[ci * s + j]) * hidden[j];
-      scale[ni * c + ci] = act1(float(acc), gate);
-    }
+    small_matvec(w1, pooled + ni * c, b1, hidden, s, c, ex);
+    act_inplace(hidden, s, act);
+    small_matvec(w2, hidden, b2, scale + ni * c, c, s, ex);
+    act_inplace(scale + ni * c, c, gate);
   }
   scale_planes(x, y, n, c, hw, scale, ex);
 }
@@ -95,20 +148,11 @@ void coord_attention(const Planes& x, const Planes& y, int64_t n, int64_t c, int
         for (int64_t i = 0; i < w; ++i) pw[i] /= float(h);
       }
     }, c * h * w);
-    for (int64_t mi = 0; mi < m; ++mi)
-      for (int64_t p = 0; p < P; ++p) {
-        double acc = b1[mi];
-        for (int64_t ci = 0; ci < c; ++ci) acc += double(w1[mi * c + ci]) * pooled[ci * P + p];
-        hid[mi * P + p] = act1(float(acc), act);
-      }
-    for (int64_t ci = 0; ci < c; ++ci)
-      for (int64_t p = 0; p < P; ++p) {
-        const bool is_h = p < h;
-        const float* wr = (is_h ? wh : ww) + ci * m;
-        double acc = is_h ? bh[ci] : bw[ci];
-        for (int64_t mi = 0; mi < m; ++mi) acc += double(wr[mi]) * hid[mi * P + p];
-        att[ci * P + p] = float(1.0 / (1.0 + std::exp(-double(float(acc)))));
-      }
+    small_gemm(w1, pooled, P, b1, hid, P, m, c, P, ex);
+    act_inplace(hid, m * P, act);
+    small_gemm(wh, hid, P, bh, att, P, c, m, h, ex);
+    small_gemm(ww, hid + h, P, bw, att + h, P, c, m, w, ex);
+    sigmoid_inplace(att, c * P);
     ex.pool->parallel_for(c * h, [&](int64_t b, int64_t e, int) {
       for (int64_t it = b; it < e; ++it) {
         const int64_t ci = it / h, hh = it % h;

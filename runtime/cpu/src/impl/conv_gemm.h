@@ -20,19 +20,22 @@ constexpr int MR = VW == 16 ? 8 : 4;
 constexpr int NV = 3;
 constexpr int NT = NV * VW;
 
-template <bool MASK, typename TB>
+// The MR x (NVV vectors) register tile over K; NVV < NV serves tiles of at most NVV * VW pixels
+// (small feature maps, the last tile of a plane) without computing lanes that are thrown away; it
+// sets acc[.][0, NVV) only.
+template <bool MASK, typename TB, int NVV = NV>
 inline void ukernel(const float* __restrict a, const TB* __restrict b, int64_t ldb, int64_t K, int np, R (&acc)[MR][NV]) {
   for (int r = 0; r < MR; ++r)
-    for (int j = 0; j < NV; ++j) acc[r][j] = V::zero();
-  M m[NV];
+    for (int j = 0; j < NVV; ++j) acc[r][j] = V::zero();
+  M m[NVV];
   if constexpr (MASK)
-    for (int j = 0; j < NV; ++j) m[j] = V::first(np - j * VW);
+    for (int j = 0; j < NVV; ++j) m[j] = V::first(np - j * VW);
   for (int64_t k = 0; k < K; ++k) {
-    R bv[NV];
-    for (int j = 0; j < NV; ++j) bv[j] = MASK ? V::load(m[j], b + j * VW) : V::load(b + j * VW);
+    R bv[NVV];
+    for (int j = 0; j < NVV; ++j) bv[j] = MASK ? V::load(m[j], b + j * VW) : V::load(b + j * VW);
     for (int r = 0; r < MR; ++r) {
       const R ar = V::set1(a[r]);
-      for (int j = 0; j < NV; ++j) acc[r][j] = V::fma(ar, bv[j], acc[r][j]);
+      for (int j = 0; j < NVV; ++j) acc[r][j] = V::fma(ar, bv[j], acc[r][j]);
     }
     a += MR;
     b += ldb;
@@ -183,10 +186,14 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
           if (interior) ukernel_row<false, TX>(a, xg, args.x.sc, d, orow, ow0, np, cin_g, acc);
           else ukernel_row<true, TX>(a, xg, args.x.sc, d, orow, ow0, np, cin_g, acc);
         } else if (direct) {
-          if (np < NT) ukernel<true>(a, bx, ldb, K, np, acc);
-          else ukernel<false>(a, bx, ldb, K, np, acc);
+          if (np <= VW) ukernel<true, TX, 1>(a, bx, ldb, K, np, acc);
+          else if (np <= 2 * VW) ukernel<true, TX, 2>(a, bx, ldb, K, np, acc);
+          else if (np < NT) ukernel<true, TX>(a, bx, ldb, K, np, acc);
+          else ukernel<false, TX>(a, bx, ldb, K, np, acc);
         } else {
-          ukernel<false>(a, bptr, ldb, K, np, acc);
+          if (np <= VW) ukernel<false, float, 1>(a, bptr, ldb, K, np, acc);
+          else if (np <= 2 * VW) ukernel<false, float, 2>(a, bptr, ldb, K, np, acc);
+          else ukernel<false, float>(a, bptr, ldb, K, np, acc);
         }
         const float* bias = pk.bias + (g * cb + c) * MR;
         for (int r = 0; r < MR; ++r) {

@@ -37,14 +37,16 @@ inline void wino_at(const R (&m)[6], R (&o)[4]) {
 // Scratch layout (floats, per thread; winograd_scratch_floats): vp[36][cin][NT] | mb[36][MR][NT] |
 // stage[16][NT] | gather[36][NT] | row[4*NT + VW].
 
-// The input transform of tiles [t0, t0 + nt) of image xg (channel stride sc) into vp.
+// The input transform of tiles [t0, t0 + nt) of image xg (channel stride sc), channels [c0, c1),
+// into vp; lanes from nt up to the next whole vector are zero.
 template <typename TX>
-void wino_input(const ConvDesc& d, const TX* __restrict xg, int64_t sc, int64_t tw, int64_t t0, int nt, float* __restrict vp,
-                float* __restrict gt) {
+void wino_input(const ConvDesc& d, const TX* __restrict xg, int64_t sc, int64_t tw, int64_t t0, int nt, int64_t c0, int64_t c1,
+                float* __restrict vp, float* __restrict gt) {
   const int64_t cin = d.cin;
-  for (int64_t c = 0; c < cin; ++c) {
+  const int lanes = (nt + VW - 1) / VW * VW;
+  for (int64_t c = c0; c < c1; ++c) {
     const TX* xc = xg + c * sc;
-    for (int l = 0; l < NT; ++l) {
+    for (int l = 0; l < lanes; ++l) {
       if (l >= nt) {
         for (int k = 0; k < 36; ++k) gt[k * NT + l] = 0.f;
         continue;
@@ -65,7 +67,7 @@ void wino_input(const ConvDesc& d, const TX* __restrict xg, int64_t sc, int64_t 
         }
       }
     }
-    for (int v = 0; v < NT; v += VW) {
+    for (int v = 0; v < lanes; v += VW) {
       R tmp[6][6];
       for (int j = 0; j < 6; ++j) {  // columns: B^T over the rows of the patch
         R col[6], o[6];
@@ -82,86 +84,126 @@ void wino_input(const ConvDesc& d, const TX* __restrict xg, int64_t sc, int64_t 
   }
 }
 
+// The tile GEMMs and output transform of output-channel block c for tiles [t0, t0 + nt) of image n,
+// from the transformed input vp; NVV vectors of tiles (nt <= NVV * VW).
+template <int NVV, typename TY>
+void wino_block(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, const Epi& epi, TY* y, int64_t n, int64_t tw, int64_t t0,
+                int nt, int64_t c, const float* vp, float* mb, float* stage, float* rowb) {
+  const int64_t cb = pk.cblocks, cin = d.cin, cout = d.cout;
+  for (int pos = 0; pos < 36; ++pos) {
+    R acc[MR][NV];
+    ukernel<false, float, NVV>(pk.a + (pos * cb + c) * cin * MR, vp + pos * cin * NT, NT, cin, nt, acc);
+    for (int r = 0; r < MR; ++r)
+      for (int j = 0; j < NVV; ++j) V::store(mb + (pos * MR + r) * NT + j * VW, acc[r][j]);
+  }
+  for (int r = 0; r < MR; ++r) {
+    const int64_t co = c * MR + r;
+    if (co >= cout) break;
+    const R bv = V::set1(pk.bias[c * MR + r]);
+    for (int v = 0; v < NVV * VW; v += VW) {
+      R tmp[4][6];
+      for (int j = 0; j < 6; ++j) {
+        R m[6], o[4];
+        for (int i = 0; i < 6; ++i) m[i] = V::load(mb + ((i * 6 + j) * MR + r) * NT + v);
+        wino_at(m, o);
+        for (int i = 0; i < 4; ++i) tmp[i][j] = o[i];
+      }
+      for (int i = 0; i < 4; ++i) {
+        R o[4];
+        wino_at(tmp[i], o);
+        for (int j = 0; j < 4; ++j) V::store(stage + (i * 4 + j) * NT + v, V::add(o[j], bv));
+      }
+    }
+    // Tile rows of the block: rows of contiguous pixels, the epilogue as the GEMM conv's.
+    for (int la = 0; la < nt;) {
+      const int64_t ty = (t0 + la) / tw, txa = (t0 + la) % tw;
+      const int lb = int(std::min<int64_t>(nt, la + (tw - txa)));  // lanes [la, lb) share tile row ty
+      const int64_t x0 = txa * 4, x1 = std::min<int64_t>(d.ow, (txa + (lb - la)) * 4);
+      const int len = int(x1 - x0);
+      for (int i = 0; i < 4; ++i) {
+        const int64_t oy = ty * 4 + i;
+        if (oy >= d.oh) break;
+        for (int k = 0; k < len; ++k) rowb[k] = stage[(i * 4 + (k & 3)) * NT + la + (k >> 2)];
+        const int64_t p0 = oy * d.ow + x0;
+        const int64_t oyo = n * args.y.sn + co * args.y.sc + p0, orr = n * args.res.sn + co * args.res.sc + p0;
+        const int64_t oa = n * args.blend_a.sn + co * args.blend_a.sc + p0, ob = n * args.blend_b.sn + co * args.blend_b.sc + p0;
+        for (int k = 0; k < len; k += VW) {
+          const bool full = len - k >= VW;
+          const M m = V::first(len - k);
+          R val = act_apply(V::load(rowb + k), d.act);
+          val = epi.apply(val, oyo + k, orr + k, oa + k, ob + k, m, full);
+          if (full) V::store(y + oyo + k, val);
+          else V::store(m, y + oyo + k, val);
+        }
+      }
+      la = lb;
+    }
+  }
+}
+
+template <typename TY>
+void wino_block_any(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, const Epi& epi, TY* y, int64_t n, int64_t tw,
+                    int64_t t0, int nt, int64_t c, const float* vp, float* mb, float* stage, float* rowb) {
+  if (nt <= VW) wino_block<1, TY>(d, pk, args, epi, y, n, tw, t0, nt, c, vp, mb, stage, rowb);
+  else if (nt <= 2 * VW) wino_block<2, TY>(d, pk, args, epi, y, n, tw, t0, nt, c, vp, mb, stage, rowb);
+  else wino_block<NV, TY>(d, pk, args, epi, y, n, tw, t0, nt, c, vp, mb, stage, rowb);
+}
+
 template <typename TX, typename TY>
 void conv_winograd_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, const Exec& ex) {
   const int64_t th = (d.oh + 3) / 4, tw = (d.ow + 3) / 4, tiles = th * tw, nblocks = (tiles + NT - 1) / NT;
-  const int64_t cb = pk.cblocks, cin = d.cin, cout = d.cout;
+  const int64_t cb = pk.cblocks, cin = d.cin;
   const int T = ex.pool->threads();
   const int64_t base_items = d.n * nblocks;
+  const Epi epi{&args, d.has_res, d.has_blend};
+  const TX* x = static_cast<const TX*>(args.x.p);
+  TY* y = static_cast<TY*>(args.y.p);
+  auto parts = [&](int tid, float*& vp, float*& mb, float*& stage, float*& gt, float*& rowb) {
+    vp = ex.scratch[tid];
+    mb = vp + 36 * cin * NT;
+    stage = mb + 36 * MR * NT;
+    gt = stage + 16 * NT;
+    rowb = gt + 36 * NT;
+  };
+  if (T > 1 && base_items < T && cb >= 2 * T) {
+    // Fewer tile blocks than threads (small feature maps): each block's input transform is done
+    // once, split by channel across the pool into thread 0's buffer, and the output-channel blocks
+    // are then shared out, instead of every thread redoing the transform for its channel blocks.
+    float* vp0 = ex.scratch[0];
+    for (int64_t key = 0; key < base_items; ++key) {
+      const int64_t blk = key % nblocks, n = key / nblocks, t0 = blk * NT;
+      const int nt = int(std::min<int64_t>(NT, tiles - t0));
+      ex.pool->parallel_for(cin, [&](int64_t c0, int64_t c1, int tid) {
+        float *vp, *mb, *stage, *gt, *rowb;
+        parts(tid, vp, mb, stage, gt, rowb);
+        wino_input<TX>(d, x + n * args.x.sn, args.x.sc, tw, t0, nt, c0, c1, vp0, gt);
+      }, cin * 36 * NT * 8);
+      ex.pool->parallel_for(cb, [&](int64_t c0, int64_t c1, int tid) {
+        float *vp, *mb, *stage, *gt, *rowb;
+        parts(tid, vp, mb, stage, gt, rowb);
+        for (int64_t c = c0; c < c1; ++c) wino_block_any<TY>(d, pk, args, epi, y, n, tw, t0, nt, c, vp0, mb, stage, rowb);
+      });
+    }
+    return;
+  }
   // Work items split the output-channel blocks only as far as the threads need (each split redoes
   // the block's input transform): about two items per thread.
   const ChunkSplit split = split_cblocks(cb, base_items, 2 * T);
   const int64_t chunks = split.chunks, per_chunk = split.per_chunk;
-  const Epi epi{&args, d.has_res, d.has_blend};
-  const TX* x = static_cast<const TX*>(args.x.p);
-  TY* y = static_cast<TY*>(args.y.p);
   ex.pool->parallel_for(base_items * chunks, [&](int64_t b, int64_t e, int tid) {
-    float* vp = ex.scratch[tid];
-    float* mb = vp + 36 * cin * NT;
-    float* stage = mb + 36 * MR * NT;
-    float* gt = stage + 16 * NT;
-    float* rowb = gt + 36 * NT;
+    float *vp, *mb, *stage, *gt, *rowb;
+    parts(tid, vp, mb, stage, gt, rowb);
     int64_t done_key = -1;
     for (int64_t it = b; it < e; ++it) {
       const int64_t ch = it % chunks, key = it / chunks, blk = key % nblocks, n = key / nblocks;
       const int64_t t0 = blk * NT;
       const int nt = int(std::min<int64_t>(NT, tiles - t0));
       if (key != done_key) {
-        wino_input<TX>(d, x + n * args.x.sn, args.x.sc, tw, t0, nt, vp, gt);
+        wino_input<TX>(d, x + n * args.x.sn, args.x.sc, tw, t0, nt, 0, cin, vp, gt);
         done_key = key;
       }
       const int64_t cb0 = ch * per_chunk, cb1 = std::min(cb, cb0 + per_chunk);
-      for (int64_t c = cb0; c < cb1; ++c) {
-        for (int pos = 0; pos < 36; ++pos) {
-          R acc[MR][NV];
-          ukernel<false>(pk.a + (pos * cb + c) * cin * MR, vp + pos * cin * NT, NT, cin, nt, acc);
-          for (int r = 0; r < MR; ++r)
-            for (int j = 0; j < NV; ++j) V::store(mb + (pos * MR + r) * NT + j * VW, acc[r][j]);
-        }
-        for (int r = 0; r < MR; ++r) {
-          const int64_t co = c * MR + r;
-          if (co >= cout) break;
-          const R bv = V::set1(pk.bias[c * MR + r]);
-          for (int v = 0; v < NT; v += VW) {
-            R tmp[4][6];
-            for (int j = 0; j < 6; ++j) {
-              R m[6], o[4];
-              for (int i = 0; i < 6; ++i) m[i] = V::load(mb + ((i * 6 + j) * MR + r) * NT + v);
-              wino_at(m, o);
-              for (int i = 0; i < 4; ++i) tmp[i][j] = o[i];
-            }
-            for (int i = 0; i < 4; ++i) {
-              R o[4];
-              wino_at(tmp[i], o);
-              for (int j = 0; j < 4; ++j) V::store(stage + (i * 4 + j) * NT + v, V::add(o[j], bv));
-            }
-          }
-          // Tile rows of the block: rows of contiguous pixels, the epilogue as the GEMM conv's.
-          for (int la = 0; la < nt;) {
-            const int64_t ty = (t0 + la) / tw, txa = (t0 + la) % tw;
-            const int lb = int(std::min<int64_t>(nt, la + (tw - txa)));  // lanes [la, lb) share tile row ty
-            const int64_t x0 = txa * 4, x1 = std::min<int64_t>(d.ow, (txa + (lb - la)) * 4);
-            const int len = int(x1 - x0);
-            for (int i = 0; i < 4; ++i) {
-              const int64_t oy = ty * 4 + i;
-              if (oy >= d.oh) break;
-              for (int k = 0; k < len; ++k) rowb[k] = stage[(i * 4 + (k & 3)) * NT + la + (k >> 2)];
-              const int64_t p0 = oy * d.ow + x0;
-              const int64_t oyo = n * args.y.sn + co * args.y.sc + p0, orr = n * args.res.sn + co * args.res.sc + p0;
-              const int64_t oa = n * args.blend_a.sn + co * args.blend_a.sc + p0, ob = n * args.blend_b.sn + co * args.blend_b.sc + p0;
-              for (int k = 0; k < len; k += VW) {
-                const bool full = len - k >= VW;
-                const M m = V::first(len - k);
-                R val = act_apply(V::load(rowb + k), d.act);
-                val = epi.apply(val, oyo + k, orr + k, oa + k, ob + k, m, full);
-                if (full) V::store(y + oyo + k, val);
-                else V::store(m, y + oyo + k, val);
-              }
-            }
-            la = lb;
-          }
-        }
-      }
+      for (int64_t c = cb0; c < cb1; ++c) wino_block_any<TY>(d, pk, args, epi, y, n, tw, t0, nt, c, vp, mb, stage, rowb);
     }
   });
 }

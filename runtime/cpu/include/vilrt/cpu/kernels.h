@@ -151,9 +151,12 @@ int64_t conv_scratch_floats(const KernelTable& t, const ConvDesc& d);
 int64_t winograd_scratch_floats(const KernelTable& t, const ConvDesc& d);
 
 // Winograd F(4x4, 3x3): which convs it takes (dense, groups 1, 3x3, stride 1, dilation 1, at least
-// kWinogradMinChannels input and output channels: the crossover measured in bench/cpu), and the
-// weight transform U = G g G^T into PackedConv layout [36][cblocks][cin][mr] (w: [cout][cin][3][3]).
+// kWinogradMinChannels input and output channels: the crossover measured in bench/cpu; at least
+// kWinogradMinTiles 4x4 output tiles: the tile GEMM runs across tiles, so a smaller map leaves most
+// of a vector idle and the GEMM conv, across pixels, wins), and the weight transform U = G g G^T into
+// PackedConv layout [36][cblocks][cin][mr] (w: [cout][cin][3][3]).
 constexpr int64_t kWinogradMinChannels = 32;
+constexpr int64_t kWinogradMinTiles = 16;
 bool winograd_eligible(const ConvDesc& d);
 std::vector<float> pack_winograd(const float* w, int64_t cout, int64_t cin, int mr);
 int64_t resize_scratch_floats(int64_t w, int64_t ow);
