@@ -82,9 +82,11 @@ inline void ukernel_row(const float* __restrict a, const TX* __restrict x, int64
   }
 }
 
-// im2col of one tile of output pixels [p0, p0 + np) into panel[K][NT] (zero padded).
+// im2col of one tile of output pixels [p0, p0 + np), input channels [c0, c1), into panel[K][NT]
+// (zero padded; channel c's rows start at c * kh * kw).
 template <typename TX>
-void pack_tile(float* __restrict panel, const ConvDesc& d, const TX* __restrict x, int64_t sc, int64_t p0, int np) {
+void pack_tile(float* __restrict panel, const ConvDesc& d, const TX* __restrict x, int64_t sc, int64_t p0, int np, int64_t c0,
+               int64_t c1) {
   struct Seg { int64_t oh, ow0; int len, off; };
   Seg segs[NT];
   int ns = 0;
@@ -94,9 +96,8 @@ void pack_tile(float* __restrict panel, const ConvDesc& d, const TX* __restrict 
     segs[ns++] = {oh, ow0, len, off};
     off += len;
   }
-  const int64_t cin_g = d.cin / d.groups;
-  float* dst = panel;
-  for (int64_t c = 0; c < cin_g; ++c)
+  float* dst = panel + c0 * d.kh * d.kw * NT;
+  for (int64_t c = c0; c < c1; ++c)
     for (int kh = 0; kh < d.kh; ++kh)
       for (int kw = 0; kw < d.kw; ++kw, dst += NT) {
         for (int s = 0; s < ns; ++s) {
@@ -135,10 +136,39 @@ void pack_tile(float* __restrict panel, const ConvDesc& d, const TX* __restrict 
       }
 }
 
+// The epilogue of one register tile: output-channel block c of group g, pixels [p0, p0 + np) of
+// image n (bias, activation, blend, residual).
+template <typename TY>
+inline void conv_store(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, const Epi& epi, TY* y, const R (&acc)[MR][NV],
+                       int64_t g, int64_t c, int64_t n, int64_t p0, int np) {
+  const int64_t cout_g = d.cout / d.groups, cb = pk.cblocks;
+  const float* bias = pk.bias + (g * cb + c) * MR;
+  for (int r = 0; r < MR; ++r) {
+    const int64_t co = c * MR + r;
+    if (co >= cout_g) break;
+    const int64_t coa = g * cout_g + co;
+    const R bv = V::set1(bias[r]);
+    const int64_t oy = n * args.y.sn + coa * args.y.sc + p0;
+    const int64_t orr = n * args.res.sn + coa * args.res.sc + p0;
+    const int64_t oa = n * args.blend_a.sn + coa * args.blend_a.sc + p0;
+    const int64_t ob = n * args.blend_b.sn + coa * args.blend_b.sc + p0;
+    for (int j = 0; j < NV; ++j) {
+      const int lanes = np - j * VW;
+      if (lanes <= 0) break;
+      const bool full = lanes >= VW;
+      const M m = V::first(lanes);
+      R v = act_apply(V::add(acc[r][j], bv), d.act);
+      v = epi.apply(v, oy + j * VW, orr + j * VW, oa + j * VW, ob + j * VW, m, full);
+      if (full) V::store(y + oy + j * VW, v);
+      else V::store(m, y + oy + j * VW, v);
+    }
+  }
+}
+
 template <typename TX, typename TY>
 void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, const Exec& ex) {
   const int64_t P = d.oh * d.ow, tiles = (P + NT - 1) / NT, G = d.groups, cb = pk.cblocks, K = pk.k;
-  const int64_t cin_g = d.cin / G, cout_g = d.cout / G;
+  const int64_t cin_g = d.cin / G;
   const bool direct = d.kh == 1 && d.kw == 1 && d.sh == 1 && d.sw == 1 && d.pt == 0 && d.pl == 0 &&
                       d.oh == d.h && d.ow == d.w;
   const int T = ex.pool->threads();
@@ -147,11 +177,35 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
   const int64_t row_tiles = (d.ow + NT - 1) / NT;
   const int64_t ntiles = rowmode ? d.oh * row_tiles : tiles;
   const int64_t base_items = d.n * G * ntiles;
-  const ChunkSplit split = split_cblocks(cb, base_items, 8 * T);
-  const int64_t chunks = split.chunks, per_chunk = split.per_chunk;
   const Epi epi{&args, d.has_res, d.has_blend};
   const TX* x = static_cast<const TX*>(args.x.p);
   TY* y = static_cast<TY*>(args.y.p);
+  if (!rowmode && !direct && base_items < 2 * T) {
+    // Few pixel tiles (small feature maps): each tile's im2col panel is packed once, split by input
+    // channel across the pool into thread 0's buffer, then its output-channel blocks are shared
+    // out; splitting the blocks into work items instead would repack the panel for every item.
+    float* panel = ex.scratch[0];
+    for (int64_t key = 0; key < base_items; ++key) {
+      const int64_t t = key % ntiles, g = (key / ntiles) % G, n = key / (ntiles * G), p0 = t * NT;
+      const int np = int(std::min<int64_t>(NT, P - p0));
+      const TX* xg = x + n * args.x.sn + g * cin_g * args.x.sc;
+      ex.pool->parallel_for(cin_g, [&](int64_t c0, int64_t c1, int) { pack_tile<TX>(panel, d, xg, args.x.sc, p0, np, c0, c1); },
+                            K * NT * 4);
+      ex.pool->parallel_for(cb, [&](int64_t c0, int64_t c1, int) {
+        for (int64_t c = c0; c < c1; ++c) {
+          R acc[MR][NV];
+          const float* a = pk.a + (g * cb + c) * K * MR;
+          if (np <= VW) ukernel<false, float, 1>(a, panel, NT, K, np, acc);
+          else if (np <= 2 * VW) ukernel<false, float, 2>(a, panel, NT, K, np, acc);
+          else ukernel<false, float>(a, panel, NT, K, np, acc);
+          conv_store(d, pk, args, epi, y, acc, g, c, n, p0, np);
+        }
+      }, cb * K * MR * NT);
+    }
+    return;
+  }
+  const ChunkSplit split = split_cblocks(cb, base_items, 8 * T);
+  const int64_t chunks = split.chunks, per_chunk = split.per_chunk;
   ex.pool->parallel_for(base_items * chunks, [&](int64_t b, int64_t e, int tid) {
     float* panel = ex.scratch[tid];
     int64_t packed_key = -1;
@@ -172,7 +226,7 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
         ldb = args.x.sc;
       } else {
         if (key != packed_key) {
-          pack_tile<TX>(panel, d, xg, args.x.sc, p0, np);
+          pack_tile<TX>(panel, d, xg, args.x.sc, p0, np, 0, cin_g);
           packed_key = key;
         }
         bptr = panel;
@@ -195,27 +249,7 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
           else if (np <= 2 * VW) ukernel<false, float, 2>(a, bptr, ldb, K, np, acc);
           else ukernel<false, float>(a, bptr, ldb, K, np, acc);
         }
-        const float* bias = pk.bias + (g * cb + c) * MR;
-        for (int r = 0; r < MR; ++r) {
-          const int64_t co = c * MR + r;
-          if (co >= cout_g) break;
-          const int64_t coa = g * cout_g + co;
-          const R bv = V::set1(bias[r]);
-          const int64_t oy = n * args.y.sn + coa * args.y.sc + p0;
-          const int64_t orr = n * args.res.sn + coa * args.res.sc + p0;
-          const int64_t oa = n * args.blend_a.sn + coa * args.blend_a.sc + p0;
-          const int64_t ob = n * args.blend_b.sn + coa * args.blend_b.sc + p0;
-          for (int j = 0; j < NV; ++j) {
-            const int lanes = np - j * VW;
-            if (lanes <= 0) break;
-            const bool full = lanes >= VW;
-            const M m = V::first(lanes);
-            R v = act_apply(V::add(acc[r][j], bv), d.act);
-            v = epi.apply(v, oy + j * VW, orr + j * VW, oa + j * VW, ob + j * VW, m, full);
-            if (full) V::store(y + oy + j * VW, v);
-            else V::store(m, y + oy + j * VW, v);
-          }
-        }
+        conv_store(d, pk, args, epi, y, acc, g, c, n, p0, np);
       }
     }
   });

@@ -39,7 +39,7 @@ void conv_gemm_bf16_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& a
       const int64_t p0 = t * NT;
       const int np = int(std::min<int64_t>(NT, P - p0));
       if (key != packed_key) {
-        pack_tile<TX>(panel, d, x + n * args.x.sn + g * cin_g * args.x.sc, args.x.sc, p0, np);
+        pack_tile<TX>(panel, d, x + n * args.x.sn + g * cin_g * args.x.sc, args.x.sc, p0, np, 0, cin_g);
         for (int i = 0; i < NT; ++i) panel[K * NT + i] = 0.f;  // odd K: the pair's second row
         for (int64_t k2 = 0; k2 < K2; ++k2)
           for (int j = 0; j < NV; ++j)
