@@ -24,6 +24,10 @@ inline ChunkSplit split_cblocks(int64_t cblocks, int64_t base_items, int64_t tar
   return {(cblocks + per_chunk - 1) / per_chunk, per_chunk};
 }
 
+// Per-vector helpers of the kernels' inner loops and epilogues: inlined even where GCC's size
+// heuristics would call them (a call per output vector, its activation switch re-dispatched).
+#define VILRT_HOT_INLINE __attribute__((always_inline)) inline
+
 using namespace vilrt::cpu;
 using vilrt::plan::Activation;
 using vilrt::plan::DType;
@@ -62,7 +66,7 @@ inline float ldt(const half_t* p) { return h2f(*p); }
 // NaN propagates through every activation (IEEE / PyTorch semantics): V::max / V::min return their
 // second operand when either is NaN (as _mm*_max_ps / _mm*_min_ps do), so the value that may be NaN
 // is always passed second. Same instruction count as the other order.
-inline R act_apply(R v, const Act& a) {
+VILRT_HOT_INLINE R act_apply(R v, const Act& a) {
   switch (a.kind) {
     case Activation::None: return v;
     case Activation::Relu: return V::max(V::zero(), v);
@@ -93,7 +97,7 @@ inline float act1(float x, const Act& a) {
 struct Epi {
   const ConvArgs* a;
   bool res, blend;
-  inline R apply(R v, int64_t off_y, int64_t off_r, int64_t off_a, int64_t off_b, M m, bool full) const {
+  VILRT_HOT_INLINE R apply(R v, int64_t off_y, int64_t off_r, int64_t off_a, int64_t off_b, M m, bool full) const {
     if (blend) {
       const R ga = full ? ld(a->blend_a.dt, a->blend_a.p, off_a) : ld(a->blend_a.dt, m, a->blend_a.p, off_a);
       const R gb = full ? ld(a->blend_b.dt, a->blend_b.p, off_b) : ld(a->blend_b.dt, m, a->blend_b.p, off_b);
