@@ -23,7 +23,17 @@ constexpr int NT = NV * VW;
 // The MR x (NVV vectors) register tile over K; NVV < NV serves tiles of at most NVV * VW pixels
 // (small feature maps, the last tile of a plane) without computing lanes that are thrown away; it
 // sets acc[.][0, NVV) only.
-template <bool MASK, typename TB, int NVV = NV>
+// The next tile's bytes of a B row (NT elements further on), prefetched while this tile computes:
+// a conv that reads its B rows straight from the input planes (a new plane every few k steps) gets
+// no help from the hardware prefetchers, whose streams are a few lines long there.
+template <typename T>
+inline void prefetch_next_tile(const T* row) {
+  const char* p = reinterpret_cast<const char*>(row + NT);
+  for (int64_t o = 0; o < int64_t(NT * sizeof(T)) + 63; o += 64) __builtin_prefetch(p + o);
+}
+
+// PF: prefetch the B rows of the next tile of pixels (B read from the input planes).
+template <bool MASK, typename TB, int NVV = NV, bool PF = false>
 inline void ukernel(const float* __restrict a, const TB* __restrict b, int64_t ldb, int64_t K, int np, R (&acc)[MR][NV]) {
   for (int r = 0; r < MR; ++r)
     for (int j = 0; j < NVV; ++j) acc[r][j] = V::zero();
@@ -33,6 +43,7 @@ inline void ukernel(const float* __restrict a, const TB* __restrict b, int64_t l
   for (int64_t k = 0; k < K; ++k) {
     R bv[NVV];
     for (int j = 0; j < NVV; ++j) bv[j] = MASK ? V::load(m[j], b + j * VW) : V::load(b + j * VW);
+    if constexpr (PF) prefetch_next_tile(b);
     for (int r = 0; r < MR; ++r) {
       const R ar = V::set1(a[r]);
       for (int j = 0; j < NVV; ++j) acc[r][j] = V::fma(ar, bv[j], acc[r][j]);
@@ -68,6 +79,7 @@ inline void ukernel_row(const float* __restrict a, const TX* __restrict x, int64
         continue;
       }
       const TX* row = xc + ih * d.w + ow0 - d.pl;
+      prefetch_next_tile(row);
       for (int kw = 0; kw < d.kw; ++kw) {
         const TX* b = row + kw * d.dw;
         R bv[NV];
@@ -243,6 +255,7 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
           if (np <= VW) ukernel<true, TX, 1>(a, bx, ldb, K, np, acc);
           else if (np <= 2 * VW) ukernel<true, TX, 2>(a, bx, ldb, K, np, acc);
           else if (np < NT) ukernel<true, TX>(a, bx, ldb, K, np, acc);
+          else if (c == cb0) ukernel<false, TX, NV, true>(a, bx, ldb, K, np, acc);  // the first block streams B
           else ukernel<false, TX>(a, bx, ldb, K, np, acc);
         } else {
           if (np <= VW) ukernel<false, float, 1>(a, bptr, ldb, K, np, acc);
