@@ -34,7 +34,7 @@ inline void wino_at(const R (&m)[6], R (&o)[4]) {
   o[3] = V::add(V::fma(V::set1(8.f), d34, d12), m[5]);
 }
 
-// Scratch layout (floats, per thread; winograd_scratch_floats): vp[36][cin][NT] | mb[36][MR][NT] |
+// Scratch layout (floats, per thread; winograd_scratch_floats): vp[36][cin][NT] | mb[kWinogradGroup][36][MR][NT] |
 // stage[16][NT] | gather[36][NT] | row[4*NT + VW].
 
 // The input transform of tiles [t0, t0 + nt) of image xg (channel stride sc), channels [c0, c1),
@@ -84,18 +84,11 @@ void wino_input(const ConvDesc& d, const TX* __restrict xg, int64_t sc, int64_t 
   }
 }
 
-// The tile GEMMs and output transform of output-channel block c for tiles [t0, t0 + nt) of image n,
-// from the transformed input vp; NVV vectors of tiles (nt <= NVV * VW).
+// The output transform of block c (its 36 GEMM results in mb[pos][MR][NT]) with the epilogue.
 template <int NVV, typename TY>
-void wino_block(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, const Epi& epi, TY* y, int64_t n, int64_t tw, int64_t t0,
-                int nt, int64_t c, const float* vp, float* mb, float* stage, float* rowb) {
-  const int64_t cb = pk.cblocks, cin = d.cin, cout = d.cout;
-  for (int pos = 0; pos < 36; ++pos) {
-    R acc[MR][NV];
-    ukernel<false, float, NVV>(pk.a + (pos * cb + c) * cin * MR, vp + pos * cin * NT, NT, cin, nt, acc);
-    for (int r = 0; r < MR; ++r)
-      for (int j = 0; j < NVV; ++j) V::store(mb + (pos * MR + r) * NT + j * VW, acc[r][j]);
-  }
+void wino_out(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, const Epi& epi, TY* y, int64_t n, int64_t tw, int64_t t0,
+              int nt, int64_t c, const float* mb, float* stage, float* rowb) {
+  const int64_t cout = d.cout;
   for (int r = 0; r < MR; ++r) {
     const int64_t co = c * MR + r;
     if (co >= cout) break;
@@ -141,12 +134,34 @@ void wino_block(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, c
   }
 }
 
+// The tile GEMMs and output transforms of output-channel blocks [c0, c1) (at most kWinogradGroup)
+// for tiles [t0, t0 + nt) of image n, from the transformed input vp; NVV vectors of tiles
+// (nt <= NVV * VW). Position-major: each position's input panel (cin x NT) serves every block of
+// the group while it is in cache, instead of the whole transformed input once per block.
+template <int NVV, typename TY>
+void wino_block(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, const Epi& epi, TY* y, int64_t n, int64_t tw, int64_t t0,
+                int nt, int64_t c0, int64_t c1, const float* vp, float* mb, float* stage, float* rowb) {
+  const int64_t cb = pk.cblocks, cin = d.cin;
+  for (int pos = 0; pos < 36; ++pos)
+    for (int64_t c = c0; c < c1; ++c) {
+      R acc[MR][NV];
+      ukernel<false, float, NVV>(pk.a + (pos * cb + c) * cin * MR, vp + pos * cin * NT, NT, cin, nt, acc);
+      float* o = mb + ((c - c0) * 36 + pos) * MR * NT;
+      for (int r = 0; r < MR; ++r)
+        for (int j = 0; j < NVV; ++j) V::store(o + r * NT + j * VW, acc[r][j]);
+    }
+  for (int64_t c = c0; c < c1; ++c) wino_out<NVV, TY>(d, pk, args, epi, y, n, tw, t0, nt, c, mb + (c - c0) * 36 * MR * NT, stage, rowb);
+}
+
 template <typename TY>
 void wino_block_any(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, const Epi& epi, TY* y, int64_t n, int64_t tw,
-                    int64_t t0, int nt, int64_t c, const float* vp, float* mb, float* stage, float* rowb) {
-  if (nt <= VW) wino_block<1, TY>(d, pk, args, epi, y, n, tw, t0, nt, c, vp, mb, stage, rowb);
-  else if (nt <= 2 * VW) wino_block<2, TY>(d, pk, args, epi, y, n, tw, t0, nt, c, vp, mb, stage, rowb);
-  else wino_block<NV, TY>(d, pk, args, epi, y, n, tw, t0, nt, c, vp, mb, stage, rowb);
+                    int64_t t0, int nt, int64_t c0, int64_t c1, const float* vp, float* mb, float* stage, float* rowb) {
+  for (int64_t g0 = c0; g0 < c1; g0 += kWinogradGroup) {
+    const int64_t g1 = std::min(c1, g0 + kWinogradGroup);
+    if (nt <= VW) wino_block<1, TY>(d, pk, args, epi, y, n, tw, t0, nt, g0, g1, vp, mb, stage, rowb);
+    else if (nt <= 2 * VW) wino_block<2, TY>(d, pk, args, epi, y, n, tw, t0, nt, g0, g1, vp, mb, stage, rowb);
+    else wino_block<NV, TY>(d, pk, args, epi, y, n, tw, t0, nt, g0, g1, vp, mb, stage, rowb);
+  }
 }
 
 template <typename TX, typename TY>
@@ -161,7 +176,7 @@ void conv_winograd_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& ar
   auto parts = [&](int tid, float*& vp, float*& mb, float*& stage, float*& gt, float*& rowb) {
     vp = ex.scratch[tid];
     mb = vp + 36 * cin * NT;
-    stage = mb + 36 * MR * NT;
+    stage = mb + 36 * kWinogradGroup * MR * NT;
     gt = stage + 16 * NT;
     rowb = gt + 36 * NT;
   };
@@ -178,10 +193,13 @@ void conv_winograd_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& ar
         parts(tid, vp, mb, stage, gt, rowb);
         wino_input<TX>(d, x + n * args.x.sn, args.x.sc, tw, t0, nt, c0, c1, vp0, gt);
       }, cin * 36 * NT * 8);
-      ex.pool->parallel_for(cb, [&](int64_t c0, int64_t c1, int tid) {
+      // groups of output-channel blocks, small enough for two per thread
+      const int64_t per = std::clamp<int64_t>(cb / (2 * T), 1, kWinogradGroup), groups = (cb + per - 1) / per;
+      ex.pool->parallel_for(groups, [&](int64_t g0, int64_t g1, int tid) {
         float *vp, *mb, *stage, *gt, *rowb;
         parts(tid, vp, mb, stage, gt, rowb);
-        for (int64_t c = c0; c < c1; ++c) wino_block_any<TY>(d, pk, args, epi, y, n, tw, t0, nt, c, vp0, mb, stage, rowb);
+        for (int64_t g = g0; g < g1; ++g)
+          wino_block_any<TY>(d, pk, args, epi, y, n, tw, t0, nt, g * per, std::min(cb, (g + 1) * per), vp0, mb, stage, rowb);
       });
     }
     return;
@@ -203,7 +221,7 @@ void conv_winograd_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& ar
         done_key = key;
       }
       const int64_t cb0 = ch * per_chunk, cb1 = std::min(cb, cb0 + per_chunk);
-      for (int64_t c = cb0; c < cb1; ++c) wino_block_any<TY>(d, pk, args, epi, y, n, tw, t0, nt, c, vp, mb, stage, rowb);
+      wino_block_any<TY>(d, pk, args, epi, y, n, tw, t0, nt, cb0, cb1, vp, mb, stage, rowb);
     }
   });
 }

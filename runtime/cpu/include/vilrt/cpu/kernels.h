@@ -157,6 +157,9 @@ int64_t winograd_scratch_floats(const KernelTable& t, const ConvDesc& d);
 // PackedConv layout [36][cblocks][cin][mr] (w: [cout][cin][3][3]).
 constexpr int64_t kWinogradMinChannels = 32;
 constexpr int64_t kWinogradMinTiles = 16;
+// Output-channel blocks whose 36 tile GEMMs run position by position over one transformed-input
+// panel (kept in L2 across the group) before their output transforms.
+constexpr int64_t kWinogradGroup = 8;
 bool winograd_eligible(const ConvDesc& d);
 std::vector<float> pack_winograd(const float* w, int64_t cout, int64_t cin, int mr);
 int64_t resize_scratch_floats(int64_t w, int64_t ow);
