@@ -105,8 +105,9 @@ void check_cpu(const Case& cs, const Config& c) {
   for (const auto& ki : impls) {
     const plan::Kernel& kn = pl.kernels[ki.kernel];
     const std::string kw = fmt::format("{}: kernel {} '{}' ({})", what, ki.kernel, kn.name, plan::kernel_kind_name(kn.kind));
-    if (bf16 && plan::is_conv_kind(kn.kind)) EXPECT_EQ(ki.impl == "conv_gemm_bf16", cs.bf16) << kw << " ran " << ki.impl;
-    if (plan::is_conv_kind(kn.kind)) EXPECT_EQ(ki.impl == "conv_winograd", cs.winograd && !(bf16 && cs.bf16)) << kw << " ran " << ki.impl;
+    // Winograd takes precedence over BF16 dot products where it applies.
+    if (bf16 && plan::is_conv_kind(kn.kind)) EXPECT_EQ(ki.impl == "conv_gemm_bf16", cs.bf16 && !cs.winograd) << kw << " ran " << ki.impl;
+    if (plan::is_conv_kind(kn.kind)) EXPECT_EQ(ki.impl == "conv_winograd", cs.winograd) << kw << " ran " << ki.impl;
     if (ki.impl != "reference") continue;
     ++fallbacks;
     bool expected = false;

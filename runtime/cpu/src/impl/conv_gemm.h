@@ -4,6 +4,8 @@
 // Internal linkage (anonymous namespace); see kernels_impl.h.
 #pragma once
 
+#include <type_traits>
+
 #include "common.h"
 
 namespace {
@@ -90,6 +92,52 @@ inline void ukernel_row(const float* __restrict a, const TX* __restrict x, int64
         }
         a += MR;
       }
+    }
+  }
+}
+
+// FP16 inputs on the row-direct path: the tile's input window (every channel's kh rows, the tile's
+// columns plus the kw halo, zero outside the image) converted to FP32 once into win[c][kh][lw],
+// instead of converting each input vector again for every kw tap.
+template <typename TX>
+void fill_window(float* __restrict win, int64_t lw, const ConvDesc& d, const TX* __restrict x, int64_t sc, int64_t oh, int64_t ow0,
+                 int64_t cin_g) {
+  const int64_t iw0 = ow0 - d.pl;
+  for (int64_t c = 0; c < cin_g; ++c)
+    for (int kh = 0; kh < d.kh; ++kh) {
+      float* dst = win + (c * d.kh + kh) * lw;
+      const int64_t ih = oh - d.pt + int64_t(kh) * d.dh;
+      if (ih < 0 || ih >= d.h) {
+        for (int64_t i = 0; i < lw; i += VW) V::store(dst + i, V::zero());
+        continue;
+      }
+      const TX* row = x + c * sc + ih * d.w;
+      for (int64_t i = 0; i < lw; i += VW) {
+        const int64_t c0 = iw0 + i;
+        const int lo = int(std::clamp<int64_t>(-c0, 0, VW)), hi = int(std::clamp<int64_t>(d.w - c0, 0, VW));
+        V::store(dst + i, lo >= hi ? V::zero() : (lo == 0 && hi == VW ? V::load(row + c0) : V::load(V::range(lo, hi), row + c0)));
+      }
+    }
+}
+
+// The row-direct micro-kernel over a filled window (no masks, no skipped rows: the window is zero
+// there); same K order (c, kh, kw) as the packed weights.
+inline void ukernel_win(const float* __restrict a, const float* __restrict win, int64_t lw, const ConvDesc& d, int64_t cin_g,
+                        R (&acc)[MR][NV]) {
+  for (int r = 0; r < MR; ++r)
+    for (int j = 0; j < NV; ++j) acc[r][j] = V::zero();
+  const int64_t rows = cin_g * d.kh;
+  for (int64_t q = 0; q < rows; ++q) {
+    const float* row = win + q * lw;
+    for (int kw = 0; kw < d.kw; ++kw) {
+      const float* b = row + kw * d.dw;
+      R bv[NV];
+      for (int j = 0; j < NV; ++j) bv[j] = V::load(b + j * VW);
+      for (int r = 0; r < MR; ++r) {
+        const R ar = V::set1(a[r]);
+        for (int j = 0; j < NV; ++j) acc[r][j] = V::fma(ar, bv[j], acc[r][j]);
+      }
+      a += MR;
     }
   }
 }
@@ -187,6 +235,9 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
   // Row mode: stride-1 convs over wide rows read the input rows directly (tiles never span rows).
   const bool rowmode = !direct && d.sh == 1 && d.sw == 1 && d.kw <= 8 && d.ow >= 2 * NT;
   const int64_t row_tiles = (d.ow + NT - 1) / NT;
+  // FP16 input on the row path: converted window per tile (fill_window), where it fits the scratch
+  const int64_t lw = (NT + int64_t(d.kw - 1) * d.dw + VW - 1) / VW * VW;
+  const bool window = std::is_same_v<TX, half_t> && rowmode && cin_g * d.kh * lw + 64 <= ex.scratch_floats;
   const int64_t ntiles = rowmode ? d.oh * row_tiles : tiles;
   const int64_t base_items = d.n * G * ntiles;
   const Epi epi{&args, d.has_res, d.has_blend};
@@ -233,6 +284,10 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
       const TX* bx = nullptr;
       int64_t ldb = 0;
       if (rowmode) {
+        if (window && key != packed_key) {
+          fill_window<TX>(panel, lw, d, xg, args.x.sc, orow, ow0, cin_g);
+          packed_key = key;
+        }
       } else if (direct) {
         bx = xg + p0;
         ldb = args.x.sc;
@@ -248,7 +303,9 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
       for (int64_t c = cb0; c < cb1; ++c) {
         R acc[MR][NV];
         const float* a = pk.a + (g * cb + c) * K * MR;
-        if (rowmode) {
+        if (window) {
+          ukernel_win(a, panel, lw, d, cin_g, acc);
+        } else if (rowmode) {
           if (interior) ukernel_row<false, TX>(a, xg, args.x.sc, d, orow, ow0, np, cin_g, acc);
           else ukernel_row<true, TX>(a, xg, args.x.sc, d, orow, ow0, np, cin_g, acc);
         } else if (direct) {

@@ -43,8 +43,10 @@ std::unique_ptr<Op> make_op(const Plan& p, uint32_t k, const KernelTable& t, int
       if ((bf16 || winograd) && plan::is_conv_kind(kn.kind)) {
         auto op = make_conv(p, kn, t);
         auto& conv = *static_cast<ConvOp*>(op.get());
-        if (bf16 && kn.fp32_reason.empty()) to_bf16(conv, t);  // FP32 islands keep FP32 arithmetic
-        if (winograd && !conv.bf16) to_winograd(conv, t);
+        // Winograd first: where it applies it beats the BF16 GEMM and keeps FP32 arithmetic (LiteViLNet
+        // 384x1248, 2 threads: msfm.4's 3x3 convs 2.7 ms against 3.1); FP32 islands never take BF16.
+        const bool wino = winograd && to_winograd(conv, t);
+        if (!wino && bf16 && kn.fp32_reason.empty()) to_bf16(conv, t);
         return op;
       }
       return m(p, kn, t);
