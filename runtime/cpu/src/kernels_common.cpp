@@ -28,7 +28,9 @@ ConvFn conv_gemm_bf16_avx512() { return nullptr; }  // ops.cpp only asks at leve
 #endif
 
 int64_t conv_scratch_floats(const KernelTable& t, const ConvDesc& d) {
-  return (d.cin / d.groups) * d.kh * d.kw * t.conv_nt + 64;
+  // the im2col panel or the row path's window, whichever is larger
+  const int64_t cin_g = d.cin / d.groups;
+  return cin_g * d.kh * std::max<int64_t>(d.kw * t.conv_nt, conv_window_width(t.conv_nt, t.vec, d)) + 64;
 }
 int64_t winograd_scratch_floats(const KernelTable& t, const ConvDesc& d) {
   const int64_t nt = t.conv_nt, mr = t.conv_mr;

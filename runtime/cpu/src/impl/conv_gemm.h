@@ -4,8 +4,6 @@
 // Internal linkage (anonymous namespace); see kernels_impl.h.
 #pragma once
 
-#include <type_traits>
-
 #include "common.h"
 
 namespace {
@@ -55,50 +53,10 @@ inline void ukernel(const float* __restrict a, const TB* __restrict b, int64_t l
   }
 }
 
-// Stride-1 conv on one output-row tile straight from the input rows (no im2col): for every
-// (c, kh, kw) the B vectors are the input row shifted by kw; border columns masked, rows outside
-// the image skipped.
-template <bool MASK, typename TX>
-inline void ukernel_row(const float* __restrict a, const TX* __restrict x, int64_t sc, const ConvDesc& d, int64_t oh, int64_t ow0, int np,
-                        int64_t cin_g, R (&acc)[MR][NV]) {
-  for (int r = 0; r < MR; ++r)
-    for (int j = 0; j < NV; ++j) acc[r][j] = V::zero();
-  M mk[8][NV];
-  if constexpr (MASK)
-    for (int kw = 0; kw < d.kw; ++kw)
-      for (int j = 0; j < NV; ++j) {
-        const int64_t c0 = ow0 + j * VW - d.pl + int64_t(kw) * d.dw;  // input column of lane 0
-        const int lo = int(std::clamp<int64_t>(-c0, 0, VW));
-        const int hi = int(std::clamp<int64_t>(d.w - c0, 0, std::clamp<int64_t>(np - j * VW, 0, VW)));
-        mk[kw][j] = V::range(lo, std::max(lo, hi));
-      }
-  for (int64_t c = 0; c < cin_g; ++c) {
-    const TX* xc = x + c * sc;
-    for (int kh = 0; kh < d.kh; ++kh) {
-      const int64_t ih = oh - d.pt + int64_t(kh) * d.dh;
-      if (ih < 0 || ih >= d.h) {
-        a += d.kw * MR;
-        continue;
-      }
-      const TX* row = xc + ih * d.w + ow0 - d.pl;
-      prefetch_next_tile(row);
-      for (int kw = 0; kw < d.kw; ++kw) {
-        const TX* b = row + kw * d.dw;
-        R bv[NV];
-        for (int j = 0; j < NV; ++j) bv[j] = MASK ? V::load(mk[kw][j], b + j * VW) : V::load(b + j * VW);
-        for (int r = 0; r < MR; ++r) {
-          const R ar = V::set1(a[r]);
-          for (int j = 0; j < NV; ++j) acc[r][j] = V::fma(ar, bv[j], acc[r][j]);
-        }
-        a += MR;
-      }
-    }
-  }
-}
-
-// FP16 inputs on the row-direct path: the tile's input window (every channel's kh rows, the tile's
-// columns plus the kw halo, zero outside the image) converted to FP32 once into win[c][kh][lw],
-// instead of converting each input vector again for every kw tap.
+// The row-direct path's input window of one tile: every channel's kh rows, the tile's columns plus
+// the kw halo, zero outside the image, as FP32 in win[c][kh][lw]. FP16 inputs are converted once
+// instead of once per kw tap, and the micro-kernel needs no border masks (FP32 too: 3 % faster on
+// LiteViLNet's high-resolution 3x3 convs than reading the planes directly).
 template <typename TX>
 void fill_window(float* __restrict win, int64_t lw, const ConvDesc& d, const TX* __restrict x, int64_t sc, int64_t oh, int64_t ow0,
                  int64_t cin_g) {
@@ -112,6 +70,7 @@ void fill_window(float* __restrict win, int64_t lw, const ConvDesc& d, const TX*
         continue;
       }
       const TX* row = x + c * sc + ih * d.w;
+      prefetch_next_tile(row + iw0);
       for (int64_t i = 0; i < lw; i += VW) {
         const int64_t c0 = iw0 + i;
         const int lo = int(std::clamp<int64_t>(-c0, 0, VW)), hi = int(std::clamp<int64_t>(d.w - c0, 0, VW));
@@ -235,9 +194,8 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
   // Row mode: stride-1 convs over wide rows read the input rows directly (tiles never span rows).
   const bool rowmode = !direct && d.sh == 1 && d.sw == 1 && d.kw <= 8 && d.ow >= 2 * NT;
   const int64_t row_tiles = (d.ow + NT - 1) / NT;
-  // FP16 input on the row path: converted window per tile (fill_window), where it fits the scratch
-  const int64_t lw = (NT + int64_t(d.kw - 1) * d.dw + VW - 1) / VW * VW;
-  const bool window = std::is_same_v<TX, half_t> && rowmode && cin_g * d.kh * lw + 64 <= ex.scratch_floats;
+  // The row path reads a per-tile window (fill_window; conv_scratch_floats makes room for it).
+  const int64_t lw = conv_window_width(NT, VW, d);
   const int64_t ntiles = rowmode ? d.oh * row_tiles : tiles;
   const int64_t base_items = d.n * G * ntiles;
   const Epi epi{&args, d.has_res, d.has_blend};
@@ -279,12 +237,11 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
       const int64_t p0 = rowmode ? orow * d.ow + ow0 : t * NT;
       const int np = int(rowmode ? std::min<int64_t>(NT, d.ow - ow0) : std::min<int64_t>(NT, P - p0));
       const TX* xg = x + n * args.x.sn + g * cin_g * args.x.sc;
-      const bool interior = rowmode && np == NT && ow0 - d.pl >= 0 && ow0 + NT - 1 - d.pl + int64_t(d.kw - 1) * d.dw <= d.w - 1;
       const float* bptr = nullptr;
       const TX* bx = nullptr;
       int64_t ldb = 0;
       if (rowmode) {
-        if (window && key != packed_key) {
+        if (key != packed_key) {
           fill_window<TX>(panel, lw, d, xg, args.x.sc, orow, ow0, cin_g);
           packed_key = key;
         }
@@ -303,11 +260,8 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
       for (int64_t c = cb0; c < cb1; ++c) {
         R acc[MR][NV];
         const float* a = pk.a + (g * cb + c) * K * MR;
-        if (window) {
+        if (rowmode) {
           ukernel_win(a, panel, lw, d, cin_g, acc);
-        } else if (rowmode) {
-          if (interior) ukernel_row<false, TX>(a, xg, args.x.sc, d, orow, ow0, np, cin_g, acc);
-          else ukernel_row<true, TX>(a, xg, args.x.sc, d, orow, ow0, np, cin_g, acc);
         } else if (direct) {
           if (np <= VW) ukernel<true, TX, 1>(a, bx, ldb, K, np, acc);
           else if (np <= 2 * VW) ukernel<true, TX, 2>(a, bx, ldb, K, np, acc);

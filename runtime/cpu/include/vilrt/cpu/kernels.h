@@ -148,6 +148,11 @@ const KernelTable& kernel_table_neon_fp16();  // aarch64 builds only
 
 // Per-thread scratch (floats) the kernels need.
 int64_t conv_scratch_floats(const KernelTable& t, const ConvDesc& d);
+// Floats per input row of the GEMM conv's row-path window: a tile of nt outputs plus the kw halo,
+// rounded up to whole vectors of vw.
+constexpr int64_t conv_window_width(int64_t nt, int64_t vw, const ConvDesc& d) {
+  return (nt + int64_t(d.kw - 1) * d.dw + vw - 1) / vw * vw;
+}
 int64_t winograd_scratch_floats(const KernelTable& t, const ConvDesc& d);
 
 // Winograd F(4x4, 3x3): which convs it takes (dense, groups 1, 3x3, stride 1, dilation 1, at least
