@@ -20,9 +20,6 @@ constexpr int MR = VW == 16 ? 8 : 4;
 constexpr int NV = 3;
 constexpr int NT = NV * VW;
 
-// The MR x (NVV vectors) register tile over K; NVV < NV serves tiles of at most NVV * VW pixels
-// (small feature maps, the last tile of a plane) without computing lanes that are thrown away; it
-// sets acc[.][0, NVV) only.
 // The next tile's bytes of a B row (NT elements further on), prefetched while this tile computes:
 // a conv that reads its B rows straight from the input planes (a new plane every few k steps) gets
 // no help from the hardware prefetchers, whose streams are a few lines long there.
@@ -32,9 +29,13 @@ inline void prefetch_next_tile(const T* row) {
   for (int64_t o = 0; o < int64_t(NT * sizeof(T)) + 63; o += 64) __builtin_prefetch(p + o);
 }
 
-// PF: prefetch the B rows of the next tile of pixels (B read from the input planes).
+// The MR x (NVV vectors) register tile over K; NVV < NV serves tiles of at most NVV * VW pixels
+// (small feature maps, the last tile of a plane) without computing lanes that are thrown away; it
+// sets out[.][0, NVV) only. PF: prefetch the B rows of the next tile of pixels (B read from the
+// input planes).
 template <bool MASK, typename TB, int NVV = NV, bool PF = false>
-inline void ukernel(const float* __restrict a, const TB* __restrict b, int64_t ldb, int64_t K, int np, R (&acc)[MR][NV]) {
+inline void ukernel(const float* __restrict a, const TB* __restrict b, int64_t ldb, int64_t K, int np, R (&out)[MR][NV]) {
+  R acc[MR][NVV];  // a local array of exactly NVV columns stays in registers (out's unused ones kept it in memory)
   for (int r = 0; r < MR; ++r)
     for (int j = 0; j < NVV; ++j) acc[r][j] = V::zero();
   M m[NVV];
@@ -51,6 +52,8 @@ inline void ukernel(const float* __restrict a, const TB* __restrict b, int64_t l
     a += MR;
     b += ldb;
   }
+  for (int r = 0; r < MR; ++r)
+    for (int j = 0; j < NVV; ++j) out[r][j] = acc[r][j];
 }
 
 // The row-direct path's input window of one tile: every channel's kh rows, the tile's columns plus
