@@ -17,18 +17,74 @@ inline __m512i bf16_pairs(const float* r0, const float* r1) {
   return _mm512_permutexvar_epi16(idx, (__m512i)v);
 }
 
+// FP32 panel rows [2 k2, 2 k2 + 2) of k2 in [k0, k1) as BF16 pairs bp[k2][NT][2] (panel has a zero row K).
+inline void bf16_convert(const float* panel, uint16_t* bp, int64_t k0, int64_t k1) {
+  for (int64_t k2 = k0; k2 < k1; ++k2)
+    for (int j = 0; j < NV; ++j)
+      _mm512_storeu_si512(bp + (k2 * NT + j * VW) * 2, bf16_pairs(panel + 2 * k2 * NT + j * VW, panel + (2 * k2 + 1) * NT + j * VW));
+}
+
+// The MR x NVV-vector register tile over K2 pairs (a local accumulator of exactly NVV columns).
+template <int NVV>
+inline void bf16_tile(const int32_t* __restrict a, const uint16_t* __restrict bb, int64_t K2, R (&out)[MR][NV]) {
+  R acc[MR][NVV];
+  for (int r = 0; r < MR; ++r)
+    for (int j = 0; j < NVV; ++j) acc[r][j] = V::zero();
+  for (int64_t k2 = 0; k2 < K2; ++k2) {
+    __m512bh bv[NVV];
+    for (int j = 0; j < NVV; ++j) bv[j] = (__m512bh)_mm512_loadu_si512(bb + j * VW * 2);
+    for (int r = 0; r < MR; ++r) {
+      const __m512bh ar = (__m512bh)_mm512_set1_epi32(a[r]);
+      for (int j = 0; j < NVV; ++j) acc[r][j] = _mm512_dpbf16_ps(acc[r][j], ar, bv[j]);
+    }
+    a += MR;
+    bb += NT * 2;
+  }
+  for (int r = 0; r < MR; ++r)
+    for (int j = 0; j < NVV; ++j) out[r][j] = acc[r][j];
+}
+
+inline void bf16_tile_any(const int32_t* a, const uint16_t* bb, int64_t K2, int np, R (&acc)[MR][NV]) {
+  if (np <= VW) bf16_tile<1>(a, bb, K2, acc);
+  else if (np <= 2 * VW) bf16_tile<2>(a, bb, K2, acc);
+  else bf16_tile<NV>(a, bb, K2, acc);
+}
+
 template <typename TX, typename TY>
 void conv_gemm_bf16_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, const Exec& ex) {
   const int64_t P = d.oh * d.ow, tiles = (P + NT - 1) / NT, G = d.groups, cb = pk.cblocks, K = pk.k, K2 = (K + 1) / 2;
-  const int64_t cin_g = d.cin / G, cout_g = d.cout / G;
+  const int64_t cin_g = d.cin / G;
   const int T = ex.pool->threads();
   const int64_t base_items = d.n * G * tiles;
-  const ChunkSplit split = split_cblocks(cb, base_items, 8 * T);
-  const int64_t chunks = split.chunks, per_chunk = split.per_chunk;
   const Epi epi{&args, d.has_res, d.has_blend};
   const TX* x = static_cast<const TX*>(args.x.p);
   TY* y = static_cast<TY*>(args.y.p);
   const uint16_t* abf = reinterpret_cast<const uint16_t*>(pk.a);
+  if (base_items < 2 * T) {
+    // Few tiles (small maps): each tile is packed and converted once, split across the pool into
+    // thread 0's buffers, and its output-channel blocks are shared out (as the FP32 GEMM conv).
+    float* panel = ex.scratch[0];
+    uint16_t* bp = reinterpret_cast<uint16_t*>(panel + (K + 1) * NT);
+    for (int64_t key = 0; key < base_items; ++key) {
+      const int64_t t = key % tiles, g = (key / tiles) % G, n = key / (tiles * G), p0 = t * NT;
+      const int np = int(std::min<int64_t>(NT, P - p0));
+      const TX* xg = x + n * args.x.sn + g * cin_g * args.x.sc;
+      ex.pool->parallel_for(cin_g, [&](int64_t c0, int64_t c1, int) { pack_tile<TX>(panel, d, xg, args.x.sc, p0, np, c0, c1); },
+                            K * NT * 4);
+      for (int i = 0; i < NT; ++i) panel[K * NT + i] = 0.f;  // odd K: the pair's second row
+      ex.pool->parallel_for(K2, [&](int64_t k0, int64_t k1, int) { bf16_convert(panel, bp, k0, k1); }, K2 * NT * 4);
+      ex.pool->parallel_for(cb, [&](int64_t c0, int64_t c1, int) {
+        for (int64_t c = c0; c < c1; ++c) {
+          R acc[MR][NV];
+          bf16_tile_any(reinterpret_cast<const int32_t*>(abf + (g * cb + c) * K2 * MR * 2), bp, K2, np, acc);
+          conv_store(d, pk, args, epi, y, acc, g, c, n, p0, np);
+        }
+      }, cb * K * MR * NT);
+    }
+    return;
+  }
+  const ChunkSplit split = split_cblocks(cb, base_items, 8 * T);
+  const int64_t chunks = split.chunks, per_chunk = split.per_chunk;
   ex.pool->parallel_for(base_items * chunks, [&](int64_t b, int64_t e, int tid) {
     float* panel = ex.scratch[tid];                                       // K x NT floats (+1 zero row)
     uint16_t* bp = reinterpret_cast<uint16_t*>(panel + (K + 1) * NT);     // K2 x NT x 2 bf16
@@ -41,49 +97,14 @@ void conv_gemm_bf16_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& a
       if (key != packed_key) {
         pack_tile<TX>(panel, d, x + n * args.x.sn + g * cin_g * args.x.sc, args.x.sc, p0, np, 0, cin_g);
         for (int i = 0; i < NT; ++i) panel[K * NT + i] = 0.f;  // odd K: the pair's second row
-        for (int64_t k2 = 0; k2 < K2; ++k2)
-          for (int j = 0; j < NV; ++j)
-            _mm512_storeu_si512(bp + (k2 * NT + j * VW) * 2, bf16_pairs(panel + 2 * k2 * NT + j * VW, panel + (2 * k2 + 1) * NT + j * VW));
+        bf16_convert(panel, bp, 0, K2);
         packed_key = key;
       }
       const int64_t cb0 = ch * per_chunk, cb1 = std::min(cb, cb0 + per_chunk);
       for (int64_t c = cb0; c < cb1; ++c) {
         R acc[MR][NV];
-        for (int r = 0; r < MR; ++r)
-          for (int j = 0; j < NV; ++j) acc[r][j] = V::zero();
-        const int32_t* a = reinterpret_cast<const int32_t*>(abf + (g * cb + c) * K2 * MR * 2);
-        const uint16_t* bb = bp;
-        for (int64_t k2 = 0; k2 < K2; ++k2) {
-          __m512bh bv[NV];
-          for (int j = 0; j < NV; ++j) bv[j] = (__m512bh)_mm512_loadu_si512(bb + j * VW * 2);
-          for (int r = 0; r < MR; ++r) {
-            const __m512bh ar = (__m512bh)_mm512_set1_epi32(a[r]);
-            for (int j = 0; j < NV; ++j) acc[r][j] = _mm512_dpbf16_ps(acc[r][j], ar, bv[j]);
-          }
-          a += MR;
-          bb += NT * 2;
-        }
-        const float* bias = pk.bias + (g * cb + c) * MR;
-        for (int r = 0; r < MR; ++r) {
-          const int64_t co = c * MR + r;
-          if (co >= cout_g) break;
-          const int64_t coa = g * cout_g + co;
-          const R bv = V::set1(bias[r]);
-          const int64_t oy = n * args.y.sn + coa * args.y.sc + p0;
-          const int64_t orr = n * args.res.sn + coa * args.res.sc + p0;
-          const int64_t oa = n * args.blend_a.sn + coa * args.blend_a.sc + p0;
-          const int64_t ob = n * args.blend_b.sn + coa * args.blend_b.sc + p0;
-          for (int j = 0; j < NV; ++j) {
-            const int lanes = np - j * VW;
-            if (lanes <= 0) break;
-            const bool full = lanes >= VW;
-            const M m = V::first(lanes);
-            R v = act_apply(V::add(acc[r][j], bv), d.act);
-            v = epi.apply(v, oy + j * VW, orr + j * VW, oa + j * VW, ob + j * VW, m, full);
-            if (full) V::store(y + oy + j * VW, v);
-            else V::store(m, y + oy + j * VW, v);
-          }
-        }
+        bf16_tile_any(reinterpret_cast<const int32_t*>(abf + (g * cb + c) * K2 * MR * 2), bp, K2, np, acc);
+        conv_store(d, pk, args, epi, y, acc, g, c, n, p0, np);
       }
     }
   });
