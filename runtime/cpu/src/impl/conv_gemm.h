@@ -158,6 +158,22 @@ void pack_tile(float* __restrict panel, const ConvDesc& d, const TX* __restrict 
       }
 }
 
+// Tile `key` (image n, group g, pixels [p0, p0 + np)) of a GEMM conv's few-tile mode: its im2col
+// panel packed into `panel` (K x NT), split by input channel across the pool.
+struct SharedTile {
+  int64_t n, g, p0;
+  int np;
+};
+template <typename TX>
+SharedTile pack_shared_tile(float* panel, const ConvDesc& d, const ConvArgs& args, int64_t key, int64_t tiles, int64_t K, const Exec& ex) {
+  const int64_t G = d.groups, cin_g = d.cin / G, P = d.oh * d.ow;
+  const int64_t t = key % tiles, g = (key / tiles) % G, n = key / (tiles * G), p0 = t * NT;
+  const int np = int(std::min<int64_t>(NT, P - p0));
+  const TX* xg = static_cast<const TX*>(args.x.p) + n * args.x.sn + g * cin_g * args.x.sc;
+  ex.pool->parallel_for(cin_g, [&](int64_t c0, int64_t c1, int) { pack_tile<TX>(panel, d, xg, args.x.sc, p0, np, c0, c1); }, K * NT * 4);
+  return {n, g, p0, np};
+}
+
 // The epilogue of one register tile: output-channel block c of group g, pixels [p0, p0 + np) of
 // image n (bias, activation, blend, residual).
 template <typename TY>
@@ -210,12 +226,8 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
     // out; splitting the blocks into work items instead would repack the panel for every item.
     float* panel = ex.scratch[0];
     for (int64_t key = 0; key < base_items; ++key) {
-      const int64_t t = key % ntiles, g = (key / ntiles) % G, n = key / (ntiles * G), p0 = t * NT;
-      const int np = int(std::min<int64_t>(NT, P - p0));
-      const TX* xg = x + n * args.x.sn + g * cin_g * args.x.sc;
-      ex.pool->parallel_for(cin_g, [&](int64_t c0, int64_t c1, int) { pack_tile<TX>(panel, d, xg, args.x.sc, p0, np, c0, c1); },
-                            K * NT * 4);
-      ex.pool->parallel_for(cb, [&](int64_t c0, int64_t c1, int) {
+      const auto [n, g, p0, np] = pack_shared_tile<TX>(panel, d, args, key, ntiles, K, ex);
+      ex.pool->parallel_for(cb, [&, n = n, g = g, p0 = p0, np = np](int64_t c0, int64_t c1, int) {
         for (int64_t c = c0; c < c1; ++c) {
           R acc[MR][NV];
           const float* a = pk.a + (g * cb + c) * K * MR;

@@ -66,14 +66,10 @@ void conv_gemm_bf16_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& a
     float* panel = ex.scratch[0];
     uint16_t* bp = reinterpret_cast<uint16_t*>(panel + (K + 1) * NT);
     for (int64_t key = 0; key < base_items; ++key) {
-      const int64_t t = key % tiles, g = (key / tiles) % G, n = key / (tiles * G), p0 = t * NT;
-      const int np = int(std::min<int64_t>(NT, P - p0));
-      const TX* xg = x + n * args.x.sn + g * cin_g * args.x.sc;
-      ex.pool->parallel_for(cin_g, [&](int64_t c0, int64_t c1, int) { pack_tile<TX>(panel, d, xg, args.x.sc, p0, np, c0, c1); },
-                            K * NT * 4);
+      const auto [n, g, p0, np] = pack_shared_tile<TX>(panel, d, args, key, tiles, K, ex);
       for (int i = 0; i < NT; ++i) panel[K * NT + i] = 0.f;  // odd K: the pair's second row
       ex.pool->parallel_for(K2, [&](int64_t k0, int64_t k1, int) { bf16_convert(panel, bp, k0, k1); }, K2 * NT * 4);
-      ex.pool->parallel_for(cb, [&](int64_t c0, int64_t c1, int) {
+      ex.pool->parallel_for(cb, [&, n = n, g = g, p0 = p0, np = np](int64_t c0, int64_t c1, int) {
         for (int64_t c = c0; c < c1; ++c) {
           R acc[MR][NV];
           bf16_tile_any(reinterpret_cast<const int32_t*>(abf + (g * cb + c) * K2 * MR * 2), bp, K2, np, acc);
