@@ -85,13 +85,6 @@ VILRT_HOT_INLINE R act_apply(R v, const Act& a) {
   }
   return v;
 }
-inline float act1(float x, const Act& a) {
-  alignas(64) float t[VW];
-  for (int i = 0; i < VW; ++i) t[i] = x;
-  const R r = act_apply(V::load(t), a);
-  V::store(t, r);
-  return t[0];
-}
 
 // Epilogue of conv kernels at element offset `off` of the output planes (same for res / blend).
 struct Epi {

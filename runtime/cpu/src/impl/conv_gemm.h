@@ -210,7 +210,7 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
   const bool direct = d.kh == 1 && d.kw == 1 && d.sh == 1 && d.sw == 1 && d.pt == 0 && d.pl == 0 &&
                       d.oh == d.h && d.ow == d.w;
   const int T = ex.pool->threads();
-  // Row mode: stride-1 convs over wide rows read the input rows directly (tiles never span rows).
+  // Row mode: stride-1 convs over wide rows run on each tile's input window, no im2col (tiles never span rows).
   const bool rowmode = !direct && d.sh == 1 && d.sw == 1 && d.kw <= 8 && d.ow >= 2 * NT;
   const int64_t row_tiles = (d.ow + NT - 1) / NT;
   // The row path reads a per-tile window (fill_window; conv_scratch_floats makes room for it).
