@@ -80,11 +80,13 @@ TEST_P(PwDwFusion, MatchesReferenceFusedAndUnfused) {
   }
 }
 
-// Intermediates: 64x130x161 f32 (5.1 MiB, s2), 56x211x403 f32 (18.2 MiB, s1: fused from 16 MiB),
+// Intermediates: 64x130x161 f32 (5.1 MiB, s2), 56x211x403 f32 (18.2 MiB, s1: fused from 6 MiB),
+// 48x200x230 f32 (8.4 MiB, s1 5x5: each band keeps 4 expanded rows of the one before),
 // 128x130x161 f16 (5.1 MiB, s2).
 INSTANTIATE_TEST_SUITE_P(All, PwDwFusion,
                          ::testing::Values(Case{13, 64, 130, 161, 3, 2, false, false}, Case{13, 64, 130, 161, 5, 2, false, false},
-                                           Case{9, 56, 211, 403, 3, 1, false, false}, Case{13, 64, 130, 161, 3, 2, true, false},
+                                           Case{9, 56, 211, 403, 3, 1, false, false},
+                                           Case{11, 48, 200, 230, 5, 1, false, false}, Case{13, 64, 130, 161, 3, 2, true, false},
                                            Case{13, 128, 130, 161, 3, 2, false, true}));
 
 }  // namespace

@@ -2,6 +2,8 @@
 // Internal linkage (anonymous namespace); see kernels_impl.h.
 #pragma once
 
+#include <cstring>
+
 #include "conv_gemm.h"
 #include "depthwise.h"
 
@@ -31,17 +33,31 @@ void pw_dw_t(const ConvDesc& pw, const PackedConv& pk, const ConvDesc& dw, const
   }
   const Epi depi{&da, dw.has_res, dw.has_blend};
   const TX* x = static_cast<const TX*>(pa.x.p);
+  const int64_t plane = rows_max * W;                           // scratch plane stride (floats)
   ex.pool->parallel_for(pw.n * groups * bands, [&](int64_t b, int64_t e, int tid) {
     float* scr = ex.scratch[tid];
+    // The scratch holds expanded rows [s0, s1) of (sn, sg); the next band of the same group keeps
+    // its overlap (moved to the front) and expands only the rows it adds: within a chunk of
+    // consecutive bands no row is expanded twice.
+    int64_t sn = -1, sg = -1, s0 = 0, s1 = 0;
     for (int64_t it = b; it < e; ++it) {
       const int64_t band = it % bands, grp = (it / bands) % groups, n = it / (bands * groups);
       const int64_t oh0 = band * RB, oh1 = std::min(dw.oh, oh0 + RB);
       const int64_t ih0 = std::max<int64_t>(0, oh0 * S - dw.pt), ih1 = std::min<int64_t>(H, (oh1 - 1) * S - dw.pt + K);
-      const int64_t rows = ih1 - ih0, plane = rows * W;
       const int64_t c0 = grp * G, c1 = std::min(cb, c0 + G);
+      const int64_t cfirst = c0 * MR, clast = std::min(C, c1 * MR);
+      int64_t from = ih0;
+      if (n == sn && grp == sg && ih0 >= s0 && ih0 <= s1) {
+        const int64_t keep = std::min(s1, ih1) - ih0;
+        if (keep > 0 && ih0 > s0)
+          for (int64_t c = 0; c < clast - cfirst; ++c)
+            std::memmove(scr + c * plane, scr + c * plane + (ih0 - s0) * W, size_t(keep * W) * sizeof(float));
+        from = std::max(ih0, std::min(s1, ih1));
+      }
+      sn = n, sg = grp, s0 = ih0, s1 = ih1;
       const TX* xn = x + n * pa.x.sn;
-      // (a) expand rows [ih0, ih1) of channel blocks [c0, c1) into scratch [(c - c0)*MR + r][rows][W]
-      for (int64_t p0 = ih0 * W; p0 < ih1 * W; p0 += NT) {
+      // (a) expand rows [from, ih1) of channel blocks [c0, c1) into scratch [(c - c0)*MR + r][ih - ih0][W]
+      for (int64_t p0 = from * W; p0 < ih1 * W; p0 += NT) {
         const int np = int(std::min<int64_t>(NT, ih1 * W - p0));
         for (int64_t c = c0; c < c1; ++c) {
           R acc[MR][NV];
@@ -65,10 +81,9 @@ void pw_dw_t(const ConvDesc& pw, const PackedConv& pk, const ConvDesc& dw, const
       }
       // (b) depthwise over the band, reading the scratch planes (row ih at (ih - ih0) * W)
       ConvArgs a2 = da;
-      const int64_t cfirst = c0 * MR;
       a2.x = Planes{nullptr, DType::F32, 0, plane};
       a2.x.p = reinterpret_cast<void*>(reinterpret_cast<uintptr_t>(scr) - uintptr_t((ih0 * W + cfirst * plane) * int64_t(sizeof(float))));
-      for (int64_t c = cfirst; c < std::min(C, c1 * MR); ++c) fn(dw, a2, depi, dww, dwb, n, c, oh0, oh1);
+      for (int64_t c = cfirst; c < clast; ++c) fn(dw, a2, depi, dww, dwb, n, c, oh0, oh1);
     }
   }, pw.n * P * pk.k * C);
 }

@@ -59,10 +59,12 @@ int fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<Op>>& op
       return false;
     }();
     if (!input_is_plan_input && xin.offset < yout.offset + yout.extent && yout.offset < xin.offset + xin.extent) continue;
-    // Worth it only where the intermediate is large (memory-bound) and the band halo is cheap
-    // (bench_cpu_kernels BM_PwDw: 16->64 s2 at 192x624 2.1x faster; small s1 cases gain nothing).
+    // Worth it only where the intermediate is large (memory-bound): LiteViLNet 384x1248 FP32, fused
+    // against unfused per block, 2 threads: 72-ch s1 at 96x312 (8.6 MB) 1.62 against 2.08 ms, 672-ch
+    // s2 at 24x78 (5 MB) 1.44 against 1.69; the 120- and 672-ch s1 blocks at 48x156 and 24x78
+    // (3.6-5 MB) ran 1-20 % slower fused (the per-band depthwise calls cost more than the traffic saved).
     const uint64_t mid_bytes = p.bindings[mid].extent;
-    if (mid_bytes < (b->d.sh == 2 ? (4u << 20) : (16u << 20))) continue;
+    if (mid_bytes < (b->d.sh == 2 ? (4u << 20) : (6u << 20))) continue;
     auto f = std::make_unique<PwDwOp>();
     f->pw.reset(static_cast<ConvOp*>(ops[i].release()));
     f->dw.reset(static_cast<ConvOp*>(ops[i + 1].release()));
