@@ -240,9 +240,44 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
     }
     return;
   }
-  const ChunkSplit split = split_cblocks(cb, base_items, 8 * T);
+  // Direct 1x1 convs whose packed weights outgrow L2 (the deep layers: 960 -> 480 is 1.8 MB) take
+  // TG pixel tiles per work item, running each output-channel block's weights over all of them
+  // while they are hot: the weights stream from L3 once per TG tiles, not once per tile; TG tiles
+  // of B are kept within about half of L2.
+  const int64_t a_bytes = G * cb * K * MR * int64_t(sizeof(float));
+  const int64_t TG = direct && a_bytes > (256 << 10) ? std::clamp<int64_t>((512 << 10) / (K * NT * int64_t(sizeof(TX))), 1, 4) : 1;
+  const int64_t tgroups = (ntiles + TG - 1) / TG, items = d.n * G * tgroups;
+  const ChunkSplit split = split_cblocks(cb, items, 8 * T);
   const int64_t chunks = split.chunks, per_chunk = split.per_chunk;
-  ex.pool->parallel_for(base_items * chunks, [&](int64_t b, int64_t e, int tid) {
+  if (direct) {
+    ex.pool->parallel_for(items * chunks, [&](int64_t b, int64_t e, int) {
+      for (int64_t it = b; it < e; ++it) {
+        const int64_t ch = it % chunks, key = it / chunks;
+        const int64_t tg = key % tgroups, g = (key / tgroups) % G, n = key / (tgroups * G);
+        const int64_t t0 = tg * TG, t1 = std::min(ntiles, t0 + TG);
+        const TX* xg = x + n * args.x.sn + g * cin_g * args.x.sc;
+        const int64_t cb0 = ch * per_chunk, cb1 = std::min(cb, cb0 + per_chunk);
+        for (int64_t c = cb0; c < cb1; ++c) {
+          const float* a = pk.a + (g * cb + c) * K * MR;
+          for (int64_t t = t0; t < t1; ++t) {
+            const int64_t p0 = t * NT;
+            const int np = int(std::min<int64_t>(NT, P - p0));
+            const TX* bx = xg + p0;
+            const int64_t ldb = args.x.sc;
+            R acc[MR][NV];
+            if (np <= VW) ukernel<true, TX, 1>(a, bx, ldb, K, np, acc);
+            else if (np <= 2 * VW) ukernel<true, TX, 2>(a, bx, ldb, K, np, acc);
+            else if (np < NT) ukernel<true, TX>(a, bx, ldb, K, np, acc);
+            else if (c == cb0) ukernel<false, TX, NV, true>(a, bx, ldb, K, np, acc);  // the first block streams B
+            else ukernel<false, TX>(a, bx, ldb, K, np, acc);
+            conv_store(d, pk, args, epi, y, acc, g, c, n, p0, np);
+          }
+        }
+      }
+    });
+    return;
+  }
+  ex.pool->parallel_for(items * chunks, [&](int64_t b, int64_t e, int tid) {
     float* panel = ex.scratch[tid];
     int64_t packed_key = -1;
     for (int64_t it = b; it < e; ++it) {
@@ -252,42 +287,19 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
       const int64_t p0 = rowmode ? orow * d.ow + ow0 : t * NT;
       const int np = int(rowmode ? std::min<int64_t>(NT, d.ow - ow0) : std::min<int64_t>(NT, P - p0));
       const TX* xg = x + n * args.x.sn + g * cin_g * args.x.sc;
-      const float* bptr = nullptr;
-      const TX* bx = nullptr;
-      int64_t ldb = 0;
-      if (rowmode) {
-        if (key != packed_key) {
-          fill_window<TX>(panel, lw, d, xg, args.x.sc, orow, ow0, cin_g);
-          packed_key = key;
-        }
-      } else if (direct) {
-        bx = xg + p0;
-        ldb = args.x.sc;
-      } else {
-        if (key != packed_key) {
-          pack_tile<TX>(panel, d, xg, args.x.sc, p0, np, 0, cin_g);
-          packed_key = key;
-        }
-        bptr = panel;
-        ldb = NT;
+      if (key != packed_key) {
+        if (rowmode) fill_window<TX>(panel, lw, d, xg, args.x.sc, orow, ow0, cin_g);
+        else pack_tile<TX>(panel, d, xg, args.x.sc, p0, np, 0, cin_g);
+        packed_key = key;
       }
       const int64_t cb0 = ch * per_chunk, cb1 = std::min(cb, cb0 + per_chunk);
       for (int64_t c = cb0; c < cb1; ++c) {
         R acc[MR][NV];
         const float* a = pk.a + (g * cb + c) * K * MR;
-        if (rowmode) {
-          ukernel_win(a, panel, lw, d, cin_g, acc);
-        } else if (direct) {
-          if (np <= VW) ukernel<true, TX, 1>(a, bx, ldb, K, np, acc);
-          else if (np <= 2 * VW) ukernel<true, TX, 2>(a, bx, ldb, K, np, acc);
-          else if (np < NT) ukernel<true, TX>(a, bx, ldb, K, np, acc);
-          else if (c == cb0) ukernel<false, TX, NV, true>(a, bx, ldb, K, np, acc);  // the first block streams B
-          else ukernel<false, TX>(a, bx, ldb, K, np, acc);
-        } else {
-          if (np <= VW) ukernel<false, float, 1>(a, bptr, ldb, K, np, acc);
-          else if (np <= 2 * VW) ukernel<false, float, 2>(a, bptr, ldb, K, np, acc);
-          else ukernel<false, float>(a, bptr, ldb, K, np, acc);
-        }
+        if (rowmode) ukernel_win(a, panel, lw, d, cin_g, acc);
+        else if (np <= VW) ukernel<false, float, 1>(a, panel, NT, K, np, acc);
+        else if (np <= 2 * VW) ukernel<false, float, 2>(a, panel, NT, K, np, acc);
+        else ukernel<false, float>(a, panel, NT, K, np, acc);
         conv_store(d, pk, args, epi, y, acc, g, c, n, p0, np);
       }
     }
