@@ -101,8 +101,9 @@ void add_conv_cases(std::vector<Case>& v) {
   v.push_back(conv("pointwise_3to13_5x11_res", same(3, 13, 5, 11, 1, 1, 1, "relu", true)));
   v.push_back(conv("pointwise_24to3_9x31_res", same(24, 3, 9, 31, 1, 1, 1, "none", true)));
   v.push_back(conv("pointwise_960to13_3x5", same(960, 13, 3, 5, 1, 1, 1, "hardswish")));
-  // weights over 256 KB: several pixel tiles per work item (4 + a masked 29-pixel one at 13x17)
-  v.push_back(conv("pointwise_480to171_13x17_res", same(480, 171, 13, 17, 1, 1, 1, "hardswish", true)));
+  // packed FP32 weights over 256 KB: several pixel tiles per work item (4 + a
+  // masked 29-pixel one at 13x17, conv_tile_group)
+  v.push_back(conv("pointwise_480to301_13x17_res", same(480, 301, 13, 17, 1, 1, 1, "hardswish", true)));
   v.push_back(conv("pointwise_24to960_3x5_nobias", same(24, 960, 3, 5, 1, 1, 1, "gelu", false, false, 1, false)));
   v.push_back(conv("pointwise_s2_8to5_9x11", same(8, 5, 9, 11, 1, 2, 1, "relu")));
   // depthwise (interior fast paths need rows wider than 4 vectors)

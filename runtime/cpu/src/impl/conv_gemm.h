@@ -241,11 +241,8 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
     return;
   }
   // Direct 1x1 convs whose packed weights outgrow L2 (the deep layers: 960 -> 480 is 1.8 MB) take
-  // TG pixel tiles per work item, running each output-channel block's weights over all of them
-  // while they are hot: the weights stream from L3 once per TG tiles, not once per tile; TG tiles
-  // of B are kept within about half of L2.
-  const int64_t a_bytes = G * cb * K * MR * int64_t(sizeof(float));
-  const int64_t TG = direct && a_bytes > (256 << 10) ? std::clamp<int64_t>((512 << 10) / (K * NT * int64_t(sizeof(TX))), 1, 4) : 1;
+  // TG pixel tiles per work item (conv_tile_group).
+  const int64_t TG = direct ? conv_tile_group(G * cb * K * MR * int64_t(sizeof(float)), K * NT * int64_t(sizeof(TX))) : 1;
   const int64_t tgroups = (ntiles + TG - 1) / TG, items = d.n * G * tgroups;
   const ChunkSplit split = split_cblocks(cb, items, 8 * T);
   const int64_t chunks = split.chunks, per_chunk = split.per_chunk;

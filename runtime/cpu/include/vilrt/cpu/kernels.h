@@ -148,6 +148,14 @@ const KernelTable& kernel_table_neon_fp16();  // aarch64 builds only
 
 // Per-thread scratch (floats) the kernels need.
 int64_t conv_scratch_floats(const KernelTable& t, const ConvDesc& d);
+// Pixel tiles per work item of a 1x1 GEMM conv whose packed weights (a_bytes) outgrow L2: each
+// output-channel block's weights run over all of them while hot (they stream from L3 once per
+// group, not once per tile); up to 4 tiles, whose B (b_tile_bytes each) stays within about 512 KB.
+constexpr int64_t conv_tile_group(int64_t a_bytes, int64_t b_tile_bytes) {
+  if (a_bytes <= (int64_t(256) << 10)) return 1;
+  const int64_t g = (int64_t(512) << 10) / b_tile_bytes;
+  return g < 1 ? 1 : g > 4 ? 4 : g;
+}
 // Floats per input row of the GEMM conv's row-path window: a tile of nt outputs plus the kw halo,
 // rounded up to whole vectors of vw.
 constexpr int64_t conv_window_width(int64_t nt, int64_t vw, const ConvDesc& d) {
