@@ -29,11 +29,17 @@ inline void prefetch_next_tile(const T* row) {
   for (int64_t o = 0; o < int64_t(NT * sizeof(T)) + 63; o += 64) __builtin_prefetch(p + o);
 }
 
+// How far ahead (elements of A, 128 k steps: 4 KB) the micro-kernels prefetch their weights. Deep
+// layers stream them from L3 or memory; the hardware prefetchers alone left the Winograd tile GEMMs
+// and the deep 1x1s waiting (LiteViLNet 384x1248, 2 threads: Winograd convs 15.3 -> 12.8 ms, 1x1s
+// 20.6 -> 19.7; 1, 2 and 8 KB ahead measured slower than 4).
+constexpr int64_t kPrefetchA = 128 * MR;
+
 // The MR x (NVV vectors) register tile over K; NVV < NV serves tiles of at most NVV * VW pixels
 // (small feature maps, the last tile of a plane) without computing lanes that are thrown away; it
 // sets out[.][0, NVV) only. PF: prefetch the B rows of the next tile of pixels (B read from the
-// input planes).
-template <bool MASK, typename TB, int NVV = NV, bool PF = false>
+// input planes). PFA: prefetch A kPrefetchA ahead.
+template <bool MASK, typename TB, int NVV = NV, bool PF = false, bool PFA = false>
 inline void ukernel(const float* __restrict a, const TB* __restrict b, int64_t ldb, int64_t K, int np, R (&out)[MR][NV]) {
   R acc[MR][NVV];  // a local array of exactly NVV columns stays in registers (out's unused ones kept it in memory)
   for (int r = 0; r < MR; ++r)
@@ -45,6 +51,7 @@ inline void ukernel(const float* __restrict a, const TB* __restrict b, int64_t l
     R bv[NVV];
     for (int j = 0; j < NVV; ++j) bv[j] = MASK ? V::load(m[j], b + j * VW) : V::load(b + j * VW);
     if constexpr (PF) prefetch_next_tile(b);
+    if constexpr (PFA) __builtin_prefetch(a + kPrefetchA);
     for (int r = 0; r < MR; ++r) {
       const R ar = V::set1(a[r]);
       for (int j = 0; j < NVV; ++j) acc[r][j] = V::fma(ar, bv[j], acc[r][j]);
@@ -231,9 +238,9 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
         for (int64_t c = c0; c < c1; ++c) {
           R acc[MR][NV];
           const float* a = pk.a + (g * cb + c) * K * MR;
-          if (np <= VW) ukernel<false, float, 1>(a, panel, NT, K, np, acc);
-          else if (np <= 2 * VW) ukernel<false, float, 2>(a, panel, NT, K, np, acc);
-          else ukernel<false, float>(a, panel, NT, K, np, acc);
+          if (np <= VW) ukernel<false, float, 1, false, true>(a, panel, NT, K, np, acc);
+          else if (np <= 2 * VW) ukernel<false, float, 2, false, true>(a, panel, NT, K, np, acc);
+          else ukernel<false, float, NV, false, true>(a, panel, NT, K, np, acc);
           conv_store(d, pk, args, epi, y, acc, g, c, n, p0, np);
         }
       }, cb * K * MR * NT);
@@ -262,11 +269,11 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
             const TX* bx = xg + p0;
             const int64_t ldb = args.x.sc;
             R acc[MR][NV];
-            if (np <= VW) ukernel<true, TX, 1>(a, bx, ldb, K, np, acc);
-            else if (np <= 2 * VW) ukernel<true, TX, 2>(a, bx, ldb, K, np, acc);
-            else if (np < NT) ukernel<true, TX>(a, bx, ldb, K, np, acc);
-            else if (c == cb0) ukernel<false, TX, NV, true>(a, bx, ldb, K, np, acc);  // the first block streams B
-            else ukernel<false, TX>(a, bx, ldb, K, np, acc);
+            if (np <= VW) ukernel<true, TX, 1, false, true>(a, bx, ldb, K, np, acc);
+            else if (np <= 2 * VW) ukernel<true, TX, 2, false, true>(a, bx, ldb, K, np, acc);
+            else if (np < NT) ukernel<true, TX, NV, false, true>(a, bx, ldb, K, np, acc);
+            else if (c == cb0) ukernel<false, TX, NV, true, true>(a, bx, ldb, K, np, acc);  // the first block streams B
+            else ukernel<false, TX, NV, false, true>(a, bx, ldb, K, np, acc);
             conv_store(d, pk, args, epi, y, acc, g, c, n, p0, np);
           }
         }
@@ -294,9 +301,9 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
         R acc[MR][NV];
         const float* a = pk.a + (g * cb + c) * K * MR;
         if (rowmode) ukernel_win(a, panel, lw, d, cin_g, acc);
-        else if (np <= VW) ukernel<false, float, 1>(a, panel, NT, K, np, acc);
-        else if (np <= 2 * VW) ukernel<false, float, 2>(a, panel, NT, K, np, acc);
-        else ukernel<false, float>(a, panel, NT, K, np, acc);
+        else if (np <= VW) ukernel<false, float, 1, false, true>(a, panel, NT, K, np, acc);
+        else if (np <= 2 * VW) ukernel<false, float, 2, false, true>(a, panel, NT, K, np, acc);
+        else ukernel<false, float, NV, false, true>(a, panel, NT, K, np, acc);
         conv_store(d, pk, args, epi, y, acc, g, c, n, p0, np);
       }
     }

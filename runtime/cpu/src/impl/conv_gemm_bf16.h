@@ -33,6 +33,7 @@ inline void bf16_tile(const int32_t* __restrict a, const uint16_t* __restrict bb
   for (int64_t k2 = 0; k2 < K2; ++k2) {
     __m512bh bv[NVV];
     for (int j = 0; j < NVV; ++j) bv[j] = (__m512bh)_mm512_loadu_si512(bb + j * VW * 2);
+    __builtin_prefetch(a + kPrefetchA);  // the weights stream from L3 on deep layers
     for (int r = 0; r < MR; ++r) {
       const __m512bh ar = (__m512bh)_mm512_set1_epi32(a[r]);
       for (int j = 0; j < NVV; ++j) acc[r][j] = _mm512_dpbf16_ps(acc[r][j], ar, bv[j]);

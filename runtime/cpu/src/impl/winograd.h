@@ -145,7 +145,7 @@ void wino_block(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, c
   for (int pos = 0; pos < 36; ++pos)
     for (int64_t c = c0; c < c1; ++c) {
       R acc[MR][NV];
-      ukernel<false, float, NVV>(pk.a + (pos * cb + c) * cin * MR, vp + pos * cin * NT, NT, cin, nt, acc);
+      ukernel<false, float, NVV, false, true>(pk.a + (pos * cb + c) * cin * MR, vp + pos * cin * NT, NT, cin, nt, acc);
       float* o = mb + ((c - c0) * 36 + pos) * MR * NT;
       for (int r = 0; r < MR; ++r)
         for (int j = 0; j < NVV; ++j) V::store(o + r * NT + j * VW, acc[r][j]);
