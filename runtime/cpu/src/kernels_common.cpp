@@ -34,7 +34,7 @@ int64_t conv_scratch_floats(const KernelTable& t, const ConvDesc& d) {
 }
 int64_t winograd_scratch_floats(const KernelTable& t, const ConvDesc& d) {
   const int64_t nt = t.conv_nt, mr = t.conv_mr;
-  return 36 * d.cin * nt + 36 * kWinogradGroup * mr * nt + 16 * nt + 36 * nt + 4 * nt + t.vec + 64;
+  return 36 * d.cin * nt + 36 * kWinogradGroup * mr * nt + 16 * nt + 36 * nt + 4 * nt + 3 * t.vec + 64 + 64;
 }
 bool winograd_eligible(const ConvDesc& d) {
   return d.groups == 1 && d.kh == 3 && d.kw == 3 && d.sh == 1 && d.sw == 1 && d.dh == 1 && d.dw == 1 &&

@@ -74,6 +74,13 @@ struct V {
     const __m512i idx = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
     return _mm512_permutex2var_ps(a, idx, b);
   }
+  // p[0], p[4], ..., p[60] (reads p[0 .. 64)): the Winograd input gather of 4-pixel tile strides.
+  static R load_s4(const float* p) {
+    const __m512i idx = _mm512_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28, 0, 0, 0, 0, 0, 0, 0, 0);
+    const __m512 a = _mm512_permutex2var_ps(_mm512_loadu_ps(p), idx, _mm512_loadu_ps(p + 16));
+    const __m512 b = _mm512_permutex2var_ps(_mm512_loadu_ps(p + 32), idx, _mm512_loadu_ps(p + 48));
+    return _mm512_shuffle_f32x4(a, b, 0x44);  // a's low 256 bits, then b's
+  }
 };
 #elif defined(VILRT_CPU_ISA_AVX2)
 struct V {
@@ -149,6 +156,8 @@ struct V {
     for (int i = 0; i < 8; ++i) t[i] = mk[i] ? to_f(p[2 * i]) : 0.f;
     return _mm256_load_ps(t);
   }
+  // p[0], p[4], ..., p[28] (reads p[0 .. 32)).
+  static R load_s4(const float* p) { return _mm256_i32gather_ps(p, _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28), 4); }
   static float to_f(float x) { return x; }
   static float to_f(half_t x) { return _cvtsh_ss(x); }
 };
@@ -186,6 +195,7 @@ struct V {
   static float hmax(R a) { return a; }
   template <typename T>
   static R load_s2(M m, const T* p) { return load(m, p); }
+  static R load_s4(const float* p) { return *p; }
 };
 #endif
 

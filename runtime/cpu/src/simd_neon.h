@@ -87,6 +87,8 @@ struct V {
   static float sum(R a) { return vaddvq_f32(a); }
   static float hmax(R a) { return vmaxvq_f32(a); }
   // Even-indexed elements of p[0 .. 2W) (stride-2 loads); m selects valid pairs' lanes.
+  // p[0], p[4], p[8], p[12] (reads p[0 .. 16)).
+  static R load_s4(const float* p) { return vld4q_f32(p).val[0]; }
   static R load_s2(M m, const float* p) {
     if (all(m)) return vld2q_f32(p).val[0];
     alignas(16) uint32_t mk[4];

@@ -35,38 +35,49 @@ inline void wino_at(const R (&m)[6], R (&o)[4]) {
 }
 
 // Scratch layout (floats, per thread; winograd_scratch_floats): vp[36][cin][NT] | mb[kWinogradGroup][36][MR][NT] |
-// stage[16][NT] | gather[36][NT] | row[4*NT + VW].
+// stage[16][NT] | gather[36][NT] | row[4*NT + 3*VW + 64] (the output rows; the input gather's rows).
 
 // The input transform of tiles [t0, t0 + nt) of image xg (channel stride sc), channels [c0, c1),
-// into vp; lanes from nt up to the next whole vector are zero.
+// into vp; lanes from nt up to the next whole vector are zero. The 6x6 patches are gathered per
+// run of lanes that share a tile row: each of its 6 input rows is copied once (zero outside the
+// image) into rowb, and patch column j of every lane is a stride-4 load from rowb + j.
 template <typename TX>
 void wino_input(const ConvDesc& d, const TX* __restrict xg, int64_t sc, int64_t tw, int64_t t0, int nt, int64_t c0, int64_t c1,
-                float* __restrict vp, float* __restrict gt) {
+                float* __restrict vp, float* __restrict gt, float* __restrict rowb) {
   const int64_t cin = d.cin;
   const int lanes = (nt + VW - 1) / VW * VW;
   for (int64_t c = c0; c < c1; ++c) {
     const TX* xc = xg + c * sc;
-    for (int l = 0; l < lanes; ++l) {
-      if (l >= nt) {
-        for (int k = 0; k < 36; ++k) gt[k * NT + l] = 0.f;
-        continue;
-      }
-      const int64_t t = t0 + l, iy0 = (t / tw) * 4 - d.pt, ix0 = (t % tw) * 4 - d.pl;
-      const bool inside = iy0 >= 0 && ix0 >= 0 && iy0 + 6 <= d.h && ix0 + 6 <= d.w;
+    for (int la = 0; la < nt;) {
+      const int64_t ty = (t0 + la) / tw, txa = (t0 + la) % tw;
+      const int lb = int(std::min<int64_t>(nt, la + (tw - txa)));  // lanes [la, lb) share tile row ty
+      const int len = lb - la;
+      const int64_t ix0 = txa * 4 - d.pl, span = 4 * int64_t(len) + 2;
       for (int i = 0; i < 6; ++i) {
-        const int64_t iy = iy0 + i;
-        const TX* row = xc + iy * d.w + ix0;
-        if (inside) {
-          for (int j = 0; j < 6; ++j) gt[(i * 6 + j) * NT + l] = ldt(row + j);
+        const int64_t iy = ty * 4 - d.pt + i;
+        if (iy < 0 || iy >= d.h) {
+          for (int64_t q = 0; q < span; q += VW) V::store(rowb + q, V::zero());
         } else {
-          const bool ry = iy >= 0 && iy < d.h;
-          for (int j = 0; j < 6; ++j) {
-            const int64_t ix = ix0 + j;
-            gt[(i * 6 + j) * NT + l] = ry && ix >= 0 && ix < d.w ? ldt(row + j) : 0.f;
+          const TX* row = xc + iy * d.w;
+          for (int64_t q = 0; q < span; q += VW) {
+            const int64_t c0q = ix0 + q;
+            const int lo = int(std::clamp<int64_t>(-c0q, 0, VW)), hi = int(std::clamp<int64_t>(d.w - c0q, 0, VW));
+            V::store(rowb + q, lo >= hi ? V::zero() : (lo == 0 && hi == VW ? V::load(row + c0q) : V::load(V::range(lo, hi), row + c0q)));
+          }
+        }
+        for (int j = 0; j < 6; ++j) {
+          float* g = gt + (i * 6 + j) * NT + la;
+          for (int m = 0; m < len; m += VW) {
+            const R v = V::load_s4(rowb + 4 * m + j);
+            if (len - m >= VW) V::store(g + m, v);
+            else V::store(V::first(len - m), g + m, v);
           }
         }
       }
+      la = lb;
     }
+    for (int k = 0; k < 36; ++k)
+      for (int l = nt; l < lanes; ++l) gt[k * NT + l] = 0.f;
     for (int v = 0; v < lanes; v += VW) {
       R tmp[6][6];
       for (int j = 0; j < 6; ++j) {  // columns: B^T over the rows of the patch
@@ -191,7 +202,7 @@ void conv_winograd_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& ar
       ex.pool->parallel_for(cin, [&](int64_t c0, int64_t c1, int tid) {
         float *vp, *mb, *stage, *gt, *rowb;
         parts(tid, vp, mb, stage, gt, rowb);
-        wino_input<TX>(d, x + n * args.x.sn, args.x.sc, tw, t0, nt, c0, c1, vp0, gt);
+        wino_input<TX>(d, x + n * args.x.sn, args.x.sc, tw, t0, nt, c0, c1, vp0, gt, rowb);
       }, cin * 36 * NT * 8);
       // groups of output-channel blocks, small enough for two per thread
       const int64_t per = std::clamp<int64_t>(cb / (2 * T), 1, kWinogradGroup), groups = (cb + per - 1) / per;
@@ -217,7 +228,7 @@ void conv_winograd_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& ar
       const int64_t t0 = blk * NT;
       const int nt = int(std::min<int64_t>(NT, tiles - t0));
       if (key != done_key) {
-        wino_input<TX>(d, x + n * args.x.sn, args.x.sc, tw, t0, nt, 0, cin, vp, gt);
+        wino_input<TX>(d, x + n * args.x.sn, args.x.sc, tw, t0, nt, 0, cin, vp, gt, rowb);
         done_key = key;
       }
       const int64_t cb0 = ch * per_chunk, cb1 = std::min(cb, cb0 + per_chunk);
