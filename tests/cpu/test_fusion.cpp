@@ -1,7 +1,9 @@
-// The CPU backend's pointwise -> depthwise fusion against the reference executor: stride-2 and
+// The CPU backend's fusions against the reference executor. Pointwise -> depthwise: stride-2 and
 // stride-1 pairs with intermediates large enough to be fused, odd sizes, FP32 and FP16 storage, fused
 // and unfused engines, and a chain whose memory plan may hand the depthwise output the 1x1 conv's
-// input storage (fusion must then be skipped, results unchanged).
+// input storage (fusion must then be skipped, results unchanged). Squeeze-excite -> 1x1 conv: odd
+// channel counts, several pixel tiles and tile groups, a residual, FP32 and FP16 storage, and a
+// chain after a depthwise conv (whose dead output the planner may give the 1x1 conv).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -88,6 +90,74 @@ INSTANTIATE_TEST_SUITE_P(All, PwDwFusion,
                                            Case{9, 56, 211, 403, 3, 1, false, false},
                                            Case{11, 48, 200, 230, 5, 1, false, false}, Case{13, 64, 130, 161, 3, 2, true, false},
                                            Case{13, 128, 130, 161, 3, 2, false, true}));
+
+struct SeCase {
+  int64_t c, cout, h, w;
+  bool chain, fp16, res;
+};
+
+class SePwFusion : public ::testing::TestWithParam<SeCase> {};
+
+TEST_P(SePwFusion, MatchesReferenceFusedAndUnfused) {
+  const SeCase c = GetParam();
+  ir::Graph g;
+  g.add_input("x", {1, c.c, c.h, c.w});
+  std::string in = "x";
+  if (c.chain) {
+    g.add_weight("wd", rnd({c.c, 1, 3, 3}, 5));
+    in = g.add_node(ir::OpType::FusedConv, "dw", {"x", "wd"},
+                    {{"pads", std::vector<int64_t>{1, 1, 1, 1}}, {"group", c.c}, {"activation", std::string("hardswish")}});
+  }
+  const int64_t s = (c.c + 3) / 4;
+  g.add_weight("w1", rnd({s, c.c, 1, 1}, 6, -0.3f, 0.3f));
+  g.add_weight("b1", rnd({s}, 7));
+  g.add_weight("w2", rnd({c.c, s, 1, 1}, 8, -0.5f, 0.5f));
+  g.add_weight("b2", rnd({c.c}, 9));
+  const auto se = g.add_node(ir::OpType::SqueezeExcite, "se", {in, "w1", "b1", "w2", "b2"},
+                             {{"activation", std::string("relu")}, {"gate", std::string("hardsigmoid")}, {"alpha", 1.f / 6.f}, {"beta", 0.5f}});
+  g.add_weight("wp", rnd({c.cout, c.c, 1, 1}, 10, -0.2f, 0.2f));
+  g.add_weight("bp", rnd({c.cout}, 11));
+  std::string out = g.add_node(ir::OpType::FusedConv, "pw", {se, "wp", "bp"}, {{"activation", std::string("none")}});
+  if (c.res) {  // the block's residual: the project conv's output plus the block input
+    out = g.add_node(ir::OpType::Add, "add", {out, "x"}, {});
+  }
+  g.add_output(out);
+  ir::verify(g);
+  const Tensor x = rnd({1, c.c, c.h, c.w}, 12);
+  const Tensor want = ref::Executor(g).run({{"x", x}}).at(g.outputs[0]);
+  compiler::CompileOptions co;
+  co.fp16 = c.fp16;
+  co.layout = compiler::LayoutPolicy::Plain;
+  const plan::Plan plan = compiler::compile(g, co).plan;
+  for (bool fuse : {true, false}) {
+    rt::EngineOptions eo;
+    eo.backend = "cpu";
+    eo.threads = 2;
+    eo.cpu.fuse = fuse;
+    eo.log_config = false;
+    auto e = rt::Engine::create(plan, eo);
+    if (fuse && !c.chain)
+      EXPECT_NE(e->describe().find("1 squeeze-excite->pointwise fused"), std::string::npos) << e->describe();
+    auto ctx = e->create_context();
+    ctx->set_input("x", rt::ConstTensorView(x));
+    ctx->run();
+    const auto got = ctx->output(g.outputs[0]);
+    ASSERT_EQ(got.size(), want.data.size());
+    double d = 0, m = 1e-30;
+    for (size_t i = 0; i < got.size(); ++i) {
+      d = std::max(d, double(std::fabs(got[i] - want.data[i])));
+      m = std::max(m, double(std::fabs(want.data[i])));
+    }
+    EXPECT_LE(d / m, c.fp16 ? 1e-2 : 1e-4) << "fuse " << fuse << "; " << e->describe();
+  }
+}
+
+// 37 -> 21 at 13x17 (5 tiles, the last masked), 480 -> 160 at 12x39 (FP32 weights 300 KB: tile groups),
+// with the residual folded into the conv, FP16 storage, and after a depthwise conv.
+INSTANTIATE_TEST_SUITE_P(All, SePwFusion,
+                         ::testing::Values(SeCase{37, 21, 13, 17, false, false, false}, SeCase{480, 160, 12, 39, false, false, false},
+                                           SeCase{40, 40, 24, 78, false, false, true}, SeCase{96, 40, 24, 78, false, true, false},
+                                           SeCase{72, 40, 48, 156, true, false, false}));
 
 }  // namespace
 }  // namespace vilrt

@@ -72,9 +72,9 @@ class CpuSegment final : public rt::PreparedSegment {
   uint64_t context_scratch_bytes() const override { return uint64_t(scratch_) * 4 * uint64_t(threads_); }
   std::string describe() const override {
     return fmt::format("cpu: {}{} ({}), {} thread(s), kernels {}..{} ({} on the reference fallback, {} pointwise->depthwise fused, {} "
-                       "NC4HW4 bindings run as plain)",
-                       rt::to_string(isa_), bf16_ ? "+bf16" : "", cpu_features().model, threads_, first_, last_, generic_, fused_,
-                       relaid_count_);
+                       "squeeze-excite->pointwise fused, {} NC4HW4 bindings run as plain)",
+                       rt::to_string(isa_), bf16_ ? "+bf16" : "", cpu_features().model, threads_, first_, last_, generic_, fused_.pw_dw,
+                       fused_.se_pw, relaid_count_);
   }
 
   uint32_t first_, last_;
@@ -86,7 +86,7 @@ class CpuSegment final : public rt::PreparedSegment {
   uint64_t weights_ = 0;
   int generic_ = 0;
   bool bf16_ = false;
-  int fused_ = 0;
+  FuseCounts fused_;
   std::unique_ptr<plan::Plan> relaid_;  // the plan with NC4HW4 bindings as plain (ops may point into it)
   int relaid_count_ = 0;
 };

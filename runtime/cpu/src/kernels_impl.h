@@ -13,10 +13,11 @@
 #include "impl/dense.h"
 #include "impl/resize.h"
 #include "impl/attention.h"
+#include "impl/se_pw.h"
 
 #define VILRT_KERNEL_TABLE(ISA)                                                                                       \
   {ISA,          MR,          NT,      VW,     conv_gemm,         conv_dw,         unary,  binary, gate_blend, copy, \
    channel_affine, global_avg_pool, reduce_mean3, softmax_rows, layer_norm_rows, matmul, gemm_bt, resize,           \
-   squeeze_excite, eca,       coord_attention, global_query_attention, pw_dw, conv_winograd}
+   squeeze_excite, eca,       coord_attention, global_query_attention, pw_dw, conv_winograd, se_pw}
 
 #include "impl/conv_gemm_bf16.h"  // empty unless VILRT_CPU_BF16

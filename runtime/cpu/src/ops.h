@@ -41,12 +41,17 @@ class Op {
 std::unique_ptr<Op> make_op(const plan::Plan& p, uint32_t k, const KernelTable& t, int threads, bool bf16 = false,
                             bool winograd = false);
 
-// Backend-level fusion over a segment's ops [first, first + ops.size()): a 1x1 conv whose output only
-// feeds the next kernel, a depthwise conv, becomes one banded op (the intermediate stays in scratch);
-// the 1x1 conv's slot becomes a no-op. Only where the intermediate is large (>= 4 MiB before a
-// stride-2 depthwise, >= 16 MiB before stride 1) and the depthwise output does not reuse the 1x1
-// input's storage. Returns the number of fusions.
-int fuse_ops(const plan::Plan& p, uint32_t first, std::vector<std::unique_ptr<Op>>& ops, const KernelTable& t);
+// Backend-level fusion over a segment's ops [first, first + ops.size()); the first op's slot of a
+// fused pair becomes a no-op. (1) A 1x1 conv whose output only feeds the next kernel, a depthwise
+// conv, becomes one banded op (the intermediate stays in scratch), where the intermediate is large
+// (>= 4 MiB before a stride-2 depthwise, >= 6 MiB before stride 1). (2) A squeeze-excite whose output
+// only feeds a direct 1x1 conv (one image, FP32 weights) becomes one op that scales the conv's
+// weights by the SE scale instead of the tensor. Neither where the fused op's output may reuse its
+// input's storage. Returns the number of each.
+struct FuseCounts {
+  int pw_dw = 0, se_pw = 0;
+};
+FuseCounts fuse_ops(const plan::Plan& p, uint32_t first, std::vector<std::unique_ptr<Op>>& ops, const KernelTable& t);
 
 // When the CPU runs the whole plan, NC4HW4 activations can be reinterpreted as plain NCHW at the same
 // offset (a plain tensor fits in its packed extent; channel-slice views at multiples of 4 keep their

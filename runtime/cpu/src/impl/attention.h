@@ -90,11 +90,12 @@ inline void sigmoid_inplace(float* v, int64_t n) {
   }
 }
 
-void squeeze_excite(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t hw, int64_t s, const float* w1, const float* b1,
-                    const float* w2, const float* b2, const Act& act, const Act& gate, const Exec& ex) {
+// The squeeze-excite scale of each (image, channel) into scale[n*c]: pooled (n*c) and hidden (s)
+// in thread 0's scratch.
+inline void se_scale(const Planes& x, int64_t n, int64_t c, int64_t hw, int64_t s, const float* w1, const float* b1, const float* w2,
+                     const float* b2, const Act& act, const Act& gate, float* scale, const Exec& ex) {
   float* pooled = ex.scratch[0];          // n*c
   float* hidden = pooled + n * c;         // s
-  float* scale = hidden + s;              // n*c
   pool_into(x, n, c, hw, pooled, ex);
   for (int64_t ni = 0; ni < n; ++ni) {
     small_matvec(w1, pooled + ni * c, b1, hidden, s, c, ex);
@@ -102,6 +103,12 @@ void squeeze_excite(const Planes& x, const Planes& y, int64_t n, int64_t c, int6
     small_matvec(w2, hidden, b2, scale + ni * c, c, s, ex);
     act_inplace(scale + ni * c, c, gate);
   }
+}
+
+void squeeze_excite(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t hw, int64_t s, const float* w1, const float* b1,
+                    const float* w2, const float* b2, const Act& act, const Act& gate, const Exec& ex) {
+  float* scale = ex.scratch[0] + n * c + s;  // after se_scale's pooled and hidden
+  se_scale(x, n, c, hw, s, w1, b1, w2, b2, act, gate, scale, ex);
   scale_planes(x, y, n, c, hw, scale, ex);
 }
 

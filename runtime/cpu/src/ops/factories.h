@@ -19,6 +19,17 @@ std::unique_ptr<Op> make_matmul(const Plan& p, const Kernel& kn, const KernelTab
 std::unique_ptr<Op> make_gemm(const Plan& p, const Kernel& kn, const KernelTable& t);            // dense.cpp
 std::unique_ptr<Op> make_resize(const Plan& p, const Kernel& kn, const KernelTable& t);          // resize.cpp
 std::unique_ptr<Op> make_fused_attention(const Plan& p, const Kernel& kn, const KernelTable& t); // attention.cpp
+// A squeeze-excite op's operands and weights (pointers into the op, which must outlive the view),
+// for the backend fusion of SE into the 1x1 conv it feeds (fusion.cpp); false for any other op.
+struct SeView {
+  const PlaneRef* x = nullptr;
+  const PlaneRef* y = nullptr;
+  int64_t s = 0;
+  const float *w1 = nullptr, *b1 = nullptr, *w2 = nullptr, *b2 = nullptr;
+  const Act* act = nullptr;
+  const Act* gate = nullptr;
+};
+bool se_view(const Op& op, SeView& v);                                                           // attention.cpp
 // The reference op for kernel k (generic.cpp), `why` the fast path's refusal; never throws for a
 // verified plan.
 std::unique_ptr<Op> make_generic(const Plan& p, uint32_t k, std::string why);

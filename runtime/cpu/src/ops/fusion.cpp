@@ -1,5 +1,7 @@
-// Backend-level fusion of a 1x1 conv feeding a depthwise conv into one banded op (ops.h fuse_ops).
+// Backend-level fusions (ops.h fuse_ops): a 1x1 conv feeding a depthwise conv into one banded op;
+// a squeeze-excite feeding a 1x1 conv into one op that folds the SE scale into the conv's weights.
 #include "conv.h"
+#include "factories.h"
 
 namespace vilrt::cpu {
 namespace {
@@ -24,9 +26,26 @@ class PwDwOp final : public Op {
   const char* impl() const override { return "pw_dw"; }
 };
 
+class SePwOp final : public Op {
+ public:
+  std::unique_ptr<Op> se_op;  // owns what `se` points into
+  SeView se;
+  std::unique_ptr<ConvOp> pw;
+  void run(const RunEnv& e) const override {
+    const PlaneRef& x = *se.x;
+    ConvArgs pa{{}, pw->y.at(e), pw->res.at(e), pw->ga.at(e), pw->gb.at(e)};
+    pw->t->se_pw(x.at(e), x.c, x.h * x.w, se.s, se.w1, se.b1, se.w2, se.b2, *se.act, *se.gate, pw->d, pw->pk, pa, e.ex);
+  }
+  int64_t scratch_floats(int threads) const override {
+    return std::max({se_op->scratch_floats(threads), pw->scratch_floats(threads), se_pw_scratch_floats(se.x->c, se.s, pw->pk)});
+  }
+  uint64_t weight_bytes() const override { return se_op->weight_bytes() + pw->weight_bytes(); }
+  const char* impl() const override { return "se_pw"; }
+};
+
 }  // namespace
 
-int fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<Op>>& ops, const KernelTable& t) {
+FuseCounts fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<Op>>& ops, const KernelTable& t) {
   auto root = [&](uint32_t b) {
     while (p.bindings[b].view_of >= 0) b = uint32_t(p.bindings[b].view_of);
     return b;
@@ -39,26 +58,48 @@ int fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<Op>>& op
   std::vector<bool> has_views(p.bindings.size(), false);
   for (const auto& b : p.bindings)
     if (b.view_of >= 0) has_views[size_t(b.view_of)] = true;
-  int fused = 0;
+  // Whether a fused op that reads binding `in` while writing `out` could overwrite its own input:
+  // the memory plan may give `out` the storage of `in`, dead after the first kernel in the unfused
+  // order (plan inputs have storage of their own).
+  auto may_alias = [&](uint32_t in, uint32_t out) {
+    for (const auto& pi : p.inputs)
+      if (root(pi.binding) == root(in)) return false;
+    const Binding& xb = p.bindings[root(in)];
+    const Binding& yb = p.bindings[root(out)];
+    return xb.offset < yb.offset + yb.extent && yb.offset < xb.offset + xb.extent;
+  };
+  auto private_mid = [&](uint32_t mid) { return p.bindings[mid].view_of < 0 && !has_views[mid] && readers[mid] == 1; };
+  FuseCounts fused;
   for (size_t i = 0; i + 1 < ops.size(); ++i) {
+    // squeeze-excite -> direct 1x1 conv (one image, FP32 weights)
+    SeView se;
+    if (se_view(*ops[i], se)) {
+      auto* b = dynamic_cast<ConvOp*>(ops[i + 1].get());
+      const uint32_t mid = p.kernels[first + i].outputs[0];
+      if (!b || b->depthwise || b->bf16 || b->winograd || b->x.b != mid || !private_mid(mid)) continue;
+      const ConvDesc& d = b->d;
+      if (d.n != 1 || d.kh != 1 || d.kw != 1 || d.sh != 1 || d.sw != 1 || d.pt != 0 || d.pl != 0 || d.groups != 1 || d.oh != d.h ||
+          d.ow != d.w || d.cin != se.x->c || se.x->n != 1 || se.x->sc < d.h * d.w || may_alias(se.x->b, b->y.b))
+        continue;
+      auto f = std::make_unique<SePwOp>();
+      f->se_op = std::move(ops[i]);
+      f->se = se;
+      f->pw.reset(static_cast<ConvOp*>(ops[i + 1].release()));
+      ops[i] = std::make_unique<NoOp>();
+      ops[i + 1] = std::move(f);
+      ++fused.se_pw;
+      ++i;
+      continue;
+    }
     auto* a = dynamic_cast<ConvOp*>(ops[i].get());
     auto* b = dynamic_cast<ConvOp*>(ops[i + 1].get());
     if (!a || !b || a->depthwise || a->bf16 || !b->depthwise) continue;
     const ConvDesc& d = a->d;
     const uint32_t mid = p.kernels[first + i].outputs[0];
     if (d.kh != 1 || d.kw != 1 || d.sh != 1 || d.sw != 1 || d.pt != 0 || d.pl != 0 || d.groups != 1 || d.oh != d.h || d.ow != d.w) continue;
-    if (d.has_res || d.has_blend || b->x.b != mid || p.bindings[mid].view_of >= 0 || has_views[mid] || readers[mid] != 1) continue;
+    if (d.has_res || d.has_blend || b->x.b != mid || !private_mid(mid)) continue;
     if (a->y.sc != d.oh * d.ow || b->d.dh != 1 || b->d.dw != 1 || b->d.kh != b->d.kw || b->d.sh != b->d.sw) continue;
-    // The memory plan may give the depthwise output the storage of the 1x1 conv's input (dead after
-    // kernel i in the unfused order); the banded op still reads that input while writing, so skip.
-    const Binding& xin = p.bindings[root(a->x.b)];
-    const Binding& yout = p.bindings[root(b->y.b)];
-    const bool input_is_plan_input = [&] {
-      for (const auto& in : p.inputs)
-        if (root(in.binding) == root(a->x.b)) return true;
-      return false;
-    }();
-    if (!input_is_plan_input && xin.offset < yout.offset + yout.extent && yout.offset < xin.offset + xin.extent) continue;
+    if (may_alias(a->x.b, b->y.b)) continue;  // the banded op reads the 1x1 input while writing
     // Worth it only where the intermediate is large (memory-bound): LiteViLNet 384x1248 FP32, fused
     // against unfused per block, 2 threads: 72-ch s1 at 96x312 (8.6 MB) 1.62 against 2.08 ms, 672-ch
     // s2 at 24x78 (5 MB) 1.44 against 1.69; the 120- and 672-ch s1 blocks at 48x156 and 24x78
@@ -71,7 +112,7 @@ int fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<Op>>& op
     f->scratch = pw_dw_scratch_floats(t, f->pw->d, f->dw->d);
     ops[i] = std::make_unique<NoOp>();
     ops[i + 1] = std::move(f);
-    ++fused;
+    ++fused.pw_dw;
     ++i;
   }
   return fused;

@@ -129,6 +129,11 @@ struct KernelTable {
   // Winograd F(4x4, 3x3) for dense stride-1 3x3 convs (winograd_eligible): weights transformed by
   // pack_winograd, scratch winograd_scratch_floats.
   void (*conv_winograd)(const ConvDesc&, const PackedConv&, const ConvArgs&, const Exec&);
+  // Squeeze-excite over x (c planes of hw, one image) feeding a direct 1x1 conv (pw, packed weights
+  // pk; pa: y, res, blend): the SE scale s[k] is folded into a per-run copy of the conv's weights
+  // (column k times s[k]) in scratch (se_pw_scratch_floats), so the scaled tensor is never written.
+  void (*se_pw)(const Planes& x, int64_t c, int64_t hw, int64_t s, const float* w1, const float* b1, const float* w2, const float* b2,
+                const Act& act, const Act& gate, const ConvDesc& pw, const PackedConv& pk, const ConvArgs& pa, const Exec&);
 };
 
 const KernelTable& kernel_table(rt::CpuIsa isa);  // isa must be supported (select_isa)
@@ -178,6 +183,11 @@ std::vector<float> pack_winograd(const float* w, int64_t cout, int64_t cin, int 
 int64_t resize_scratch_floats(int64_t w, int64_t ow);
 int64_t pw_dw_scratch_floats(const KernelTable& t, const ConvDesc& pw, const ConvDesc& dw);
 int64_t se_scratch_floats(int64_t c, int64_t s);
+// se_pw: the SE's pooled, hidden and scale vectors, then the scaled weights (64-byte aligned).
+constexpr int64_t se_pw_weights_offset(int64_t c, int64_t s) { return (2 * c + s + 64 + 15) / 16 * 16; }
+constexpr int64_t se_pw_scratch_floats(int64_t c, int64_t s, const PackedConv& pk) {
+  return se_pw_weights_offset(c, s) + pk.cblocks * pk.k * pk.mr + 64;
+}
 int64_t eca_scratch_floats(int64_t c);
 int64_t ca_scratch_floats(int64_t c, int64_t h, int64_t w, int64_t m);
 int64_t gqa_scratch_floats(int64_t d, int64_t n, int threads);
