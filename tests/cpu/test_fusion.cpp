@@ -43,6 +43,33 @@ ir::Graph pair_graph(int64_t cin, int64_t cexp, int64_t h, int64_t w, int64_t k,
   return g;
 }
 
+// Runs `plan` (graph g, input "x") on fused and unfused 2-thread CPU engines and checks each against
+// the reference output `want` (relative max error 1e-4, FP16 storage 1e-2); the fused engine's
+// description must contain `fused_line` unless it is empty.
+void check_fused_and_unfused(const plan::Plan& plan, const ir::Graph& g, const Tensor& x, const Tensor& want, bool fp16,
+                             const std::string& fused_line) {
+  for (bool fuse : {true, false}) {
+    rt::EngineOptions eo;
+    eo.backend = "cpu";
+    eo.threads = 2;
+    eo.cpu.fuse = fuse;
+    eo.log_config = false;
+    auto e = rt::Engine::create(plan, eo);
+    if (fuse && !fused_line.empty()) EXPECT_NE(e->describe().find(fused_line), std::string::npos) << e->describe();
+    auto ctx = e->create_context();
+    ctx->set_input("x", rt::ConstTensorView(x));
+    ctx->run();
+    const auto got = ctx->output(g.outputs[0]);
+    ASSERT_EQ(got.size(), want.data.size());
+    double d = 0, m = 1e-30;
+    for (size_t i = 0; i < got.size(); ++i) {
+      d = std::max(d, double(std::fabs(got[i] - want.data[i])));
+      m = std::max(m, double(std::fabs(want.data[i])));
+    }
+    EXPECT_LE(d / m, fp16 ? 1e-2 : 1e-4) << "fuse " << fuse << "; " << e->describe();
+  }
+}
+
 struct Case {
   int64_t cin, cexp, h, w, k, s;
   bool chain, fp16;
@@ -60,26 +87,7 @@ TEST_P(PwDwFusion, MatchesReferenceFusedAndUnfused) {
   co.layout = compiler::LayoutPolicy::Plain;
   co.disable_passes = testing_cpu::passes_but_dead_code();
   const plan::Plan plan = compiler::compile(g, co).plan;
-  for (bool fuse : {true, false}) {
-    rt::EngineOptions eo;
-    eo.backend = "cpu";
-    eo.threads = 2;
-    eo.cpu.fuse = fuse;
-    eo.log_config = false;
-    auto e = rt::Engine::create(plan, eo);
-    if (fuse && !c.chain)
-      EXPECT_NE(e->describe().find("1 pointwise->depthwise fused"), std::string::npos) << e->describe();
-    auto ctx = e->create_context();
-    ctx->set_input("x", rt::ConstTensorView(x));
-    ctx->run();
-    const auto got = ctx->output(g.outputs[0]);
-    double d = 0, m = 1e-30;
-    for (size_t i = 0; i < got.size(); ++i) {
-      d = std::max(d, double(std::fabs(got[i] - want.data[i])));
-      m = std::max(m, double(std::fabs(want.data[i])));
-    }
-    EXPECT_LE(d / m, c.fp16 ? 1e-2 : 1e-4) << "fuse " << fuse << "; " << e->describe();
-  }
+  check_fused_and_unfused(plan, g, x, want, c.fp16, c.chain ? "" : "1 pointwise->depthwise fused");
 }
 
 // Intermediates: 64x130x161 f32 (5.1 MiB, s2), 56x211x403 f32 (18.2 MiB, s1: fused from 6 MiB),
@@ -129,27 +137,7 @@ TEST_P(SePwFusion, MatchesReferenceFusedAndUnfused) {
   co.fp16 = c.fp16;
   co.layout = compiler::LayoutPolicy::Plain;
   const plan::Plan plan = compiler::compile(g, co).plan;
-  for (bool fuse : {true, false}) {
-    rt::EngineOptions eo;
-    eo.backend = "cpu";
-    eo.threads = 2;
-    eo.cpu.fuse = fuse;
-    eo.log_config = false;
-    auto e = rt::Engine::create(plan, eo);
-    if (fuse && !c.chain)
-      EXPECT_NE(e->describe().find("1 squeeze-excite->pointwise fused"), std::string::npos) << e->describe();
-    auto ctx = e->create_context();
-    ctx->set_input("x", rt::ConstTensorView(x));
-    ctx->run();
-    const auto got = ctx->output(g.outputs[0]);
-    ASSERT_EQ(got.size(), want.data.size());
-    double d = 0, m = 1e-30;
-    for (size_t i = 0; i < got.size(); ++i) {
-      d = std::max(d, double(std::fabs(got[i] - want.data[i])));
-      m = std::max(m, double(std::fabs(want.data[i])));
-    }
-    EXPECT_LE(d / m, c.fp16 ? 1e-2 : 1e-4) << "fuse " << fuse << "; " << e->describe();
-  }
+  check_fused_and_unfused(plan, g, x, want, c.fp16, c.chain ? "" : "1 squeeze-excite->pointwise fused");
 }
 
 // 37 -> 21 at 13x17 (5 tiles, the last masked), 480 -> 160 at 12x39 (FP32 weights 300 KB: tile groups),
