@@ -63,6 +63,7 @@ void pw_dw_t(const ConvDesc& pw, const PackedConv& pk, const ConvDesc& dw, const
           R acc[MR][NV];
           const float* a = pk.a + c * pk.k * MR;
           if (np < NT) ukernel<true>(a, xn + p0, pa.x.sc, pk.k, np, acc);
+          else if (c == c0) ukernel<false, TX, NV, true>(a, xn + p0, pa.x.sc, pk.k, np, acc);  // the first block streams B
           else ukernel<false>(a, xn + p0, pa.x.sc, pk.k, np, acc);
           const float* bias = pk.bias + c * MR;
           for (int r = 0; r < MR; ++r) {
