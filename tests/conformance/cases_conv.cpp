@@ -21,8 +21,8 @@ struct ConvSpec {
 
 Case conv(std::string name, ConvSpec c) {
   const bool depthwise = c.g == c.cin && c.g == c.cout && c.g > 1;
-  const bool bf16 = !depthwise && c.cout / c.g >= 32 && c.cin / c.g * c.k * c.k >= 64;
   const int64_t oh = (c.h + 2 * c.p - c.d * (c.k - 1) - 1) / c.s + 1, ow = (c.w + 2 * c.p - c.d * (c.k - 1) - 1) / c.s + 1;
+  const bool bf16 = !depthwise && c.cout / c.g >= 32 && c.cin / c.g * c.k * c.k >= 64;
   // Winograd from 16 tiles of 4x4 outputs (a vector of tiles) up
   const bool wino = c.g == 1 && c.k == 3 && c.s == 1 && c.d == 1 && c.cin >= 32 && c.cout >= 32 && ((oh + 3) / 4) * ((ow + 3) / 4) >= 16;
   Case out{std::move(name), [=] {
@@ -68,6 +68,11 @@ void add_conv_cases(std::vector<Case>& v) {
   // the row path's window with a dilated halo and per group
   v.push_back(conv("conv3x3_dil2_wide_6to7_9x101", same(6, 7, 9, 101, 3, 1, 1, "none", false, false, 2)));
   v.push_back(conv("conv3x3_grouped2_wide_12to8_7x100", same(12, 8, 7, 100, 3, 1, 2, "relu")));
+  // the BF16 row path (K >= 64, >= 32 output channels, not Winograd's): an odd channel count's zero
+  // pair half, a dilated halo, a 32-pixel last tile; per group; 5x5
+  v.push_back(conv("conv3x3_dil2_wide_9to33_8x130", same(9, 33, 8, 130, 3, 1, 1, "hardswish", false, false, 2)));
+  v.push_back(conv("conv3x3_grouped2_wide_16to64_7x100_res", same(16, 64, 7, 100, 3, 1, 2, "relu", true)));
+  v.push_back(conv("conv5x5_wide_3to40_6x130", same(3, 40, 6, 130, 5, 1, 1, "gelu")));
   v.push_back(conv("conv3x3_blend_6to5_5x7", same(6, 5, 5, 7, 3, 1, 1, "hardsigmoid", false, true)));
   v.push_back(conv("conv3x3_blendres_6to5_5x7", same(6, 5, 5, 7, 3, 1, 1, "sigmoid", true, true)));
   v.push_back(conv("conv3x3_960to13_3x5", same(960, 13, 3, 5, 3, 1, 1, "gelu_tanh")));

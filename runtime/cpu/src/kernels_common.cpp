@@ -61,6 +61,8 @@ std::vector<float> pack_winograd(const float* w, int64_t cout, int64_t cin, int 
 }
 int64_t conv_bf16_scratch_floats(const KernelTable& t, const ConvDesc& d) {
   const int64_t k = (d.cin / d.groups) * d.kh * d.kw;
+  if (conv_rowmode(d, t.conv_nt))  // the window of BF16 channel pairs: one float per pair
+    return (d.cin / d.groups + 1) / 2 * d.kh * conv_window_width(t.conv_nt, t.vec, d) + 128;
   return (k + 1) * t.conv_nt + (k + 1) / 2 * t.conv_nt + 128;
 }
 uint16_t float_to_bf16(float f) {

@@ -218,7 +218,7 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
                       d.oh == d.h && d.ow == d.w;
   const int T = ex.pool->threads();
   // Row mode: stride-1 convs over wide rows run on each tile's input window, no im2col (tiles never span rows).
-  const bool rowmode = !direct && d.sh == 1 && d.sw == 1 && d.kw <= 8 && d.ow >= 2 * NT;
+  const bool rowmode = !direct && conv_rowmode(d, NT);
   const int64_t row_tiles = (d.ow + NT - 1) / NT;
   // The row path reads a per-tile window (fill_window; conv_scratch_floats makes room for it).
   const int64_t lw = conv_window_width(NT, VW, d);

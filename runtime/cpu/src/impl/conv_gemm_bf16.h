@@ -51,8 +51,104 @@ inline void bf16_tile_any(const int32_t* a, const uint16_t* bb, int64_t K2, int 
   else bf16_tile<NV>(a, bb, K2, acc);
 }
 
+// Row path (conv_rowmode): each tile's input window as BF16 channel pairs win[cp][kh][lw][2] (zero
+// outside the image; an odd channel count's last pair has a zero second channel), so that tap
+// (kh, kw) of pair cp is the window row shifted by kw; the weights are pairs over input channels
+// [g][cblock][cp][kh][kw][MR][2] (to_bf16).
+template <typename TX>
+void bf16_fill_window(uint16_t* __restrict win, int64_t lw, const ConvDesc& d, const TX* __restrict x, int64_t sc, int64_t oh,
+                      int64_t ow0, int64_t cin_g) {
+  const __m512i idx = _mm512_set_epi16(31, 15, 30, 14, 29, 13, 28, 12, 27, 11, 26, 10, 25, 9, 24, 8, 23, 7, 22, 6, 21, 5, 20, 4, 19, 3,
+                                       18, 2, 17, 1, 16, 0);
+  const int64_t iw0 = ow0 - d.pl, cp_n = (cin_g + 1) / 2;
+  for (int64_t cp = 0; cp < cp_n; ++cp)
+    for (int kh = 0; kh < d.kh; ++kh) {
+      uint16_t* dst = win + (cp * d.kh + kh) * lw * 2;
+      const int64_t ih = oh - d.pt + int64_t(kh) * d.dh;
+      const bool in_rows = ih >= 0 && ih < d.h, second = 2 * cp + 1 < cin_g;
+      const TX* r0 = in_rows ? x + (2 * cp) * sc + ih * d.w : x;
+      const TX* r1 = second ? r0 + sc : r0;
+      for (int64_t i = 0; i < lw; i += VW) {
+        R v0 = V::zero(), v1 = V::zero();
+        if (in_rows) {
+          const int64_t c0 = iw0 + i;
+          const int lo = int(std::clamp<int64_t>(-c0, 0, VW)), hi = int(std::clamp<int64_t>(d.w - c0, 0, VW));
+          if (lo < hi) {
+            const bool full = lo == 0 && hi == VW;
+            v0 = full ? V::load(r0 + c0) : V::load(V::range(lo, hi), r0 + c0);
+            if (second) v1 = full ? V::load(r1 + c0) : V::load(V::range(lo, hi), r1 + c0);
+          }
+        }
+        const __m512bh p = _mm512_cvtne2ps_pbh(v1, v0);  // low 16 = channel 2cp, high 16 = 2cp + 1
+        _mm512_storeu_si512(dst + i * 2, _mm512_permutexvar_epi16(idx, (__m512i)p));
+      }
+    }
+}
+
+inline void bf16_tile_win(const int32_t* __restrict a, const uint16_t* __restrict win, int64_t lw, const ConvDesc& d, int64_t cp_n,
+                          R (&out)[MR][NV]) {
+  R acc[MR][NV];
+  for (int r = 0; r < MR; ++r)
+    for (int j = 0; j < NV; ++j) acc[r][j] = V::zero();
+  const int64_t rows = cp_n * d.kh;
+  for (int64_t q = 0; q < rows; ++q) {
+    const uint16_t* row = win + q * lw * 2;
+    for (int kw = 0; kw < d.kw; ++kw) {
+      const uint16_t* b = row + int64_t(kw) * d.dw * 2;
+      __m512bh bv[NV];
+      for (int j = 0; j < NV; ++j) bv[j] = (__m512bh)_mm512_loadu_si512(b + j * VW * 2);
+      for (int r = 0; r < MR; ++r) {
+        const __m512bh ar = (__m512bh)_mm512_set1_epi32(a[r]);
+        for (int j = 0; j < NV; ++j) acc[r][j] = _mm512_dpbf16_ps(acc[r][j], ar, bv[j]);
+      }
+      a += MR;
+    }
+  }
+  for (int r = 0; r < MR; ++r)
+    for (int j = 0; j < NV; ++j) out[r][j] = acc[r][j];
+}
+
+template <typename TX, typename TY>
+void conv_gemm_bf16_rows(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, const Exec& ex) {
+  const int64_t G = d.groups, cb = pk.cblocks, cin_g = d.cin / G, cp_n = (cin_g + 1) / 2;
+  const int64_t steps = cp_n * d.kh * d.kw;  // pair steps per output-channel block
+  const int64_t lw = conv_window_width(NT, VW, d), row_tiles = (d.ow + NT - 1) / NT, ntiles = d.oh * row_tiles;
+  const int64_t base_items = d.n * G * ntiles;
+  const int T = ex.pool->threads();
+  const Epi epi{&args, d.has_res, d.has_blend};
+  const TX* x = static_cast<const TX*>(args.x.p);
+  TY* y = static_cast<TY*>(args.y.p);
+  const int32_t* abf = reinterpret_cast<const int32_t*>(pk.a);
+  const ChunkSplit split = split_cblocks(cb, base_items, 8 * T);
+  const int64_t chunks = split.chunks, per_chunk = split.per_chunk;
+  ex.pool->parallel_for(base_items * chunks, [&](int64_t b, int64_t e, int tid) {
+    uint16_t* win = reinterpret_cast<uint16_t*>(ex.scratch[tid]);
+    int64_t packed_key = -1;
+    for (int64_t it = b; it < e; ++it) {
+      const int64_t ch = it % chunks, key = it / chunks;
+      const int64_t t = key % ntiles, g = (key / ntiles) % G, n = key / (ntiles * G);
+      const int64_t orow = t / row_tiles, ow0 = (t % row_tiles) * NT, p0 = orow * d.ow + ow0;
+      const int np = int(std::min<int64_t>(NT, d.ow - ow0));
+      if (key != packed_key) {
+        bf16_fill_window<TX>(win, lw, d, x + n * args.x.sn + g * cin_g * args.x.sc, args.x.sc, orow, ow0, cin_g);
+        packed_key = key;
+      }
+      const int64_t cb0 = ch * per_chunk, cb1 = std::min(cb, cb0 + per_chunk);
+      for (int64_t c = cb0; c < cb1; ++c) {
+        R acc[MR][NV];
+        bf16_tile_win(abf + (g * cb + c) * steps * MR, win, lw, d, cp_n, acc);
+        conv_store(d, pk, args, epi, y, acc, g, c, n, p0, np);
+      }
+    }
+  });
+}
+
 template <typename TX, typename TY>
 void conv_gemm_bf16_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, const Exec& ex) {
+  if (conv_rowmode(d, NT)) {
+    conv_gemm_bf16_rows<TX, TY>(d, pk, args, ex);
+    return;
+  }
   const int64_t P = d.oh * d.ow, tiles = (P + NT - 1) / NT, G = d.groups, cb = pk.cblocks, K = pk.k, K2 = (K + 1) / 2;
   const int64_t cin_g = d.cin / G;
   const int T = ex.pool->threads();

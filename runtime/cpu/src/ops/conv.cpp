@@ -86,14 +86,30 @@ bool to_winograd(ConvOp& op, const KernelTable& t) {
 void to_bf16(ConvOp& op, const KernelTable& t) {
   const ConvDesc& d = op.d;
   const int64_t cout_g = d.cout / d.groups, K = op.pk.k;
+  // From 32 output channels on both paths. Taking the row path's convs with fewer (LiteViLNet's
+  // 16-channel 3x3s at 192x624) made the bf16 plan 11 % faster at 384x1248 (51.0 -> 45.5 ms, 2
+  // threads) but its road decision then agreed with the FP32 plan on 99.885 % of the KITTI object
+  // pixels (99.912 % without), under the 99.9 % bar, so they stay FP32.
+  const bool rows = conv_rowmode(d, t.conv_nt);
   if (op.depthwise || t.isa != rt::CpuIsa::Avx512 || cout_g < 32 || K < 64) return;
   const int MR = t.conv_mr;
   const int64_t cb = op.pk.cblocks, K2 = (K + 1) / 2;
-  op.bf16w.assign(size_t(d.groups * cb * K2 * MR * 2), 0);
-  for (int64_t gc = 0; gc < d.groups * cb; ++gc)
-    for (int64_t k = 0; k < K; ++k)
-      for (int r = 0; r < MR; ++r)
-        op.bf16w[size_t(((gc * K2 + k / 2) * MR + r) * 2 + k % 2)] = float_to_bf16(op.a[size_t((gc * K + k) * MR + r)]);
+  if (rows) {  // pairs over input channels: [g][cblock][cin pair][kh][kw][MR][2]
+    const int64_t cin_g = d.cin / d.groups, cp_n = (cin_g + 1) / 2, taps = int64_t(d.kh) * d.kw;
+    op.bf16w.assign(size_t(d.groups * cb * cp_n * taps * MR * 2), 0);
+    for (int64_t gc = 0; gc < d.groups * cb; ++gc)
+      for (int64_t c = 0; c < cin_g; ++c)
+        for (int64_t tp = 0; tp < taps; ++tp)
+          for (int r = 0; r < MR; ++r)
+            op.bf16w[size_t((((gc * cp_n + c / 2) * taps + tp) * MR + r) * 2 + c % 2)] =
+                float_to_bf16(op.a[size_t((gc * K + c * taps + tp) * MR + r)]);
+  } else {  // pairs over K: [g][cblock][K/2][MR][2]
+    op.bf16w.assign(size_t(d.groups * cb * K2 * MR * 2), 0);
+    for (int64_t gc = 0; gc < d.groups * cb; ++gc)
+      for (int64_t k = 0; k < K; ++k)
+        for (int r = 0; r < MR; ++r)
+          op.bf16w[size_t(((gc * K2 + k / 2) * MR + r) * 2 + k % 2)] = float_to_bf16(op.a[size_t((gc * K + k) * MR + r)]);
+  }
   op.a.clear();
   op.a.shrink_to_fit();
   op.pk.a = reinterpret_cast<const float*>(op.bf16w.data());

@@ -161,6 +161,12 @@ constexpr int64_t conv_tile_group(int64_t a_bytes, int64_t b_tile_bytes) {
   const int64_t g = (int64_t(512) << 10) / b_tile_bytes;
   return g < 1 ? 1 : g > 4 ? 4 : g;
 }
+// The GEMM convs' row path (FP32 and BF16): stride-1 convs other than the flat 1x1 over rows of at
+// least two tiles of nt pixels, kernel width <= 8; each tile reads a window of its input rows.
+constexpr bool conv_rowmode(const ConvDesc& d, int64_t nt) {
+  const bool flat = d.kh == 1 && d.kw == 1 && d.pt == 0 && d.pl == 0 && d.oh == d.h && d.ow == d.w;
+  return !flat && d.sh == 1 && d.sw == 1 && d.kw <= 8 && d.ow >= 2 * nt;
+}
 // Floats per input row of the GEMM conv's row-path window: a tile of nt outputs plus the kw halo,
 // rounded up to whole vectors of vw.
 constexpr int64_t conv_window_width(int64_t nt, int64_t vw, const ConvDesc& d) {
