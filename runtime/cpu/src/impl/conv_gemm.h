@@ -63,6 +63,14 @@ inline void ukernel(const float* __restrict a, const TB* __restrict b, int64_t l
     for (int j = 0; j < NVV; ++j) out[r][j] = acc[r][j];
 }
 
+// VW elements of an image row (w wide) from column c0, zero outside [0, w): the row copies of the
+// GEMM convs' windows and of the Winograd input gather.
+template <typename TX>
+VILRT_HOT_INLINE R load_row_padded(const TX* row, int64_t c0, int64_t w) {
+  const int lo = int(std::clamp<int64_t>(-c0, 0, VW)), hi = int(std::clamp<int64_t>(w - c0, 0, VW));
+  return lo >= hi ? V::zero() : (lo == 0 && hi == VW ? V::load(row + c0) : V::load(V::range(lo, hi), row + c0));
+}
+
 // The row-direct path's input window of one tile: every channel's kh rows, the tile's columns plus
 // the kw halo, zero outside the image, as FP32 in win[c][kh][lw]. FP16 inputs are converted once
 // instead of once per kw tap, and the micro-kernel needs no border masks (FP32 too: 3 % faster on
@@ -81,11 +89,7 @@ void fill_window(float* __restrict win, int64_t lw, const ConvDesc& d, const TX*
       }
       const TX* row = x + c * sc + ih * d.w;
       prefetch_next_tile(row + iw0);
-      for (int64_t i = 0; i < lw; i += VW) {
-        const int64_t c0 = iw0 + i;
-        const int lo = int(std::clamp<int64_t>(-c0, 0, VW)), hi = int(std::clamp<int64_t>(d.w - c0, 0, VW));
-        V::store(dst + i, lo >= hi ? V::zero() : (lo == 0 && hi == VW ? V::load(row + c0) : V::load(V::range(lo, hi), row + c0)));
-      }
+      for (int64_t i = 0; i < lw; i += VW) V::store(dst + i, load_row_padded(row, iw0 + i, d.w));
     }
 }
 

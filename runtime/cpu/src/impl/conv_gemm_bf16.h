@@ -69,16 +69,8 @@ void bf16_fill_window(uint16_t* __restrict win, int64_t lw, const ConvDesc& d, c
       const TX* r0 = in_rows ? x + (2 * cp) * sc + ih * d.w : x;
       const TX* r1 = second ? r0 + sc : r0;
       for (int64_t i = 0; i < lw; i += VW) {
-        R v0 = V::zero(), v1 = V::zero();
-        if (in_rows) {
-          const int64_t c0 = iw0 + i;
-          const int lo = int(std::clamp<int64_t>(-c0, 0, VW)), hi = int(std::clamp<int64_t>(d.w - c0, 0, VW));
-          if (lo < hi) {
-            const bool full = lo == 0 && hi == VW;
-            v0 = full ? V::load(r0 + c0) : V::load(V::range(lo, hi), r0 + c0);
-            if (second) v1 = full ? V::load(r1 + c0) : V::load(V::range(lo, hi), r1 + c0);
-          }
-        }
+        const R v0 = in_rows ? load_row_padded(r0, iw0 + i, d.w) : V::zero();
+        const R v1 = in_rows && second ? load_row_padded(r1, iw0 + i, d.w) : V::zero();
         const __m512bh p = _mm512_cvtne2ps_pbh(v1, v0);  // low 16 = channel 2cp, high 16 = 2cp + 1
         _mm512_storeu_si512(dst + i * 2, _mm512_permutexvar_epi16(idx, (__m512i)p));
       }

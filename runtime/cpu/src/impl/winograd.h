@@ -59,11 +59,7 @@ void wino_input(const ConvDesc& d, const TX* __restrict xg, int64_t sc, int64_t 
           for (int64_t q = 0; q < span; q += VW) V::store(rowb + q, V::zero());
         } else {
           const TX* row = xc + iy * d.w;
-          for (int64_t q = 0; q < span; q += VW) {
-            const int64_t c0q = ix0 + q;
-            const int lo = int(std::clamp<int64_t>(-c0q, 0, VW)), hi = int(std::clamp<int64_t>(d.w - c0q, 0, VW));
-            V::store(rowb + q, lo >= hi ? V::zero() : (lo == 0 && hi == VW ? V::load(row + c0q) : V::load(V::range(lo, hi), row + c0q)));
-          }
+          for (int64_t q = 0; q < span; q += VW) V::store(rowb + q, load_row_padded(row, ix0 + q, d.w));
         }
         for (int j = 0; j < 6; ++j) {
           float* g = gt + (i * 6 + j) * NT + la;

@@ -66,7 +66,7 @@ Act named_act(ir::OpType op, const ir::Node& n, const char* field, float alpha, 
 bool se_view(const Op& op, SeView& v) {
   const auto* a = dynamic_cast<const FusedAttnOp*>(&op);
   if (!a || a->kind != FusedAttnOp::Kind::SE) return false;
-  v = {&a->x, &a->y, a->s, a->w[0].data(), a->w[1].data(), a->w[2].data(), a->w[3].data(), &a->act, &a->gate};
+  v = {&a->x, a->s, a->w[0].data(), a->w[1].data(), a->w[2].data(), a->w[3].data(), &a->act, &a->gate};
   return true;
 }
 

@@ -23,7 +23,6 @@ std::unique_ptr<Op> make_fused_attention(const Plan& p, const Kernel& kn, const 
 // for the backend fusion of SE into the 1x1 conv it feeds (fusion.cpp); false for any other op.
 struct SeView {
   const PlaneRef* x = nullptr;
-  const PlaneRef* y = nullptr;
   int64_t s = 0;
   const float *w1 = nullptr, *b1 = nullptr, *w2 = nullptr, *b2 = nullptr;
   const Act* act = nullptr;
