@@ -55,10 +55,19 @@ std::string describe_plan(const Plan& p) {
   o += fmt::format("kernels: {}", p.kernels.size());
   for (const auto& [k, n] : kinds) o += fmt::format("  {} {}", k, n);
   o += "\n";
+  if (p.bf16) {
+    int convs = 0, dots = 0;
+    for (const auto& k : p.kernels) {
+      convs += is_conv_kind(k.kind) && k.kind != KernelKind::ConvDepthwise;
+      dots += k.bf16;
+    }
+    o += fmt::format("bf16 dot products allowed on {} of {} dense convs (bf16-dot below)\n", dots, convs);
+  }
   for (size_t i = 0; i < p.kernels.size(); ++i) {
     const Kernel& k = p.kernels[i];
     o += fmt::format("[{:4}] {:<20} {:<40} {}", i, kernel_kind_name(k.kind), k.name, to_string(k.storage));
     if (!k.fp32_reason.empty()) o += " (fp32: " + k.fp32_reason + ")";
+    if (k.bf16) o += " bf16-dot";
     if (k.has_conv) {
       const auto& c = k.conv;
       o += fmt::format("  k{}x{} s{}x{} p{},{},{},{} g{} act={}", c.kernel_h, c.kernel_w, c.stride_h, c.stride_w, c.pad_top,

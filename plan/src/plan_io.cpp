@@ -98,7 +98,7 @@ Offset<fbp::Kernel> write_kernel(FlatBufferBuilder& b, const Kernel& k) {
   const auto fused_from = strings(b, k.fused_from);
   const auto name = b.CreateString(k.name);
   return fbp::CreateKernel(b, uint16_t(k.kind), name, fused_from, ops_v, outputs, attrs_v, conv, epi, fbp::DType(k.storage),
-                           fbp::DType(k.accumulate), fp32_reason, dispatch, workgroup, spec_v, k.macs);
+                           fbp::DType(k.accumulate), fp32_reason, dispatch, workgroup, spec_v, k.macs, k.bf16);
 }
 
 [[noreturn]] void bad(const std::string& origin, const std::string& msg) {
@@ -168,6 +168,7 @@ Kernel read_kernel(const fbp::Kernel* k) {
   if (k->spec_constants())
     for (const auto* s : *k->spec_constants()) r.spec_constants.push_back({s->id(), s->value()});
   r.macs = k->macs();
+  r.bf16 = k->bf16();
   return r;
 }
 

@@ -307,6 +307,10 @@ void check_kernel(const Plan& p, size_t k) {
   // Operand 0 is the activation every backend indexes as a binding.
   if (kn.operands[0].type != Operand::Type::Binding) bad(fmt::format("{}: operand 0 is not a binding", ctx));
   if (kn.outputs.size() != 1) bad(fmt::format("{}: {} outputs, expected 1", ctx, kn.outputs.size()));
+  if (kn.bf16 && !p.bf16) bad(fmt::format("{}: field bf16 is set in a plan whose precision is {}, not bf16", ctx, precision_name(p)));
+  if (kn.bf16 && !is_conv_kind(kn.kind)) bad(fmt::format("{}: field bf16 is set on a kernel that is not a conv", ctx));
+  if (kn.bf16 && !kn.fp32_reason.empty())
+    bad(fmt::format("{}: field bf16 is set on an FP32 island ({})", ctx, kn.fp32_reason));
   if (kn.outputs[0] >= p.bindings.size()) bad(fmt::format("{}: output binding {} of {}", ctx, kn.outputs[0], p.bindings.size()));
   const Binding& ob = p.bindings[kn.outputs[0]];
   if (ob.layout == Layout::NC4HW4 && !info.packed_ok) bad(fmt::format("{}: output is NC4HW4, which {} does not take", ctx, info.name));

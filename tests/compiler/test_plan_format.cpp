@@ -2,6 +2,7 @@
 // semantically broken plans with a message naming the failed check.
 #include <cstring>
 #include <filesystem>
+#include <map>
 
 #include "test_util.h"
 #include "vilrt/plan/half.h"
@@ -108,6 +109,64 @@ TEST(PlanFormat, Bf16KeepsTheLogitsConvFp32) {
       EXPECT_EQ(k.storage, plan::DType::F32) << k.name;
     }
   EXPECT_EQ(islands, 1);
+}
+
+// Which convs of a bf16 plan may take BF16 dot products is a per-kernel field: by default the dense
+// convs from 32 output channels per group; with bf16_all_convs every dense conv (the calibration's
+// candidates). Never a depthwise conv, an FP32 island (the logits conv) or a plan of another precision.
+TEST(PlanFormat, Bf16ConvFlagsFollowTheRuleAndAreVerified) {
+  G b;
+  b.g.name = "flags";
+  b.g.add_input("x", {1, 16, 8, 8});
+  const std::string wide = b.conv("wide", "x", 16, 48, 3, 1, 1);      // 48 output channels
+  const std::string narrow = b.conv("narrow", wide, 48, 16, 1, 1, 1);  // 16
+  const std::string dw = b.conv("dw", narrow, 16, 16, 3, 1, 16);      // depthwise
+  b.g.add_output(b.conv("logits", dw, 16, 1, 1, 1, 1, false));
+  ir::verify(b.g);
+  auto flags = [](const plan::Plan& p) {
+    std::map<std::string, bool> f;
+    for (const auto& k : p.kernels) f[k.name] = k.bf16;
+    return f;
+  };
+  CompileOptions o;
+  o.bf16 = true;
+  const plan::Plan def = compile(b.g, o).plan;
+  EXPECT_EQ(flags(def), (std::map<std::string, bool>{{"wide", true}, {"narrow", false}, {"dw", false}, {"logits", false}}));
+  o.bf16_all_convs = true;
+  const plan::Plan all = compile(b.g, o).plan;
+  EXPECT_EQ(flags(all), (std::map<std::string, bool>{{"wide", true}, {"narrow", true}, {"dw", false}, {"logits", false}}));
+  const plan::Plan back = plan::deserialize(plan::serialize(all));
+  EXPECT_EQ(flags(back), flags(all));
+  EXPECT_NE(plan::describe_plan(back).find("bf16 dot products allowed on 2 of 3 dense convs"), std::string::npos)
+      << plan::describe_plan(back);
+  CompileOptions h;
+  h.fp16 = true;
+  h.bf16_all_convs = true;  // ignored without bf16
+  for (const auto& [name, on] : flags(compile(b.g, h).plan)) EXPECT_FALSE(on) << name;
+
+  auto refused = [&](plan::Plan p, const std::string& want) {
+    const std::string e = error_of(plan::serialize(p));
+    EXPECT_NE(e.find(want), std::string::npos) << e;
+  };
+  auto index_of = [](const plan::Plan& p, const std::string& name) {
+    for (size_t i = 0; i < p.kernels.size(); ++i)
+      if (p.kernels[i].name == name) return i;
+    return p.kernels.size();
+  };
+  plan::Plan fp16 = compile(b.g, h).plan;
+  fp16.kernels[index_of(fp16, "wide")].bf16 = true;
+  refused(fp16, "field bf16 is set in a plan whose precision is fp16");
+  plan::Plan island = all;
+  island.kernels[index_of(island, "logits")].bf16 = true;
+  refused(island, "field bf16 is set on an FP32 island (logits conv)");
+  G c;
+  c.g.name = "act";
+  c.g.add_input("x", {1, 4, 4, 4});
+  c.g.add_output(c.op(OpType::Relu, "r", {"x"}));
+  ir::verify(c.g);
+  plan::Plan act = compile(c.g, o).plan;
+  act.kernels.at(0).bf16 = true;
+  refused(act, "field bf16 is set on a kernel that is not a conv");
 }
 
 TEST(PlanFormat, TruncatedPlansAreRefused) {

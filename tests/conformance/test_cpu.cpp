@@ -121,6 +121,44 @@ TEST(ConformanceCpuPlan, Bf16PlanRunsBf16DotsOutsideItsIslands) {
   expect_close(run_engine(*engine, b.b), want, Regime::Bf16Dot, "bf16 plan");
 }
 
+// The per-kernel flag decides, not a channel rule: a bf16 plan compiled with every dense conv as a
+// BF16 candidate (what the calibration starts from) runs a 20-output-channel stride-1 3x3 on the BF16
+// row path, which the default rule (from 32 output channels) leaves on FP32 dot products. A 1x1 with
+// 24 outputs has no BF16 path under 32 (im2col / direct) and keeps the FP32 kernel either way.
+TEST(ConformanceCpuPlan, Bf16KernelFlagsChooseTheConvs) {
+  Builder b;
+  const auto x = b.in({1, 17, 7, 130});
+  const ir::Attrs a3 = {{"strides", std::vector<int64_t>{1, 1}}, {"pads", std::vector<int64_t>{1, 1, 1, 1}}, {"activation", std::string("relu")}};
+  const auto h = b.b.g.add_node(OpType::FusedConv, "narrow3x3", {x, b.w({20, 17, 3, 3}), b.w({20})}, a3);
+  const auto q = b.b.g.add_node(OpType::FusedConv, "narrow1x1", {h, b.w({24, 20, 1, 1}), b.w({24})}, {{"activation", std::string("relu")}});
+  b.b.g.add_output(b.b.g.add_node(OpType::FusedConv, "logits", {q, b.w({1, 24, 1, 1}), b.w({1})}, {{"activation", std::string("none")}}));
+  ir::verify(b.b.g);
+  const Tensor want = truth(b.b);
+  const bool dots = cpu::isa_supported(rt::CpuIsa::Avx512) && cpu::cpu_features().avx512bf16;
+  for (bool all : {false, true}) {
+    compiler::CompileOptions co = compile_options({Target::Cpu, Regime::Fp32});
+    co.bf16 = true;
+    co.bf16_all_convs = all;
+    auto plan = compiler::compile(b.b.g, co).plan;
+    rt::BackendOptions bo;
+    bo.threads = cpu_threads();
+    const auto seg = cpu::make_backend()->prepare(plan, 0, uint32_t(plan.kernels.size()), {}, bo);
+    for (const auto& ki : cpu::kernel_impls(*seg)) {
+      const plan::Kernel& kn = plan.kernels[ki.kernel];
+      if (!plan::is_conv_kind(kn.kind)) continue;
+      EXPECT_EQ(kn.bf16, all && kn.name != "logits") << kn.name;
+      EXPECT_EQ(ki.impl == "conv_gemm_bf16", dots && all && kn.name == "narrow3x3") << kn.name << " ran " << ki.impl;
+    }
+    rt::EngineOptions eo;
+    eo.backend = "cpu";
+    eo.threads = cpu_threads();
+    eo.log_config = false;
+    auto engine = rt::Engine::create(std::move(plan), eo);
+    expect_close(run_engine(*engine, b.b), want, all ? Regime::Bf16Dot : Regime::Fp16Storage,
+                 all ? "bf16 plan, all convs candidates" : "bf16 plan, default rule");
+  }
+}
+
 // Every plan kernel kind (the op table's VILRT_KERNEL_KIND list) is produced by at least one case
 // that the backend runs, or listed here as unsupported on it with the reason.
 std::set<plan::KernelKind> kinds_covered(Target t) {

@@ -18,6 +18,8 @@ set_tests_properties(robot.plan_fp32 robot.plan_fp16 PROPERTIES FIXTURES_REQUIRE
 
 vilrt_add_gtest(test_robot_api SOURCES test_robot_api.cpp
   LIBS vilrt_api vilrt_models vilrt_compiler)
+vilrt_add_gtest(test_calibrate SOURCES test_calibrate.cpp
+  LIBS vilrt_api vilrt_models vilrt_compiler vilrt_cpu)
 vilrt_add_gtest(test_robot_cli SOURCES test_robot_cli.cpp LIBS vilrt_pipeline
   PROPERTIES FIXTURES_REQUIRED robot_plans)
 add_dependencies(test_robot_cli vilrt)

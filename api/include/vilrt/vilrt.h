@@ -16,6 +16,7 @@
 #include <string>
 
 #include "vilrt/error.h"
+#include "vilrt/api/calibrate.h"
 #include "vilrt/api/eval.h"
 #include "vilrt/api/frame_io.h"
 #include "vilrt/api/latency.h"

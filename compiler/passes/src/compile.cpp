@@ -117,8 +117,9 @@ CompileResult compile(const ir::Graph& src, const CompileOptions& opts_in) {
       fail(ErrorCategory::InvalidArgument, "--fp32-node '{}' is not a node of the model", name);
   s.configuration = {
       fmt::format("backend: {}", plan::to_string(opts.backend)),
-      fmt::format("precision: {}", opts.bf16 ? "bf16 (fp16 storage, bf16 dot products where the CPU has them)"
-                                   : opts.fp16 ? "fp16 storage, fp32 arithmetic" : "fp32"),
+      fmt::format("precision: {}", !opts.bf16 ? (opts.fp16 ? "fp16 storage, fp32 arithmetic" : "fp32")
+                                   : opts.bf16_all_convs ? "bf16 (fp16 storage, bf16 dot products where the CPU has them: every dense conv, for calibration)"
+                                                         : "bf16 (fp16 storage, bf16 dot products where the CPU has them: convs from 32 output channels per group)"),
       fmt::format("layout: {}", (opts.layout == LayoutPolicy::Packed || (opts.layout == LayoutPolicy::Auto && opts.backend == plan::Backend::Vulkan)) ? "nc4hw4 (packed)" : "plain"),
       fmt::format("concat elimination: {}", opts.concat_elimination ? "on" : "off"),
       fmt::format("memory reuse: {}, alignment {} bytes", opts.memory_reuse ? "on" : "off", opts.arena_alignment),

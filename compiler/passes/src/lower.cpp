@@ -50,6 +50,7 @@ struct LKernel {
   bool removed = false;
   bool fp32 = false, fp32_inputs = false;
   std::string fp32_reason;
+  bool bf16 = false;  // bf16 plans: BF16 dot products allowed (plan::Kernel::bf16)
   double macs = 0;
   bool is_reshape = false;
 };
@@ -366,6 +367,16 @@ struct Lowering {
                         k.kind == KernelKind::GlobalQueryAttention ? "attention sums" : "long reduction";
       }
     }
+    if (opts.bf16)
+      for (auto& k : kernels)
+        if (!k.removed && !k.fp32 && plan::is_conv_kind(k.kind) && k.kind != KernelKind::ConvDepthwise) {
+          const Shape& w = g.shape_of(k.node.inputs[1]);
+          const int64_t cout_g = w[0] / std::max<int64_t>(1, k.node.attr_int("group", 1));
+          // Below 32 output channels per group (LiteViLNet's 16-channel high-resolution 3x3s) BF16
+          // rounding moved the road decision on real frames past 0.1 % of pixels; the calibration
+          // (bf16_all_convs, then vilrt/api/calibrate.h) decides those per conv instead.
+          k.bf16 = opts.bf16_all_convs || cout_g >= 32;
+        }
     // A root buffer is FP16 unless a writer is FP32, a reader needs FP32, or it is graph I/O.
     std::vector<bool> f32(values.size(), !opts.fp16);
     for (size_t i = 0; i < values.size(); ++i)
@@ -514,6 +525,7 @@ struct Lowering {
       const plan::Binding& ob = p.bindings[pk.outputs[0]];
       pk.storage = ob.dtype;
       pk.fp32_reason = k.fp32_reason;
+      pk.bf16 = k.bf16;
       pk.macs = k.macs;
       pk.spec_constants.push_back({plan::kSpecStorageF16, ob.dtype == DType::F16 ? 1 : 0});
       if (plan::is_conv_kind(k.kind)) set_conv(k.node, pk);

@@ -30,6 +30,10 @@ struct CompileOptions {
   // dot products where it has them. FP32 islands: those of fp16 plus the conv that writes a graph
   // output, directly or through weightless one-input kernels such as a resize (the logits conv).
   bool bf16 = false;
+  // bf16: which convs may take BF16 dot products (plan::Kernel::bf16). false: those with at least 32
+  // output channels per group; true: every dense conv outside the FP32 islands (the candidates a
+  // calibration, vilrt/api/calibrate.h, narrows down on real frames).
+  bool bf16_all_convs = false;
   plan::Backend backend = plan::Backend::Cpu;
   std::vector<std::string> fp32_nodes;  // source node names kept FP32 under fp16 (--fp32-node)
   bool verbose = false;                 // format_summary lists every rewrite

@@ -143,6 +143,10 @@ struct Kernel {
   std::vector<uint32_t> workgroup;  // x, y, z
   std::vector<SpecConstant> spec_constants;
   double macs = 0;
+  // bf16 plans, conv kinds only: the CPU may run this conv's dot products in BF16 (where it has
+  // them). Set by the compiler's rule (from 32 output channels per group) or by the BF16 calibration
+  // (vilrt/api/calibrate.h), which clears it on the convs whose rounding flips road decisions.
+  bool bf16 = false;
 };
 
 struct Buffer {

@@ -86,12 +86,11 @@ bool to_winograd(ConvOp& op, const KernelTable& t) {
 void to_bf16(ConvOp& op, const KernelTable& t) {
   const ConvDesc& d = op.d;
   const int64_t cout_g = d.cout / d.groups, K = op.pk.k;
-  // From 32 output channels on both paths. Taking the row path's convs with fewer (LiteViLNet's
-  // 16-channel 3x3s at 192x624) made the bf16 plan 11 % faster at 384x1248 (51.0 -> 45.5 ms, 2
-  // threads) but its road decision then agreed with the FP32 plan on 99.885 % of the KITTI object
-  // pixels (99.912 % without), under the 99.9 % bar, so they stay FP32.
+  // Where it pays: the im2col path from 32 output channels per group, the row path from 16
+  // (LiteViLNet's 16-channel 3x3s at 192x624: bf16 plan 384x1248 51.0 -> 45.5 ms, 2 threads, with
+  // all of them on BF16). Which convs may take BF16 at all is the plan's (make_op).
   const bool rows = conv_rowmode(d, t.conv_nt);
-  if (op.depthwise || t.isa != rt::CpuIsa::Avx512 || cout_g < 32 || K < 64) return;
+  if (op.depthwise || t.isa != rt::CpuIsa::Avx512 || cout_g < (rows ? 16 : 32) || K < 64) return;
   const int MR = t.conv_mr;
   const int64_t cb = op.pk.cblocks, K2 = (K + 1) / 2;
   if (rows) {  // pairs over input channels: [g][cblock][cin pair][kh][kw][MR][2]

@@ -46,7 +46,11 @@ std::unique_ptr<Op> make_op(const Plan& p, uint32_t k, const KernelTable& t, int
         // Winograd first: where it applies it beats the BF16 GEMM and keeps FP32 arithmetic (LiteViLNet
         // 384x1248, 2 threads: msfm.4's 3x3 convs 2.7 ms against 3.1); FP32 islands never take BF16.
         const bool wino = winograd && to_winograd(conv, t);
-        if (!wino && bf16 && kn.fp32_reason.empty()) to_bf16(conv, t);
+        // Which convs may take BF16: a bf16 plan says so per kernel (plan::Kernel::bf16: the
+        // compiler's rule or its calibration); the engine option on an fp16 plan applies the
+        // compiler's default rule (from 32 output channels per group, no FP32 island).
+        const bool allowed = p.bf16 ? kn.bf16 : kn.fp32_reason.empty() && conv.d.cout / conv.d.groups >= 32;
+        if (!wino && bf16 && allowed) to_bf16(conv, t);
         return op;
       }
       return m(p, kn, t);
