@@ -148,8 +148,22 @@ struct V {
     s = _mm_max_ss(s, _mm_shuffle_ps(s, s, 1));
     return _mm_cvtss_f32(s);
   }
-  template <typename T>
-  static R load_s2(M m, const T* p) {
+  // Even-indexed elements of p[0 .. 16) (stride-2 loads); m selects the lanes, which are all that is
+  // read. All lanes: two loads, p[0 .. 8) and p[7 .. 15) (its odd lanes are p[8], ..., p[14]), one
+  // in-lane shuffle and a cross-lane permute. Some lanes: a masked gather (FP32), element by element
+  // (FP16; borders only).
+  static R even_odd(__m256 a, __m256 b) {  // a0 a2 a4 a6 b1 b3 b5 b7
+    const __m256 s = _mm256_shuffle_ps(a, b, _MM_SHUFFLE(3, 1, 2, 0));  // a0 a2 b1 b3 | a4 a6 b5 b7
+    return _mm256_castpd_ps(_mm256_permute4x64_pd(_mm256_castps_pd(s), _MM_SHUFFLE(3, 1, 2, 0)));
+  }
+  static R load_s2(M m, const float* p) {
+    if (_mm256_movemask_ps(_mm256_castsi256_ps(m)) == 0xFF) return even_odd(_mm256_loadu_ps(p), _mm256_loadu_ps(p + 7));
+    return _mm256_mask_i32gather_ps(_mm256_setzero_ps(), p, _mm256_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14), _mm256_castsi256_ps(m), 4);
+  }
+  static R load_s2(M m, const half_t* p) {
+    if (_mm256_movemask_ps(_mm256_castsi256_ps(m)) == 0xFF)
+      return even_odd(_mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p))),
+                      _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 7))));
     alignas(32) int32_t mk[8];
     _mm256_store_si256(reinterpret_cast<__m256i*>(mk), m);
     alignas(32) float t[8];
