@@ -161,7 +161,7 @@ Bf16CalibrationReport calibrate_bf16(plan::Plan& plan, const plan::Plan& referen
   std::vector<Bf16ConvSensitivity> convs;
   {
     rt::BackendOptions bo;
-    bo.threads = 1;
+    bo.threads = o.threads;  // the runs' own configuration: what fuses may depend on it
     const auto seg = cpu::make_backend()->prepare(plan, 0, uint32_t(plan.kernels.size()), {}, bo);
     for (const auto& ki : cpu::kernel_impls(*seg))
       if (plan.kernels[ki.kernel].bf16 && ki.impl == "conv_gemm_bf16")

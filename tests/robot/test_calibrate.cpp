@@ -160,8 +160,8 @@ TEST(Bf16Calibration, KeepsTheLeastSensitivePrefixThatMeetsTheTarget) {
   const Bf16CalibrationReport r = calibrate_bf16(calibrated, p.reference, fr, co);
   SCOPED_TRACE(format_calibration(r));
   EXPECT_EQ(r.frames, 2);
-  // The flagged convs this CPU runs on BF16 are the candidates (at least the 16-channel row-path ones).
-  ASSERT_GE(r.convs.size(), 3u);
+  // The flagged convs this CPU runs on BF16 are the candidates (the 16-channel row-path ones at least).
+  ASSERT_GE(r.convs.size(), 1u);
   EXPECT_EQ(int(r.convs.size()) + r.not_bf16_here, int(candidates.size()));
   EXPECT_EQ(r.kept_bf16 + r.kept_fp32, int(r.convs.size()));
   // Every candidate once; the plan's flags are the kept prefix, nothing else flagged.
@@ -188,8 +188,9 @@ TEST(Bf16Calibration, KeepsTheLeastSensitivePrefixThatMeetsTheTarget) {
   }
   EXPECT_EQ(pixels, r.pixels);
   EXPECT_DOUBLE_EQ(1.0 - double(differ) / double(pixels), r.agreement_final);
-  if (r.kept_bf16 > 0) EXPECT_GE(r.agreement_final, r.target);
-  EXPECT_GE(r.agreement_final, std::min(r.agreement_all, r.target));
+  // Kept convs mean their prefix met the target; a floor that meets it means the result does.
+  if (r.kept_bf16 > 0 || r.agreement_floor >= r.target) EXPECT_GE(r.agreement_final, r.target);
+  if (r.kept_bf16 == 0) EXPECT_DOUBLE_EQ(r.agreement_final, r.agreement_floor);
   EXPECT_NE(calibrated.metadata.at("bf16_calibration").find("candidate convs on BF16"), std::string::npos);
   // The calibrated plan verifies and round-trips.
   EXPECT_EQ(plan::serialize(plan::deserialize(plan::serialize(calibrated))), plan::serialize(calibrated));
