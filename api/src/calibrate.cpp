@@ -23,13 +23,12 @@ struct Runner {
   const Bf16CalibrationOptions& o;
   int runs = 0;
 
-  Probs run(const plan::Plan& p) {
+  Probs run(plan::Plan p) {
     rt::EngineOptions eo;
     eo.backend = "cpu";
     eo.threads = o.threads;
     eo.log_config = false;
-    eo.fallback = rt::FallbackPolicy::AllowCpu;
-    Pipeline pipe(rt::Engine::create(p, eo), o.pipeline);
+    Pipeline pipe(rt::Engine::create(std::move(p), eo), o.pipeline);
     Probs out;
     out.reserve(frames.size());
     Result r;
@@ -42,30 +41,16 @@ struct Runner {
   }
 };
 
-struct Tally {
-  uint64_t pixels = 0, disagreements = 0;
-  double max_abs_diff = 0;
-  double agreement() const { return pixels ? 1.0 - double(disagreements) / double(pixels) : 1.0; }
-};
-
-Tally tally(const Probs& a, const Probs& ref, float threshold, const std::vector<LoadedFrame>& frames) {
-  Tally t;
+// Pixels whose decision differs from the reference's, over all frames.
+uint64_t disagreements_of(const Probs& a, const Probs& ref, float threshold, const std::vector<LoadedFrame>& frames) {
+  uint64_t n = 0;
   for (size_t i = 0; i < a.size(); ++i) {
     if (a[i].size() != ref[i].size())
       fail(ErrorCategory::InvalidArgument, "calibration: frame {}: the plan's probability map is {}x{}, the reference's {}x{}",
            frames[i].id, a[i].cols, a[i].rows, ref[i].cols, ref[i].rows);
-    const auto c = pipeline::compare_probabilities(a[i], ref[i], threshold);
-    t.pixels += c.pixels;
-    t.disagreements += c.disagreements;
-    t.max_abs_diff = std::max(t.max_abs_diff, double(c.max_abs_diff));
+    n += pipeline::compare_probabilities(a[i], ref[i], threshold).disagreements;
   }
-  return t;
-}
-
-bool identical(const Probs& a, const Probs& b) {
-  for (size_t i = 0; i < a.size(); ++i)
-    if (cv::norm(a[i], b[i], cv::NORM_INF) != 0) return false;
-  return true;
+  return n;
 }
 
 void check_same_io(const plan::Plan& p, const plan::Plan& ref) {
@@ -177,28 +162,20 @@ Bf16CalibrationReport calibrate_bf16(plan::Plan& plan, const plan::Plan& referen
 
   Runner run{frames, o};
   const Probs ref = run.run(reference);
-  const Probs floor = run.run(with_bf16(plan, convs, std::vector<bool>(n, false)));
-  const Probs all = run.run(with_bf16(plan, convs, std::vector<bool>(n, true)));
-  if (identical(floor, all))
-    fail(ErrorCategory::Internal, "calibration: plan '{}': its {} BF16 convs left every probability as the FP32 convs do",
-         plan.model_name, n);
-  const Tally tf = tally(floor, ref, o.threshold, frames), ta = tally(all, ref, o.threshold, frames);
-  r.pixels = tf.pixels;
-  if (o.log)
-    o.log(fmt::format("reference: {} frame(s), {} pixels; no conv on BF16 {:.4f} %, all {} candidates {:.4f} %", r.frames, r.pixels,
-                      100 * tf.agreement(), n, 100 * ta.agreement()));
+  for (const auto& m : ref) r.pixels += uint64_t(m.total());
   std::vector<double> macs;
   for (const auto& c : convs) macs.push_back(c.macs);
-  auto disagreements = [&](const std::vector<bool>& on) -> uint64_t {
-    if (std::none_of(on.begin(), on.end(), [](bool b) { return b; })) return tf.disagreements;
-    if (std::all_of(on.begin(), on.end(), [](bool b) { return b; })) return ta.disagreements;
-    return tally(run.run(with_bf16(plan, convs, on)), ref, o.threshold, frames).disagreements;
+  auto disagreements = [&](const std::vector<bool>& on) {
+    return disagreements_of(run.run(with_bf16(plan, convs, on)), ref, o.threshold, frames);
   };
   const Bf16Choice ch = choose_bf16_prefix(macs, r.pixels, o.target_agreement, disagreements, o.log);
 
   r.agreement_floor = agreement(ch.floor, r.pixels);
   r.agreement_all = agreement(ch.all, r.pixels);
   r.agreement_final = agreement(ch.kept, r.pixels);
+  if (o.log)
+    o.log(fmt::format("reference: {} frame(s), {} pixels; no conv on BF16 {:.4f} %, all {} candidates {:.4f} %, kept {:.4f} %", r.frames,
+                      r.pixels, 100 * r.agreement_floor, n, 100 * r.agreement_all, 100 * r.agreement_final));
   double macs_all = 0, macs_kept = 0;
   std::vector<bool> on(n, false);
   for (size_t i = 0; i < n; ++i) {

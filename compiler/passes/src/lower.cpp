@@ -372,10 +372,9 @@ struct Lowering {
         if (!k.removed && !k.fp32 && plan::is_conv_kind(k.kind) && k.kind != KernelKind::ConvDepthwise) {
           const Shape& w = g.shape_of(k.node.inputs[1]);
           const int64_t cout_g = w[0] / std::max<int64_t>(1, k.node.attr_int("group", 1));
-          // Below 32 output channels per group (LiteViLNet's 16-channel high-resolution 3x3s) BF16
-          // rounding moved the road decision on real frames past 0.1 % of pixels; the calibration
-          // (bf16_all_convs, then vilrt/api/calibrate.h) decides those per conv instead.
-          k.bf16 = opts.bf16_all_convs || cout_g >= 32;
+          // The default rule (plan::kBf16MinCoutPerGroup), or every dense conv as a candidate of
+          // the calibration (vilrt/api/calibrate.h).
+          k.bf16 = opts.bf16_all_convs || cout_g >= plan::kBf16MinCoutPerGroup;
         }
     // A root buffer is FP16 unless a writer is FP32, a reader needs FP32, or it is graph I/O.
     std::vector<bool> f32(values.size(), !opts.fp16);

@@ -148,6 +148,10 @@ struct Kernel {
   // (vilrt/api/calibrate.h), which clears it on the convs whose rounding flips road decisions.
   bool bf16 = false;
 };
+// The default rule for Kernel::bf16: dense convs with at least this many output channels per group
+// (the compiler's, and the CPU engine option's on fp16 plans). Below it, LiteViLNet's 16-channel
+// high-resolution 3x3s moved the road decision on real frames past 0.1 % of pixels.
+inline constexpr int64_t kBf16MinCoutPerGroup = 32;
 
 struct Buffer {
   uint64_t offset = 0, size = 0;

@@ -48,8 +48,8 @@ std::unique_ptr<Op> make_op(const Plan& p, uint32_t k, const KernelTable& t, int
         const bool wino = winograd && to_winograd(conv, t);
         // Which convs may take BF16: a bf16 plan says so per kernel (plan::Kernel::bf16: the
         // compiler's rule or its calibration); the engine option on an fp16 plan applies the
-        // compiler's default rule (from 32 output channels per group, no FP32 island).
-        const bool allowed = p.bf16 ? kn.bf16 : kn.fp32_reason.empty() && conv.d.cout / conv.d.groups >= 32;
+        // compiler's default rule (plan::kBf16MinCoutPerGroup, no FP32 island).
+        const bool allowed = p.bf16 ? kn.bf16 : kn.fp32_reason.empty() && conv.d.cout / conv.d.groups >= plan::kBf16MinCoutPerGroup;
         if (!wino && bf16 && allowed) to_bf16(conv, t);
         return op;
       }
