@@ -5,13 +5,15 @@
 # ratios, max |output - PyTorch| and road-decision agreement.
 #
 # usage: bench/compare/run.sh [--threads N] [--shape HxW] [--iterations N] [--warmup N] [--repeats N]
-#                             [--rounds N] [--build DIR] [--work DIR] [--no-torch]
+#                             [--rounds N] [--build DIR] [--work DIR] [--no-torch] [--calibrate DIR ...]
+# --calibrate DIR (repeatable): also time a bf16 plan calibrated on that folder's real frames
+# (`vilrt compile --precision bf16 --calibrate DIR`, compiled once before the rounds) as vilrt_bf16_cal.
 # needs: a build (scripts/setup.sh: build/bin/vilrt), Debian's /usr/bin/python3 with
 # torch + onnx, node, and `npm install --ignore-scripts` run once in bench/compare.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
-threads=2 shape=384x1248 iterations=10 warmup=3 repeats=3 rounds=2 build="$root/build" work="" torch=1
+threads=2 shape=384x1248 iterations=10 warmup=3 repeats=3 rounds=2 build="$root/build" work="" torch=1 calibrate=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --threads) threads="$2"; shift 2 ;;
@@ -23,6 +25,7 @@ while [[ $# -gt 0 ]]; do
     --build) build="$2"; shift 2 ;;
     --work) work="$2"; shift 2 ;;
     --no-torch) torch=0; shift ;;
+    --calibrate) calibrate+=(--calibrate "$2"); shift 2 ;;
     *) echo "unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -41,11 +44,20 @@ fi
 record() {  # name json-file-or-line
   "$py" -c 'import json,sys; d=json.loads(sys.argv[2]); d["name"]=sys.argv[1]; print(json.dumps(d))' "$1" "$2" >> "$work/results.jsonl"
 }
+precs=(fp32 fp16 fp16_bf16)
+if [[ ${#calibrate[@]} -gt 0 ]]; then
+  echo "compiling the calibrated bf16 plan (log: $work/bf16_cal.log)"
+  "$vilrt" compile "$work/model.onnx" --backend cpu --precision bf16 "${calibrate[@]}" --threads "$threads" \
+    -o "$work/bf16_cal.plan" > "$work/bf16_cal.log" 2>&1
+  grep -A2 '^bf16 calibration' "$work/bf16_cal.log" | sed 's/^/  /'
+  precs+=(bf16_cal)
+fi
 for r in $(seq 1 "$rounds"); do
   echo "round $r/$rounds"
-  for prec in fp32 fp16 fp16_bf16; do
+  for prec in "${precs[@]}"; do
     flag=""; [[ $prec == fp16 ]] && flag="--fp16"; [[ $prec == fp16_bf16 ]] && flag="--precision bf16"
-    "$vilrt" bench "$work/model.onnx" --backend cpu --threads "$threads" $flag --inputs "$work/io" --warmup "$warmup" \
+    model="$work/model.onnx"; [[ $prec == bf16_cal ]] && model="$work/bf16_cal.plan"
+    "$vilrt" bench "$model" --backend cpu --threads "$threads" $flag --inputs "$work/io" --warmup "$warmup" \
       --iterations "$iterations" --repeats "$repeats" --no-peak --export-json "$work/vilrt_$prec.json" \
       --save-outputs "$work/out_vilrt_$prec" > "$work/vilrt_$prec.log" 2>&1
     record "vilrt_$prec" "$(cat "$work/vilrt_$prec.json")"

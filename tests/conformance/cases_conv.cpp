@@ -68,6 +68,13 @@ void add_conv_cases(std::vector<Case>& v) {
   // the row path's window with a dilated halo and per group
   v.push_back(conv("conv3x3_dil2_wide_6to7_9x101", same(6, 7, 9, 101, 3, 1, 1, "none", false, false, 2)));
   v.push_back(conv("conv3x3_grouped2_wide_12to8_7x100", same(12, 8, 7, 100, 3, 1, 2, "relu")));
+  // the stride-2 row path (conv_rowmode_s2: rows of at least two pixel tiles): odd input widths (a
+  // right edge inside the last vector), 5x5, a dilated halo, 1x1, per group, a residual
+  v.push_back(conv("conv3x3_s2_wide_3to16_9x203", same(3, 16, 9, 203, 3, 2, 1, "hardswish")));
+  v.push_back(conv("conv5x5_s2_wide_5to13_8x231_res", same(5, 13, 8, 231, 5, 2, 1, "relu", true)));
+  v.push_back(conv("conv3x3_s2_dil2_wide_6to7_9x205", same(6, 7, 9, 205, 3, 2, 1, "none", false, false, 2)));
+  v.push_back(conv("conv1x1_s2_wide_8to12_6x200", same(8, 12, 6, 200, 1, 2, 1, "relu")));
+  v.push_back(conv("conv3x3_s2_grouped2_wide_12to8_7x201", same(12, 8, 7, 201, 3, 2, 2, "sigmoid")));
   // the BF16 row path (K >= 64, >= 32 output channels, not Winograd's): an odd channel count's zero
   // pair half, a dilated halo, a 32-pixel last tile; per group; 5x5
   v.push_back(conv("conv3x3_dil2_wide_9to33_8x130", same(9, 33, 8, 130, 3, 1, 1, "hardswish", false, false, 2)));
@@ -117,6 +124,9 @@ void add_conv_cases(std::vector<Case>& v) {
       v.push_back(conv(fmt::format("dw{}x{}_s{}_13_9x11", k, k, s), same(13, 13, 9, 11, k, s, 13, "relu")));
       v.push_back(conv(fmt::format("dw{}x{}_s{}_24_8x151", k, k, s), same(24, 24, 8, 151, k, s, 24, k == 7 ? "gelu" : "hardswish", s == 1)));
     }
+  // stride 2 on even widths: the interior's unmasked stride-2 loads read one element past their last
+  // tap, which must stay inside the row
+  for (int64_t k : {3, 5, 7}) v.push_back(conv(fmt::format("dw{}x{}_s2_16_7x160", k, k), same(16, 16, 7, 160, k, 2, 16, "relu")));
   v.push_back(conv("dw3x3_dil2_5_9x70", same(5, 5, 9, 70, 3, 1, 5, "none", false, false, 2)));
   v.push_back(conv("dw5x5_s2_40_15x11_blend", same(40, 40, 15, 11, 5, 2, 40, "relu", true, true)));
   v.push_back(conv("dw7x7_128_12x39_nobias", same(128, 128, 12, 39, 7, 1, 128, "gelu", false, false, 1, false)));

@@ -65,6 +65,12 @@ struct V {
   }
   static float sum(R a) { return _mm512_reduce_add_ps(a); }
   static float hmax(R a) { return _mm512_reduce_max_ps(a); }
+  // Even-indexed elements of p[0 .. 2W), all of which may be read: two loads and a permute.
+  template <typename T>
+  static R load_s2_all(const T* p) {
+    const __m512i idx = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
+    return _mm512_permutex2var_ps(load(p), idx, load(p + 16));
+  }
   // Even-indexed elements of p[0 .. 2W) (stride-2 loads); m selects valid pairs' lanes.
   template <typename T>
   static R load_s2(M m, const T* p) {
@@ -170,6 +176,9 @@ struct V {
     for (int i = 0; i < 8; ++i) t[i] = mk[i] ? to_f(p[2 * i]) : 0.f;
     return _mm256_load_ps(t);
   }
+  // Even-indexed elements of p[0 .. 16), all of which may be read.
+  template <typename T>
+  static R load_s2_all(const T* p) { return load_s2(first(W), p); }
   // p[0], p[4], ..., p[28] (reads p[0 .. 32)).
   static R load_s4(const float* p) { return _mm256_i32gather_ps(p, _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28), 4); }
   static float to_f(float x) { return x; }
@@ -209,6 +218,8 @@ struct V {
   static float hmax(R a) { return a; }
   template <typename T>
   static R load_s2(M m, const T* p) { return load(m, p); }
+  template <typename T>
+  static R load_s2_all(const T* p) { return load(p); }
   static R load_s4(const float* p) { return *p; }
 };
 #endif

@@ -89,6 +89,9 @@ struct V {
   // Even-indexed elements of p[0 .. 2W) (stride-2 loads); m selects valid pairs' lanes.
   // p[0], p[4], p[8], p[12] (reads p[0 .. 16)).
   static R load_s4(const float* p) { return vld4q_f32(p).val[0]; }
+  // Even-indexed elements of p[0 .. 8), all of which may be read.
+  template <typename T>
+  static R load_s2_all(const T* p) { return load_s2(first(W), p); }
   static R load_s2(M m, const float* p) {
     if (all(m)) return vld2q_f32(p).val[0];
     alignas(16) uint32_t mk[4];

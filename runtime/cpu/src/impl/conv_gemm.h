@@ -71,30 +71,52 @@ VILRT_HOT_INLINE R load_row_padded(const TX* row, int64_t c0, int64_t w) {
   return lo >= hi ? V::zero() : (lo == 0 && hi == VW ? V::load(row + c0) : V::load(V::range(lo, hi), row + c0));
 }
 
+// Lanes l of row[c0 + 2 l], zero outside [0, w): the stride-2 window's phases. The unmasked load
+// reads row[c0 .. c0 + 2 VW), so it is taken only where all of that lies inside the row.
+template <typename TX>
+VILRT_HOT_INLINE R load_row_padded_s2(const TX* row, int64_t c0, int64_t w) {
+  if (c0 >= 0 && c0 + 2 * VW <= w) return V::load_s2_all(row + c0);
+  const int lo = int(std::clamp<int64_t>((1 - c0) / 2, 0, VW));
+  const int hi = c0 >= w ? 0 : int(std::clamp<int64_t>((w - 1 - c0) / 2 + 1, 0, VW));
+  return lo >= hi ? V::zero() : V::load_s2(V::range(lo, hi), row + c0);
+}
+
 // The row-direct path's input window of one tile: every channel's kh rows, the tile's columns plus
 // the kw halo, zero outside the image, as FP32 in win[c][kh][lw]. FP16 inputs are converted once
 // instead of once per kw tap, and the micro-kernel needs no border masks (FP32 too: 3 % faster on
-// LiteViLNet's high-resolution 3x3 convs than reading the planes directly).
-template <typename TX>
+// LiteViLNet's high-resolution 3x3 convs than reading the planes directly). Column stride 2
+// (conv_rowmode_s2): each row is [even phase | odd phase] of lw / 2 each, columns iw0 + 2 i and
+// iw0 + 2 i + 1.
+template <typename TX, int S = 1>
 void fill_window(float* __restrict win, int64_t lw, const ConvDesc& d, const TX* __restrict x, int64_t sc, int64_t oh, int64_t ow0,
                  int64_t cin_g) {
-  const int64_t iw0 = ow0 - d.pl;
+  const int64_t iw0 = ow0 * S - d.pl;
   for (int64_t c = 0; c < cin_g; ++c)
     for (int kh = 0; kh < d.kh; ++kh) {
       float* dst = win + (c * d.kh + kh) * lw;
-      const int64_t ih = oh - d.pt + int64_t(kh) * d.dh;
+      const int64_t ih = oh * d.sh - d.pt + int64_t(kh) * d.dh;
       if (ih < 0 || ih >= d.h) {
         for (int64_t i = 0; i < lw; i += VW) V::store(dst + i, V::zero());
         continue;
       }
       const TX* row = x + c * sc + ih * d.w;
-      prefetch_next_tile(row + iw0);
-      for (int64_t i = 0; i < lw; i += VW) V::store(dst + i, load_row_padded(row, iw0 + i, d.w));
+      if constexpr (S == 1) {
+        prefetch_next_tile(row + iw0);
+        for (int64_t i = 0; i < lw; i += VW) V::store(dst + i, load_row_padded(row, iw0 + i, d.w));
+      } else {
+        prefetch_next_tile(row + iw0 + NT);  // the next tile's 2 NT columns
+        prefetch_next_tile(row + iw0 + 2 * NT);
+        const int64_t lp = lw / 2;
+        for (int ph = 0; ph < 2; ++ph)
+          for (int64_t i = 0; i < lp; i += VW) V::store(dst + ph * lp + i, load_row_padded_s2(row, iw0 + ph + 2 * i, d.w));
+      }
     }
 }
 
 // The row-direct micro-kernel over a filled window (no masks, no skipped rows: the window is zero
-// there); same K order (c, kh, kw) as the packed weights.
+// there); same K order (c, kh, kw) as the packed weights. S = 2: tap offset o = kw * dw is phase
+// o % 2, shifted by o / 2.
+template <int S = 1>
 inline void ukernel_win(const float* __restrict a, const float* __restrict win, int64_t lw, const ConvDesc& d, int64_t cin_g,
                         R (&acc)[MR][NV]) {
   for (int r = 0; r < MR; ++r)
@@ -103,7 +125,8 @@ inline void ukernel_win(const float* __restrict a, const float* __restrict win, 
   for (int64_t q = 0; q < rows; ++q) {
     const float* row = win + q * lw;
     for (int kw = 0; kw < d.kw; ++kw) {
-      const float* b = row + kw * d.dw;
+      const int64_t o = int64_t(kw) * d.dw;
+      const float* b = S == 1 ? row + o : row + (o & 1) * (lw / 2) + (o >> 1);
       R bv[NV];
       for (int j = 0; j < NV; ++j) bv[j] = V::load(b + j * VW);
       for (int r = 0; r < MR; ++r) {
@@ -221,8 +244,10 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
   const bool direct = d.kh == 1 && d.kw == 1 && d.sh == 1 && d.sw == 1 && d.pt == 0 && d.pl == 0 &&
                       d.oh == d.h && d.ow == d.w;
   const int T = ex.pool->threads();
-  // Row mode: stride-1 convs over wide rows run on each tile's input window, no im2col (tiles never span rows).
-  const bool rowmode = !direct && conv_rowmode(d, NT);
+  // Row mode: stride-1 (and column-stride-2) convs over wide rows run on each tile's input window,
+  // no im2col (tiles never span rows).
+  const bool rows_s2 = !direct && !conv_rowmode(d, NT) && conv_rowmode_s2(d, NT);
+  const bool rowmode = !direct && (conv_rowmode(d, NT) || rows_s2);
   const int64_t row_tiles = (d.ow + NT - 1) / NT;
   // The row path reads a per-tile window (fill_window; conv_scratch_floats makes room for it).
   const int64_t lw = conv_window_width(NT, VW, d);
@@ -296,7 +321,8 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
       const int np = int(rowmode ? std::min<int64_t>(NT, d.ow - ow0) : std::min<int64_t>(NT, P - p0));
       const TX* xg = x + n * args.x.sn + g * cin_g * args.x.sc;
       if (key != packed_key) {
-        if (rowmode) fill_window<TX>(panel, lw, d, xg, args.x.sc, orow, ow0, cin_g);
+        if (rows_s2) fill_window<TX, 2>(panel, lw, d, xg, args.x.sc, orow, ow0, cin_g);
+        else if (rowmode) fill_window<TX>(panel, lw, d, xg, args.x.sc, orow, ow0, cin_g);
         else pack_tile<TX>(panel, d, xg, args.x.sc, p0, np, 0, cin_g);
         packed_key = key;
       }
@@ -304,7 +330,8 @@ void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, 
       for (int64_t c = cb0; c < cb1; ++c) {
         R acc[MR][NV];
         const float* a = pk.a + (g * cb + c) * K * MR;
-        if (rowmode) ukernel_win(a, panel, lw, d, cin_g, acc);
+        if (rows_s2) ukernel_win<2>(a, panel, lw, d, cin_g, acc);
+        else if (rowmode) ukernel_win(a, panel, lw, d, cin_g, acc);
         else if (np <= VW) ukernel<false, float, 1, false, true>(a, panel, NT, K, np, acc);
         else if (np <= 2 * VW) ukernel<false, float, 2, false, true>(a, panel, NT, K, np, acc);
         else ukernel<false, float, NV, false, true>(a, panel, NT, K, np, acc);

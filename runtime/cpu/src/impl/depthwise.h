@@ -82,7 +82,7 @@ inline R dw_vec_masked(const ConvDesc& d, const TX* xc, const float* wc, R bias,
 template <int S, typename TX>
 inline R load_s(const TX* p) {
   if constexpr (S == 1) return V::load(p);
-  else return V::load_s2(V::first(VW), p);
+  else return V::load_s2_all(p);  // the interior leaves p[2 VW - 1] inside the row (dw_plane)
 }
 
 // Interior of a row: 4 vectors, compile-time kernel size and stride, all taps in bounds.
@@ -126,10 +126,11 @@ void dw_plane(const ConvDesc& d, const ConvArgs& args, const Epi& epi, const flo
     else V::store(m, yc + pix, v);
   };
   const bool fast = K > 0 && d.dw == 1 && d.dh == 1;
-  // interior vector starts: ow*S - pl >= 0 and (ow + VW - 1)*S - pl + K - 1 <= w - 1
+  // interior vector starts: ow*S - pl >= 0 and (ow + VW - 1)*S - pl + K - 1 <= w - 1, and for
+  // S = 2 one element more (the unmasked stride-2 load reads p[0 .. 2 VW))
   int64_t lo = fast ? (d.pl + S - 1) / S : d.ow, hi = lo;
   if (fast) {
-    const int64_t last = (d.w - K + d.pl) / S - (VW - 1);  // largest interior vector start
+    const int64_t last = (d.w - K + d.pl - (S - 1)) / S - (VW - 1);  // largest interior vector start
     hi = std::min<int64_t>(d.ow - VW + 1, last + 1);
     if (hi < lo) hi = lo;
   }

@@ -167,9 +167,14 @@ constexpr bool conv_rowmode(const ConvDesc& d, int64_t nt) {
   const bool flat = d.kh == 1 && d.kw == 1 && d.pt == 0 && d.pl == 0 && d.oh == d.h && d.ow == d.w;
   return !flat && d.sh == 1 && d.sw == 1 && d.kw <= 8 && d.ow >= 2 * nt;
 }
+// The FP32 row path also takes column stride 2 (LiteViLNet's 3-channel stems, whose im2col panel
+// cost more than their GEMM): each window row then holds the input row's even and odd columns as two
+// phases, so that every kw tap is a contiguous run of one phase. Not the BF16 path's.
+constexpr bool conv_rowmode_s2(const ConvDesc& d, int64_t nt) { return d.sw == 2 && d.kw <= 8 && d.ow >= 2 * nt; }
 // Floats per input row of the GEMM conv's row-path window: a tile of nt outputs plus the kw halo,
-// rounded up to whole vectors of vw.
+// rounded up to whole vectors of vw (stride 2: two such phases, each of nt plus half the halo).
 constexpr int64_t conv_window_width(int64_t nt, int64_t vw, const ConvDesc& d) {
+  if (d.sw == 2) return 2 * ((nt + int64_t(d.kw - 1) * d.dw / 2 + vw - 1) / vw * vw);
   return (nt + int64_t(d.kw - 1) * d.dw + vw - 1) / vw * vw;
 }
 int64_t winograd_scratch_floats(const KernelTable& t, const ConvDesc& d);
