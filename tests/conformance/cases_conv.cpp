@@ -105,6 +105,8 @@ void add_conv_cases(std::vector<Case>& v) {
   // more output-channel blocks than threads (the shared input transform)
   v.push_back(conv("wino3x3_48to72_16x16", same(48, 72, 16, 16, 3, 1, 1, "relu")));
   v.push_back(conv("wino3x3_96to136_12x39_res", same(96, 136, 12, 39, 3, 1, 1, "hardswish", true)));
+  // 3 tile blocks, the last of 24 tiles (fewer than two per thread: the shared transform, block by block)
+  v.push_back(conv("wino3x3_33to37_21x78_res", same(33, 37, 21, 78, 3, 1, 1, "relu", true)));
   // below 16 tiles the GEMM conv takes it, also with a deep reduction
   v.push_back(conv("conv3x3_480to48_7x9_blendres", same(480, 48, 7, 9, 3, 1, 1, "gelu", true, true)));
   // pointwise

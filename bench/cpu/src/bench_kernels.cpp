@@ -68,6 +68,7 @@ CONV(pw_480to480_3x10, 480, 480, 3, 10, 1, 1, 1, "none")  // 96x320 input: the d
 CONV(c3_3to16_s2_384x1248, 3, 16, 384, 1248, 3, 2, 1, "hardswish")
 CONV(c3_16to16_192x624, 16, 16, 192, 624, 3, 1, 1, "relu")
 CONV(c3_32to16_192x624, 32, 16, 192, 624, 3, 1, 1, "relu")
+CONV(c3_192to64_24x78, 192, 64, 24, 78, 3, 1, 1, "relu")  // Winograd, 3 tile blocks: the decoder's first conv
 CONV(c3_480to480_12x39, 480, 480, 12, 39, 3, 1, 1, "relu")
 CONV(c3_480to960_12x39, 480, 960, 12, 39, 3, 1, 1, "relu")
 CONV(c3_480to480_3x10, 480, 480, 3, 10, 3, 1, 1, "relu")

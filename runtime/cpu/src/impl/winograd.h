@@ -187,8 +187,8 @@ void conv_winograd_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& ar
     gt = stage + 16 * NT;
     rowb = gt + 36 * NT;
   };
-  if (T > 1 && base_items < T && cb >= 2 * T) {
-    // Fewer tile blocks than threads (small feature maps): each block's input transform is done
+  if (T > 1 && base_items < 2 * T && cb >= 2 * T) {
+    // Fewer than two tile blocks per thread (small feature maps): each block's input transform is done
     // once, split by channel across the pool into thread 0's buffer, and the output-channel blocks
     // are then shared out, instead of every thread redoing the transform for its channel blocks.
     float* vp0 = ex.scratch[0];
