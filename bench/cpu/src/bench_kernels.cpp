@@ -78,6 +78,8 @@ CONV(dw3_64_s2_192x624, 64, 64, 192, 624, 3, 2, 64, "relu")
 CONV(dw5_72_s2_96x312, 72, 72, 96, 312, 5, 2, 72, "relu")
 CONV(dw5_120_48x156, 120, 120, 48, 156, 5, 1, 120, "relu")
 CONV(dw7_128_12x39, 128, 128, 12, 39, 7, 1, 128, "gelu")
+CONV(dw5_960_12x39, 960, 960, 12, 39, 5, 1, 960, "hardswish")  // the deepest blocks: small planes, borders on most vectors
+CONV(dw3_184_24x78, 184, 184, 24, 78, 3, 1, 184, "hardswish")
 
 // Winograd F(4x4, 3x3) against the GEMM conv on the same stride-1 3x3 conv (Arg 0: GEMM, 1: Winograd),
 // 1 thread: the crossover behind kWinogradMinChannels (runtime/cpu kernels.h). GMAC/s counts the

@@ -61,6 +61,14 @@ inline void st1(DType dt, void* p, int64_t off, float v) {
 inline float ldt(const float* p) { return *p; }
 inline float ldt(const half_t* p) { return h2f(*p); }
 
+// VW elements of an image row (w wide) from column c0, zero outside [0, w): the row copies of the
+// GEMM convs' windows, the Winograd input gather and the depthwise narrow-plane buffer.
+template <typename TX>
+VILRT_HOT_INLINE R load_row_padded(const TX* row, int64_t c0, int64_t w) {
+  const int lo = int(std::clamp<int64_t>(-c0, 0, VW)), hi = int(std::clamp<int64_t>(w - c0, 0, VW));
+  return lo >= hi ? V::zero() : (lo == 0 && hi == VW ? V::load(row + c0) : V::load(V::range(lo, hi), row + c0));
+}
+
 // ------------------------------------------------------------------ activations
 
 // NaN propagates through every activation (IEEE / PyTorch semantics): V::max / V::min return their

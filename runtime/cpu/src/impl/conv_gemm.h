@@ -63,14 +63,6 @@ inline void ukernel(const float* __restrict a, const TB* __restrict b, int64_t l
     for (int j = 0; j < NVV; ++j) out[r][j] = acc[r][j];
 }
 
-// VW elements of an image row (w wide) from column c0, zero outside [0, w): the row copies of the
-// GEMM convs' windows and of the Winograd input gather.
-template <typename TX>
-VILRT_HOT_INLINE R load_row_padded(const TX* row, int64_t c0, int64_t w) {
-  const int lo = int(std::clamp<int64_t>(-c0, 0, VW)), hi = int(std::clamp<int64_t>(w - c0, 0, VW));
-  return lo >= hi ? V::zero() : (lo == 0 && hi == VW ? V::load(row + c0) : V::load(V::range(lo, hi), row + c0));
-}
-
 // Lanes l of row[c0 + 2 l], zero outside [0, w): the stride-2 window's phases. The unmasked load
 // reads row[c0 .. c0 + 2 VW), so it is taken only where all of that lies inside the row.
 template <typename TX>

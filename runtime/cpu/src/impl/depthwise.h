@@ -10,6 +10,10 @@ namespace {
 // ------------------------------------------------------------------ depthwise convolution
 
 constexpr int DWV = 4;  // vectors per output row chunk (independent accumulators)
+// The narrow-plane path (dw_plane): output rows up to this wide, and a row buffer up to this many
+// floats (32 KB of stack; a 5x5 over a whole 12x39 plane takes 16 rows of 64).
+constexpr int64_t kDwNarrowMax = 128;
+constexpr int64_t kDwBufFloats = 8192;
 
 template <typename TX>
 inline R dw_load(const TX* row, int64_t iw0, int sw, int64_t w, int lanes_out, bool interior) {
@@ -85,28 +89,31 @@ inline R load_s(const TX* p) {
   else return V::load_s2_all(p);  // the interior leaves p[2 VW - 1] inside the row (dw_plane)
 }
 
-// Interior of a row: 4 vectors, compile-time kernel size and stride, all taps in bounds.
-template <int K, int S, typename TX>
-inline void dw_interior4(const TX* const* rows, int nrows, const float* wc, int kh0, R bias, int64_t iw0, R (&acc)[DWV]) {
-  for (int j = 0; j < DWV; ++j) acc[j] = bias;
-  for (int r = 0; r < nrows; ++r) {
+// Interior of a row: NVV vectors, compile-time kernel size and stride, all taps in bounds. Even and
+// odd kernel rows accumulate separately, so that 2 NVV FMA chains hide the FMA latency (a narrow
+// plane's 1-3 vectors per row were bound by one chain of K * K dependent FMAs).
+template <int K, int S, int NVV, typename TX>
+VILRT_HOT_INLINE void dw_interior(const TX* const* rows, int nrows, const float* wc, int kh0, R bias, int64_t iw0, R (&acc)[DWV]) {
+  R a0[NVV], a1[NVV];
+  for (int j = 0; j < NVV; ++j) {
+    a0[j] = bias;
+    a1[j] = V::zero();
+  }
+  auto row_taps = [&](int r, R (&a)[NVV]) __attribute__((always_inline)) {
     const TX* row = rows[r] + iw0;
     const float* w = wc + (kh0 + r) * K;
     for (int kw = 0; kw < K; ++kw) {
       const R wv = V::set1(w[kw]);
-      for (int j = 0; j < DWV; ++j) acc[j] = V::fma(wv, load_s<S>(row + j * VW * S + kw), acc[j]);
+      for (int j = 0; j < NVV; ++j) a[j] = V::fma(wv, load_s<S>(row + j * VW * S + kw), a[j]);
     }
+  };
+  int r = 0;
+  for (; r + 1 < nrows; r += 2) {
+    row_taps(r, a0);
+    row_taps(r + 1, a1);
   }
-}
-template <int K, int S, typename TX>
-inline R dw_interior1(const TX* const* rows, int nrows, const float* wc, int kh0, R bias, int64_t iw0) {
-  R acc = bias;
-  for (int r = 0; r < nrows; ++r) {
-    const TX* row = rows[r] + iw0;
-    const float* w = wc + (kh0 + r) * K;
-    for (int kw = 0; kw < K; ++kw) acc = V::fma(V::set1(w[kw]), load_s<S>(row + kw), acc);
-  }
-  return acc;
+  if (r < nrows) row_taps(r, a0);
+  for (int j = 0; j < NVV; ++j) acc[j] = V::add(a0[j], a1[j]);
 }
 
 template <int K, int S, typename TX, typename TY>
@@ -134,6 +141,43 @@ void dw_plane(const ConvDesc& d, const ConvArgs& args, const Epi& epi, const flo
     hi = std::min<int64_t>(d.ow - VW + 1, last + 1);
     if (hi < lo) hi = lo;
   }
+  if constexpr (K > 0) {
+    // Narrow planes (LiteViLNet's 12x39 and 24x78 maps, where border vectors were most of each
+    // row): the rows this call needs, with a zero halo, go to a stack buffer in FP32, and every
+    // output vector runs the interior kernels there (u = iw + pl; the last vector's lanes past the
+    // plane read the halo and are not stored).
+    const int64_t vend = (d.ow + VW - 1) / VW * VW;
+    const int64_t wp = (vend * S + K + S + VW - 1) / VW * VW, nr = (oh1 - oh0 - 1) * S + K;
+    if (fast && d.ow <= kDwNarrowMax && nr * wp <= kDwBufFloats) {
+      alignas(64) float buf[kDwBufFloats];
+      const int64_t ih0 = oh0 * S - d.pt;
+      for (int64_t r = 0; r < nr; ++r) {
+        float* dst = buf + r * wp;
+        const int64_t ih = ih0 + r;
+        const bool in = ih >= 0 && ih < d.h;
+        for (int64_t u = 0; u < wp; u += VW) V::store(dst + u, in ? load_row_padded(xc + ih * d.w, u - d.pl, d.w) : V::zero());
+      }
+      for (int64_t oh = oh0; oh < oh1; ++oh) {
+        const float* rows[K];
+        for (int kh = 0; kh < K; ++kh) rows[kh] = buf + ((oh - oh0) * S + kh) * wp;
+        int64_t ow = 0;
+        for (; ow + DWV * VW <= vend; ow += DWV * VW) {
+          R acc[DWV];
+          dw_interior<K, S, DWV, float>(rows, K, wc, 0, bv, ow * S, acc);
+          for (int j = 0; j < DWV; ++j) emit(acc[j], oh * d.ow + ow + j * VW, int(std::min<int64_t>(VW, d.ow - ow - j * VW)));
+        }
+        if (ow < d.ow) {  // the last 1-3 vectors in one call
+          const int nv = int((vend - ow) / VW);
+          R acc[DWV];
+          if (nv == 3) dw_interior<K, S, 3, float>(rows, K, wc, 0, bv, ow * S, acc);
+          else if (nv == 2) dw_interior<K, S, 2, float>(rows, K, wc, 0, bv, ow * S, acc);
+          else dw_interior<K, S, 1, float>(rows, K, wc, 0, bv, ow * S, acc);
+          for (int j = 0; j < nv; ++j) emit(acc[j], oh * d.ow + ow + j * VW, int(std::min<int64_t>(VW, d.ow - ow - j * VW)));
+        }
+      }
+      return;
+    }
+  }
   auto border = [&](int64_t oh, int64_t ow) {
     if constexpr (K > 0) {
       if (fast) return dw_vec_masked<K, S, TX>(d, xc, wc, bv, oh, ow);
@@ -154,10 +198,14 @@ void dw_plane(const ConvDesc& d, const ConvArgs& args, const Epi& epi, const flo
       }
       for (; ow + DWV * VW <= hi + VW - 1 && nrows > 0; ow += DWV * VW) {
         R acc[DWV];
-        dw_interior4<K, S, TX>(rows, nrows, wc, kh0, bv, ow * S - d.pl, acc);
+        dw_interior<K, S, DWV, TX>(rows, nrows, wc, kh0, bv, ow * S - d.pl, acc);
         for (int j = 0; j < DWV; ++j) emit(acc[j], oh * d.ow + ow + j * VW, VW);
       }
-      for (; ow < hi && nrows > 0; ow += VW) emit(dw_interior1<K, S, TX>(rows, nrows, wc, kh0, bv, ow * S - d.pl), oh * d.ow + ow, VW);
+      for (; ow < hi && nrows > 0; ow += VW) {
+        R acc[DWV];
+        dw_interior<K, S, 1, TX>(rows, nrows, wc, kh0, bv, ow * S - d.pl, acc);
+        emit(acc[0], oh * d.ow + ow, VW);
+      }
       if (nrows == 0)
         for (; ow < hi; ow += VW) emit(bv, oh * d.ow + ow, VW);
     }
