@@ -151,6 +151,13 @@ void add_op_cases(std::vector<Case>& v) {
       return b.done(OpType::Resize, {b.in({1, 13, 6, 13})},
                     {{"mode", std::string("linear")}, {"coordinate_transformation_mode", std::string(ct)}, {"scales", std::vector<float>{1.f, 1.f, 2.f, 2.f}}});
     }));
+  // widths 37 and 61: whole vectors of the x2 horizontal pass plus a tail at every vector width; width 1: both ends clamp
+  for (const std::vector<int64_t>& shp : {std::vector<int64_t>{1, 5, 7, 37}, std::vector<int64_t>{1, 3, 4, 61}, std::vector<int64_t>{1, 3, 5, 1}})
+    v.push_back(one("Resize_linear_x2_" + std::to_string(shp[1]) + "x" + std::to_string(shp[2]) + "x" + std::to_string(shp[3]), [shp](Builder& b) {
+      return b.done(OpType::Resize, {b.in(shp)},
+                    {{"mode", std::string("linear")}, {"coordinate_transformation_mode", std::string("half_pixel")},
+                     {"scales", std::vector<float>{1.f, 1.f, 2.f, 2.f}}});
+    }));
   v.push_back(one("Resize_nearest_x2", [](Builder& b) {
     return b.done(OpType::Resize, {b.in({1, 3, 7, 11})},
                   {{"mode", std::string("nearest")}, {"coordinate_transformation_mode", std::string("asymmetric")},

@@ -99,6 +99,20 @@ WINO(c3_64to64_48x156, 64, 64, 48, 156, 3, 1, 1, "relu")
 WINO(c3_128to128_24x78, 128, 128, 24, 78, 3, 1, 1, "relu")
 WINO(c3_480to480_12x39, 480, 480, 12, 39, 3, 1, 1, "relu")
 
+// Bilinear x2 (half-pixel) resizes of the decoder and the logits at 384x1248; MACs counted as 2 per output.
+void BM_Resize(benchmark::State& st, int64_t c, int64_t h, int64_t w) {
+  ir::Graph g;
+  g.add_input("x", {1, c, h, w});
+  g.add_output(g.add_node(ir::OpType::Resize, "up", {"x"},
+                          {{"mode", std::string("linear")}, {"coordinate_transformation_mode", std::string("half_pixel")},
+                           {"scales", std::vector<float>{1.f, 1.f, 2.f, 2.f}}}));
+  ir::verify(g);
+  run_plan(st, compile_one(g), int(st.range(0)), 2.0 * double(c * 4 * h * w));
+}
+BENCHMARK_CAPTURE(BM_Resize, up_128_12x39, 128, 12, 39)->Arg(1)->Arg(2)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Resize, up_16_96x312, 16, 96, 312)->Arg(1)->Arg(2)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Resize, up_2_192x624, 2, 192, 624)->Arg(1)->Arg(2)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
+
 // MobileNetV3 expand (1x1, relu) -> depthwise 3x3 pair, fused by the backend or not (Arg 1).
 void BM_PwDw(benchmark::State& st, int64_t cin, int64_t cexp, int64_t h, int64_t w, int64_t k, int64_t s) {
   ir::Graph g;

@@ -78,7 +78,7 @@ int64_t pw_dw_scratch_floats(const KernelTable& t, const ConvDesc& pw, const Con
   const int64_t g = std::clamp<int64_t>(384 * 1024 / 4 / (t.conv_mr * rows * pw.w), 1, cb);
   return g * t.conv_mr * rows * pw.w + 64;
 }
-int64_t resize_scratch_floats(int64_t w, int64_t ow) { return w + ow + 96; }
+int64_t resize_scratch_floats(int64_t w, int64_t ow) { return w + ow + 128; }
 int64_t se_scratch_floats(int64_t c, int64_t s) { return 2 * c + s + 64; }
 int64_t eca_scratch_floats(int64_t c) { return 2 * c + 64; }
 int64_t ca_scratch_floats(int64_t c, int64_t h, int64_t w, int64_t m) { return (2 * c + m) * (h + w) + 64; }

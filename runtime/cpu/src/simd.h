@@ -80,6 +80,13 @@ struct V {
     const __m512i idx = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
     return _mm512_permutex2var_ps(a, idx, b);
   }
+  // p[0 .. 2W) = e0 o0 e1 o1 ...: two permutes, two stores.
+  static void store_interleave(float* p, R e, R o) {
+    const __m512i lo = _mm512_setr_epi32(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
+    const __m512i hi = _mm512_setr_epi32(8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31);
+    _mm512_storeu_ps(p, _mm512_permutex2var_ps(e, lo, o));
+    _mm512_storeu_ps(p + 16, _mm512_permutex2var_ps(e, hi, o));
+  }
   // p[0], p[4], ..., p[60] (reads p[0 .. 64)): the Winograd input gather of 4-pixel tile strides.
   static R load_s4(const float* p) {
     const __m512i idx = _mm512_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28, 0, 0, 0, 0, 0, 0, 0, 0);
@@ -181,6 +188,11 @@ struct V {
   static R load_s2_all(const T* p) { return load_s2(first(W), p); }
   // p[0], p[4], ..., p[28] (reads p[0 .. 32)).
   static R load_s4(const float* p) { return _mm256_i32gather_ps(p, _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28), 4); }
+  static void store_interleave(float* p, R e, R o) {  // p[0 .. 2W) = e0 o0 e1 o1 ...
+    const __m256 l = _mm256_unpacklo_ps(e, o), h = _mm256_unpackhi_ps(e, o);  // e0 o0 e1 o1 | e4 o4 e5 o5, e2 o2 e3 o3 | ...
+    _mm256_storeu_ps(p, _mm256_permute2f128_ps(l, h, 0x20));
+    _mm256_storeu_ps(p + 8, _mm256_permute2f128_ps(l, h, 0x31));
+  }
   static float to_f(float x) { return x; }
   static float to_f(half_t x) { return _cvtsh_ss(x); }
 };
@@ -221,6 +233,7 @@ struct V {
   template <typename T>
   static R load_s2_all(const T* p) { return load(p); }
   static R load_s4(const float* p) { return *p; }
+  static void store_interleave(float* p, R e, R o) { p[0] = e; p[1] = o; }
 };
 #endif
 

@@ -86,12 +86,14 @@ struct V {
   static R copysign(R mag, R sgn) { return vbslq_f32(vdupq_n_u32(0x80000000u), sgn, mag); }
   static float sum(R a) { return vaddvq_f32(a); }
   static float hmax(R a) { return vmaxvq_f32(a); }
-  // Even-indexed elements of p[0 .. 2W) (stride-2 loads); m selects valid pairs' lanes.
   // p[0], p[4], p[8], p[12] (reads p[0 .. 16)).
   static R load_s4(const float* p) { return vld4q_f32(p).val[0]; }
+  // p[0 .. 8) = e0 o0 e1 o1 ...
+  static void store_interleave(float* p, R e, R o) { vst2q_f32(p, (float32x4x2_t{{e, o}})); }
   // Even-indexed elements of p[0 .. 8), all of which may be read.
   template <typename T>
   static R load_s2_all(const T* p) { return load_s2(first(W), p); }
+  // Even-indexed elements of p[0 .. 2W) (stride-2 loads); m selects valid pairs' lanes.
   static R load_s2(M m, const float* p) {
     if (all(m)) return vld2q_f32(p).val[0];
     alignas(16) uint32_t mk[4];

@@ -15,19 +15,32 @@ double source_coord(const std::string& mode, int64_t i, int64_t in_len, int64_t 
   return (double(i) + 0.5) / scale - 0.5;
 }
 
+// Whether a linear x table is the half-pixel x2 pattern that the kernel's vector pass computes: out[2i] blends
+// (i-1, i) by 0.75 and out[2i+1] blends (i, i+1) by 0.25, the ends clamped onto one source pixel.
+bool is_up2x(int64_t w, int64_t ow, const std::vector<int32_t>& x0, const std::vector<int32_t>& x1, const std::vector<float>& wx) {
+  if (w < 1 || ow != 2 * w) return false;
+  for (int64_t i = 0; i < w; ++i) {
+    const int64_t e = 2 * i, o = e + 1;
+    const bool even = i == 0 ? x0[e] == 0 && (wx[e] == 0.f || x1[e] == 0) : x0[e] == i - 1 && x1[e] == i && wx[e] == 0.75f;
+    const bool odd = i == w - 1 ? x0[o] == i && (wx[o] == 0.f || x1[o] == i) : x0[o] == i && x1[o] == i + 1 && wx[o] == 0.25f;
+    if (!even || !odd) return false;
+  }
+  return true;
+}
+
 class ResizeOp final : public Op {
  public:
   PlaneRef x, y;
-  bool nearest = false;
+  bool nearest = false, up2x = false;
   std::vector<int32_t> y0, y1, x0, x1;
   std::vector<float> wy, wx;
   const KernelTable* t = nullptr;
   void run(const RunEnv& e) const override {
-    ResizeTables tb{y0.data(), y1.data(), x0.data(), x1.data(), wy.data(), wx.data()};
+    ResizeTables tb{y0.data(), y1.data(), x0.data(), x1.data(), wy.data(), wx.data(), up2x};
     t->resize(x.at(e), y.at(e), x.n, x.c, x.h, x.w, y.h, y.w, tb, nearest, e.ex);
   }
   int64_t scratch_floats(int) const override { return resize_scratch_floats(x.w, y.w); }
-  const char* impl() const override { return "resize"; }
+  const char* impl() const override { return up2x ? "resize_x2" : "resize"; }
 };
 
 }  // namespace
@@ -70,6 +83,7 @@ std::unique_ptr<Op> make_resize(const Plan& p, const Kernel& kn, const KernelTab
   };
   table(op->x.h, op->y.h, sh, op->y0, op->y1, op->wy);
   table(op->x.w, op->y.w, sw, op->x0, op->x1, op->wx);
+  op->up2x = !op->nearest && is_up2x(op->x.w, op->y.w, op->x0, op->x1, op->wx);
   return op;
 }
 

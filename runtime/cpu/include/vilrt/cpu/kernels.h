@@ -77,6 +77,7 @@ using BinaryOp = ir::EwCode;
 struct ResizeTables {  // per output coordinate: source indices and weight of the second
   const int32_t *y0, *y1, *x0, *x1;
   const float *wy, *wx;
+  bool up2x = false;  // the x table is the half-pixel x2 pattern: the horizontal pass runs on vectors
 };
 
 struct KernelTable {
