@@ -385,9 +385,19 @@ void check_dataflow(const Plan& p) {
   // eliminated Concat); a read must find all of its bytes written.
   std::vector<std::vector<std::pair<uint64_t, uint64_t>>> written(p.memory.buffers.size());
   std::vector<bool> is_input(p.memory.buffers.size(), false);
+  // A kernel's write covers its binding's span and, for plain planes with spare elements after each
+  // (CompileOptions::pad_planes; channel stride above H*W), the last plane's spare elements too: the
+  // slices of an eliminated Concat of such planes then cover its whole span. The spare elements are
+  // never read. (c >= 2 bounds the stride by the span verified above.)
   auto mark = [&](uint32_t b) {
     const Binding& x = p.bindings[b];
-    written[size_t(x.buffer)].push_back({x.offset, x.offset + x.extent});
+    uint64_t hi = x.offset + x.extent;
+    const auto& sh = x.shape;
+    const auto& st = x.strides;
+    if (x.layout == Layout::Plain && sh.size() == 4 && sh[1] >= 2 && sh[2] >= 1 && sh[3] >= 1 && st[3] == 1 && st[2] == sh[3] &&
+        st[1] > sh[2] * sh[3])
+      hi += uint64_t(st[1] - sh[2] * sh[3]) * dtype_size(x.dtype);
+    written[size_t(x.buffer)].push_back({x.offset, hi});
   };
   auto covered = [&](uint32_t b) {
     const Binding& x = p.bindings[b];

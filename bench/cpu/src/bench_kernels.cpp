@@ -60,6 +60,10 @@ void BM_Conv(benchmark::State& st, ConvCase c, bool fp16) {
   BENCHMARK_CAPTURE(BM_Conv, name, ConvCase{__VA_ARGS__}, false)->Arg(1)->Arg(2)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
 // pointwise
 CONV(pw_16to64_192x624, 16, 64, 192, 624, 1, 1, 1, "relu")
+// graph input and output, so dense: 192x624 planes lie 117 x 4 KiB apart (every channel stream in the same L1 sets),
+// 192x620 planes do not (what the compiler's pad_planes gives the network's inner tensors)
+CONV(pw_16to16_192x624, 16, 16, 192, 624, 1, 1, 1, "none")
+CONV(pw_16to16_192x620, 16, 16, 192, 620, 1, 1, 1, "none")
 CONV(pw_72to24_96x312, 72, 24, 96, 312, 1, 1, 1, "none")
 CONV(pw_960to128_12x39, 960, 128, 12, 39, 1, 1, 1, "gelu")
 CONV(pw_960to480_12x39, 960, 480, 12, 39, 1, 1, 1, "none")

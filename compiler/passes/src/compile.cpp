@@ -122,6 +122,7 @@ CompileResult compile(const ir::Graph& src, const CompileOptions& opts_in) {
                                                          : "bf16 (fp16 storage, bf16 dot products where the CPU has them: convs from 32 output channels per group)"),
       fmt::format("layout: {}", (opts.layout == LayoutPolicy::Packed || (opts.layout == LayoutPolicy::Auto && opts.backend == plan::Backend::Vulkan)) ? "nc4hw4 (packed)" : "plain"),
       fmt::format("concat elimination: {}", opts.concat_elimination ? "on" : "off"),
+      fmt::format("pad planes: {}", opts.pad_planes ? "on (cpu plain layout)" : "off"),
       fmt::format("memory reuse: {}, alignment {} bytes", opts.memory_reuse ? "on" : "off", opts.arena_alignment),
   };
   if (!opts.fp32_nodes.empty()) {
@@ -170,8 +171,8 @@ std::string format_summary(const CompileResult& r, bool verbose) {
     for (size_t i = 0; i < show; ++i) o += "      " + p.log[i].substr(p.log[i].find(": ") + 2) + "\n";
     if (show < p.log.size()) o += fmt::format("      ... {} more (--verbose lists all)\n", p.log.size() - show);
   }
-  o += fmt::format("lowering: {} concats eliminated, {} views, {} reorders, {} fp32 kernels\n", s.concats_eliminated, s.views,
-                   s.reorders, s.fp32_kernels);
+  o += fmt::format("lowering: {} concats eliminated, {} views, {} reorders, {} fp32 kernels, {} padded-plane tensors\n",
+                   s.concats_eliminated, s.views, s.reorders, s.fp32_kernels, s.padded_planes);
   if (verbose)
     for (const auto& l : s.lowering_log) o += "      " + l + "\n";
   o += "ops before:";

@@ -111,6 +111,17 @@ struct Lowering {
     return v;
   }
 
+  // Elements a value's storage spans: dense, or the padded planes of pad_planes.
+  static int64_t elements_of(const Value& v) {
+    if (v.layout != Layout::Plain) return plan::dense_elements(v.layout, v.shape);
+    int64_t last = 0;
+    for (size_t i = 0; i < v.shape.size(); ++i) {
+      if (v.shape[i] == 0) return 0;
+      last += (v.shape[i] - 1) * v.strides[i];
+    }
+    return std::max(last + 1, v.shape.empty() ? 1 : v.shape[0] * v.strides[0]);  // padded planes: the last one's spare elements too
+  }
+
   bool packed_policy() const {
     // Auto: NC4HW4 for Vulkan (vec4 shaders), plain NCHW for the CPU backend (its kernels are planar).
     return opts.layout == LayoutPolicy::Packed || (opts.layout == LayoutPolicy::Auto && opts.backend == plan::Backend::Vulkan);
@@ -179,6 +190,7 @@ struct Lowering {
       v.layout = k.packed && v.shape.size() == 4 ? Layout::NC4HW4 : Layout::Plain;
     }
     for (auto& v : values) v.strides = plan::dense_strides(v.layout, v.shape);
+    if (opts.pad_planes && opts.backend == plan::Backend::Cpu && !packed_policy()) pad_planes();
     std::map<std::pair<int, int>, int> converted;  // (value, layout) -> value
     std::vector<LKernel> out;
     auto convert = [&](int v, Layout want, std::vector<LKernel>& sink) {
@@ -236,6 +248,28 @@ struct Lowering {
     }
   }
 
+  // Part of phase 2 (CompileOptions::pad_planes): channel planes whose dense stride is a multiple of
+  // 4 KiB get kPlanePadElements spare elements each, except the inputs and outputs of reshapes.
+  void pad_planes() {
+    std::vector<bool> reshaped(values.size(), false);  // Reshape/Flatten ends stay dense: their views stay free
+    for (const auto& k : kernels) {
+      if (!k.is_reshape) continue;
+      reshaped[size_t(k.out)] = true;
+      for (const auto& in : k.ins)
+        if (in.t == LIn::T::Value) reshaped[size_t(in.value)] = true;
+    }
+    for (size_t i = 0; i < values.size(); ++i) {
+      Value& v = values[i];
+      if (reshaped[i]) continue;
+      if (v.layout != Layout::Plain || v.shape.size() != 4 || v.graph_input || v.graph_output || v.alias >= 0 || v.shape[1] < 2) continue;
+      const int64_t hw = v.shape[2] * v.shape[3];
+      if (hw == 0 || hw % 1024 != 0) continue;
+      const int64_t plane = hw + kPlanePadElements;
+      v.strides = {v.shape[1] * plane, plane, v.shape[3], 1};
+      if (sum) ++sum->padded_planes;
+    }
+  }
+
   // Phase 3, make_views: a Reshape / Flatten of a dense plain tensor becomes a view (kernel
   // removed); otherwise it stays a Copy kernel.
   void make_views() {
@@ -246,6 +280,9 @@ struct Lowering {
       Value& ov = values[size_t(k.out)];
       if (iv.layout == Layout::Plain && iv.strides == plan::dense_strides(Layout::Plain, iv.shape) && ov.layout == Layout::Plain &&
           !(iv.graph_input && ov.graph_output)) {
+        const auto dense = plan::dense_strides(Layout::Plain, ov.shape);
+        if (ov.strides != dense && sum) --sum->padded_planes;  // a view of dense storage is dense (pad_planes undone)
+        ov.strides = dense;
         ov.alias = in;
         ov.alias_offset = 0;
         k.removed = true;
@@ -443,7 +480,7 @@ struct Lowering {
     for (size_t i = 0; i < values.size(); ++i) {
       if (!values[i].used || values[i].alias >= 0) continue;
       const Value& v = values[i];
-      const uint64_t bytes = uint64_t(plan::dense_elements(v.layout, v.shape)) * plan::dtype_size(v.dtype);
+      const uint64_t bytes = uint64_t(elements_of(v)) * plan::dtype_size(v.dtype);
       a.roots.push_back(int(i));
       a.intervals.push_back({align_up(std::max<uint64_t>(bytes, 1), opts.arena_alignment), first[i], std::max(first[i], last[i])});
     }

@@ -39,10 +39,17 @@ struct CompileOptions {
   bool verbose = false;                 // format_summary lists every rewrite
   LayoutPolicy layout = LayoutPolicy::Auto;
   bool concat_elimination = true;
+  // CPU plans (plain layout): a rank-4 activation whose channel planes would lie a multiple of 4 KiB
+  // apart (H*W a multiple of 1024, e.g. 192x624) gets kPlanePadElements spare elements after each plane,
+  // so that the streams of a conv's channels do not all map to the same L1 sets. Graph inputs and
+  // outputs stay dense. false: every plan tensor dense.
+  bool pad_planes = true;
   bool memory_reuse = true;             // false: every buffer gets its own arena range
   uint32_t arena_alignment = 256;       // bytes; a power of two (Vulkan storage-buffer offsets)
   std::vector<std::string> disable_passes;  // pass names (passes.h default_pipeline) to skip
 };
+
+constexpr int64_t kPlanePadElements = 32;  // 128 B of FP32, 64 B of FP16
 
 struct CompileSummary {
   std::string model_name;
@@ -55,7 +62,7 @@ struct CompileSummary {
   std::vector<std::string> lowering_log;
   size_t kernels = 0;
   std::map<std::string, int> kernels_by_kind;
-  int reorders = 0, views = 0, concats_eliminated = 0, fp32_kernels = 0;
+  int reorders = 0, views = 0, concats_eliminated = 0, fp32_kernels = 0, padded_planes = 0;
   uint64_t weight_bytes = 0, arena_bytes = 0, no_reuse_bytes = 0;
   double gmacs = 0;  // source graph, fvcore convention
   double ms_passes = 0, ms_lowering = 0, ms_total = 0;
