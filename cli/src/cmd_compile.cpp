@@ -63,7 +63,7 @@ void add_compile(CLI::App& app) {
   struct Args {
     std::string in, out, shapes, backend = "cpu", layout = "auto", precision;
     compiler::CompileOptions opts;
-    bool no_reuse = false, no_pad = false;
+    bool no_reuse = false, pad = false;
     CalibrateArgs cal;
   };
   auto a = std::make_shared<Args>();
@@ -80,8 +80,8 @@ void add_compile(CLI::App& app) {
       ->check(CLI::IsMember({"auto", "plain", "packed"}))->default_val("auto");
   c->add_option("--fp32-node", a->opts.fp32_nodes, "keep this source node in FP32 (repeatable)");
   c->add_flag("--no-memory-reuse", a->no_reuse, "give every buffer its own arena range (debugging)");
-  c->add_flag("--no-pad-planes", a->no_pad,
-              "cpu: keep every tensor dense (default: channel planes a multiple of 4 KiB apart get 32 spare elements each)");
+  c->add_flag("--pad-planes", a->pad,
+              "cpu: channel planes that would lie a multiple of 4 KiB apart get 32 spare elements each (L1 set conflicts)");
   c->add_flag("-v,--verbose", a->opts.verbose, "list every rewrite");
   c->add_option("--calibrate", a->cal.dirs,
                  "bf16: choose the BF16 convs on the real frames of this KITTI / ORFD folder (repeatable): every dense conv is a "
@@ -102,7 +102,7 @@ void add_compile(CLI::App& app) {
     }
     a->opts.backend = a->backend == "vulkan" ? plan::Backend::Vulkan : plan::Backend::Cpu;
     a->opts.memory_reuse = !a->no_reuse;
-    a->opts.pad_planes = !a->no_pad;
+    a->opts.pad_planes = a->pad;
     a->opts.layout = a->layout == "plain"    ? compiler::LayoutPolicy::Plain
                      : a->layout == "packed" ? compiler::LayoutPolicy::Packed
                                              : compiler::LayoutPolicy::Auto;

@@ -91,6 +91,7 @@ TEST_P(PaddedPlanes, MatchReferenceAndDensePlan) {
   compiler::CompileOptions co;
   co.fp16 = c.fp16;
   if (!c.passes) co.disable_passes = testing_cpu::passes_but_dead_code();
+  co.pad_planes = true;
   const auto padded = compiler::compile(g, co);
   co.pad_planes = false;
   const auto dense = compiler::compile(g, co);

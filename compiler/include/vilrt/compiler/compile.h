@@ -42,8 +42,10 @@ struct CompileOptions {
   // CPU plans (plain layout): a rank-4 activation whose channel planes would lie a multiple of 4 KiB
   // apart (H*W a multiple of 1024, e.g. 192x624) gets kPlanePadElements spare elements after each plane,
   // so that the streams of a conv's channels do not all map to the same L1 sets. Graph inputs and
-  // outputs stay dense. false: every plan tensor dense.
-  bool pad_planes = true;
+  // outputs stay dense. Off by default: a dense 16 -> 16 1x1 at 192x624 runs 1.77x faster with its
+  // planes off 4 KiB multiples (bench_cpu_kernels), but LiteViLNet's plan did not measurably gain on
+  // the Zen 5 host (docs/bench.md, 2026-12-25); an option for CPUs with less associative L1 caches.
+  bool pad_planes = false;
   bool memory_reuse = true;             // false: every buffer gets its own arena range
   uint32_t arena_alignment = 256;       // bytes; a power of two (Vulkan storage-buffer offsets)
   std::vector<std::string> disable_passes;  // pass names (passes.h default_pipeline) to skip

@@ -98,7 +98,8 @@ FuseCounts fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<O
     const uint32_t mid = p.kernels[first + i].outputs[0];
     if (d.kh != 1 || d.kw != 1 || d.sh != 1 || d.sw != 1 || d.pt != 0 || d.pl != 0 || d.groups != 1 || d.oh != d.h || d.ow != d.w) continue;
     if (d.has_res || d.has_blend || b->x.b != mid || !private_mid(mid)) continue;
-    if (a->y.sc != d.oh * d.ow || b->d.dh != 1 || b->d.dw != 1 || b->d.kh != b->d.kw || b->d.sh != b->d.sw) continue;
+    // (the 1x1 output is never written: its channel stride, padded or not, does not matter)
+    if (b->d.dh != 1 || b->d.dw != 1 || b->d.kh != b->d.kw || b->d.sh != b->d.sw) continue;
     if (may_alias(a->x.b, b->y.b)) continue;  // the banded op reads the 1x1 input while writing
     // Worth it only where the intermediate is large (memory-bound): LiteViLNet 384x1248 FP32, fused
     // against unfused per block, 2 threads: 72-ch s1 at 96x312 (8.6 MB) 1.62 against 2.08 ms, 672-ch
