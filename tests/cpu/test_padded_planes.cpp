@@ -112,6 +112,36 @@ TEST_P(PaddedPlanes, MatchReferenceAndDensePlan) {
   }
 }
 
+// A 1x1 conv -> stride-2 depthwise pair whose intermediate (64 x 128x128 FP32, 4.2 MB) is padded: the
+// backend must still fuse it (the fused op never writes the intermediate) and match the reference.
+TEST(PaddedPlanes, PointwiseDepthwiseStillFuses) {
+  using I = std::vector<int64_t>;
+  ir::Graph g;
+  g.add_input("x", {1, 13, 128, 128});
+  g.add_weight("w1", rnd({64, 13, 1, 1}, 1, -0.5f, 0.5f));
+  g.add_weight("b1", rnd({64}, 2));
+  g.add_weight("w2", rnd({64, 1, 3, 3}, 3));
+  g.add_weight("b2", rnd({64}, 4));
+  const auto e = g.add_node(ir::OpType::FusedConv, "pw", {"x", "w1", "b1"}, {{"activation", std::string("relu")}});
+  g.add_output(g.add_node(ir::OpType::FusedConv, "y", {e, "w2", "b2"},
+                          {{"strides", I{2, 2}}, {"pads", I{1, 1, 1, 1}}, {"group", int64_t(64)}, {"activation", std::string("relu")}}));
+  ir::verify(g);
+  const Tensor x = rnd({1, 13, 128, 128}, 11);
+  const Tensor want = ref::Executor(g).run({{"x", x}}).at("y");
+  compiler::CompileOptions co;
+  co.pad_planes = true;
+  co.disable_passes = testing_cpu::passes_but_dead_code();
+  const auto r = compiler::compile(g, co);
+  ASSERT_EQ(r.summary.padded_planes, 1);
+  rt::EngineOptions eo;
+  eo.backend = "cpu";
+  eo.threads = 2;
+  eo.log_config = false;
+  auto eng = rt::Engine::create(r.plan, eo);
+  EXPECT_NE(eng->describe().find("1 pointwise->depthwise fused"), std::string::npos) << eng->describe();
+  EXPECT_LE(rel_err(run(r.plan, x, 2), want.data), 1e-4);
+}
+
 INSTANTIATE_TEST_SUITE_P(All, PaddedPlanes,
                          ::testing::Values(Case{true, false}, Case{false, false}, Case{true, true}, Case{false, true}),
                          [](const auto& i) { return std::string(i.param.passes ? "passes" : "nopasses") + (i.param.fp16 ? "_fp16" : "_fp32"); });
