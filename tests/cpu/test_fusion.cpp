@@ -16,11 +16,7 @@
 namespace vilrt {
 namespace {
 
-Tensor rnd(Shape s, uint64_t seed, float lo = -1.f, float hi = 1.f) {
-  Tensor t(std::move(s));
-  fill_uniform(t, seed, lo, hi);
-  return t;
-}
+using testing_cpu::rnd;
 
 ir::Graph pair_graph(int64_t cin, int64_t cexp, int64_t h, int64_t w, int64_t k, int64_t s, bool chain) {
   ir::Graph g;

@@ -16,11 +16,7 @@
 namespace vilrt {
 namespace {
 
-Tensor rnd(Shape s, uint64_t seed, float lo = -1.f, float hi = 1.f) {
-  Tensor t(std::move(s));
-  fill_uniform(t, seed, lo, hi);
-  return t;
-}
+using testing_cpu::rnd;
 
 // x [1,13,32,64] (H*W = 2048: padded) -> ... -> y [1,5,64,128] (a graph output: dense)
 ir::Graph padded_graph() {
