@@ -280,9 +280,6 @@ struct Lowering {
       Value& ov = values[size_t(k.out)];
       if (iv.layout == Layout::Plain && iv.strides == plan::dense_strides(Layout::Plain, iv.shape) && ov.layout == Layout::Plain &&
           !(iv.graph_input && ov.graph_output)) {
-        const auto dense = plan::dense_strides(Layout::Plain, ov.shape);
-        if (ov.strides != dense && sum) --sum->padded_planes;  // a view of dense storage is dense (pad_planes undone)
-        ov.strides = dense;
         ov.alias = in;
         ov.alias_offset = 0;
         k.removed = true;
