@@ -32,7 +32,7 @@ struct BenchArgs {
   bool fp16 = false;
   std::string precision;  // --precision; empty = from --fp16 / --bf16
   std::string shape, isa = "auto", fallback = "allow-cpu", inputs, trace, json, save;
-  bool peak_only = false, no_peak = false, end_to_end = false, no_fuse = false, no_winograd = false;
+  bool peak_only = false, no_peak = false, end_to_end = false, no_fuse = false, no_winograd = false, no_huge_pages = false;
   int contexts = 0;  // --contexts N (0 = the single-context protocol)
   // --end-to-end frame (default: the KITTI scan 000001 in the shared data folder)
   std::string rgb, lidar, calib, depth, depth_format = "kitti";
@@ -176,6 +176,7 @@ void add_bench(CLI::App& app) {
   c->add_flag("--peak", a->peak_only, "only measure the machine's FMA peak");
   c->add_flag("--no-peak", a->no_peak, "skip the FMA peak measurement");
   c->add_flag("--no-winograd", a->no_winograd, "CPU: every 3x3 conv on the GEMM conv (no Winograd F(4x4, 3x3))");
+  c->add_flag("--no-huge-pages", a->no_huge_pages, "the arena and large scratch on ordinary pages (no transparent huge pages advised)");
   c->callback([a] {
     auto& o = a->o;
     if (a->peak_only) {
@@ -214,6 +215,7 @@ void add_bench(CLI::App& app) {
     o.measure_peak = !a->no_peak;
     o.fuse = !a->no_fuse;
     o.winograd = !a->no_winograd;
+    o.huge_pages = !a->no_huge_pages;
     if (a->end_to_end) {
 #ifdef VILRT_HAVE_API
       end_to_end(*a);

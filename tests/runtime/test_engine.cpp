@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -17,6 +18,7 @@
 #include "vilrt/models/litevilnet.h"
 #include "vilrt/runtime/engine.h"
 #include "vilrt/runtime/fallback.h"
+#include "vilrt/runtime/host_memory.h"
 #include "vilrt/runtime/registry.h"
 
 namespace vilrt {
@@ -156,6 +158,41 @@ TEST(Engine, ThreadCountsAndIsaLevelsAgree) {
     for (size_t i = 0; i < got.size(); ++i) d = std::max(d, double(std::fabs(got[i] - want[i])));
     EXPECT_LT(d, 1e-4) << rt::to_string(isa);
   }
+}
+
+TEST(HostMemory, LargeBlocksAre2MiBAlignedSmallOnesCacheLineAligned) {
+  for (const size_t bytes : {size_t(1), size_t(100), rt::kHugePageBytes - 4, rt::kHugePageBytes, 3 * rt::kHugePageBytes + 12}) {
+    for (const bool huge : {false, true}) {
+      rt::HostBlock b(rt::host_alloc(bytes, huge));
+      ASSERT_TRUE(b) << bytes;
+      const auto a = reinterpret_cast<uintptr_t>(b.get());
+      EXPECT_EQ(a % 64, 0u) << bytes;
+      if (huge && bytes >= rt::kHugePageBytes) EXPECT_EQ(a % rt::kHugePageBytes, 0u) << bytes;
+      std::memset(b.get(), 0x5a, bytes);  // the whole request is usable (ASan checks the bound)
+    }
+  }
+}
+
+TEST(Engine, HugePagesOnAndOffGiveTheSameOutput) {
+  // A plan whose arena takes the huge-page path (at least 2 MiB).
+  models::LiteViLNetOptions mo;
+  mo.height = 128;
+  mo.width = 256;
+  mo.seed = 5;
+  compiler::CompileOptions co;
+  co.layout = compiler::LayoutPolicy::Plain;
+  const plan::Plan p = compiler::compile(models::build_litevilnet(mo), co).plan;
+  ASSERT_GE(p.memory.arena_bytes, rt::kHugePageBytes);
+  std::vector<float> outs[2];
+  for (const bool huge : {false, true}) {
+    auto o = cpu_opts(2);
+    o.huge_pages = huge;
+    auto e = rt::Engine::create(p, o);
+    EXPECT_NE(e->describe().find(huge ? "huge pages advised" : "huge pages off"), std::string::npos) << e->describe();
+    auto c = e->create_context();
+    outs[huge] = run_once(*c, inputs_for(*e, 40));
+  }
+  EXPECT_EQ(outs[0], outs[1]);
 }
 
 TEST(Engine, WrongInputNameShapeDtypeAndUnsetInputsAreClearErrors) {

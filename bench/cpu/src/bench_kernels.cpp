@@ -3,8 +3,12 @@
 // Reports CPU time (less noisy than wall on a shared machine) and GMAC/s as a counter.
 #include <benchmark/benchmark.h>
 
+#include <cstring>
+#include <new>
+
 #include "single_op.h"
 #include "vilrt/runtime/engine.h"
+#include "vilrt/runtime/host_memory.h"
 
 namespace vilrt::bench {
 namespace {
@@ -40,10 +44,15 @@ void run_plan(benchmark::State& st, plan::Plan p, int threads, double macs, bool
   eo.log_config = false;
   auto e = rt::Engine::create(std::move(p), eo);
   auto ctx = e->create_context();
-  std::vector<Tensor> ins;
+  // Inputs in host_alloc memory (huge pages where granted), as the network's intermediate tensors
+  // are in the context's arena: a kernel's time here is its time inside a plan.
+  std::vector<rt::HostBlock> ins;
   for (const auto& i : e->inputs()) {
-    ins.push_back(rnd(i.shape, 9));
-    ctx->set_input(i.name, rt::ConstTensorView(ins.back()));
+    const Tensor t = rnd(i.shape, 9);
+    ins.emplace_back(rt::host_alloc(size_t(t.size()) * sizeof(float), true));
+    if (!ins.back()) throw std::bad_alloc();
+    std::memcpy(ins.back().get(), t.ptr(), size_t(t.size()) * sizeof(float));
+    ctx->set_input(i.name, rt::ConstTensorView(static_cast<const float*>(ins.back().get()), i.shape));
   }
   for (auto _ : st) ctx->run();
   st.counters["GMAC/s"] = benchmark::Counter(macs / 1e9, benchmark::Counter::kIsIterationInvariantRate);

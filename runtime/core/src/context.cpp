@@ -5,6 +5,7 @@
 
 #include "vilrt/error.h"
 #include "vilrt/runtime/engine.h"
+#include "vilrt/runtime/host_memory.h"
 
 namespace vilrt::rt {
 
@@ -33,7 +34,7 @@ void check_view(const TensorInfo& t, const char* what, const Shape& shape, Eleme
 ExecutionContext::ExecutionContext(std::shared_ptr<const Engine> e) : engine_(std::move(e)) {
   const plan::Plan& p = engine_->plan_;
   const uint64_t bytes = (std::max<uint64_t>(p.memory.arena_bytes, 64) + 63) / 64 * 64;
-  arena_ = static_cast<uint8_t*>(std::aligned_alloc(64, bytes));
+  arena_ = static_cast<uint8_t*>(host_alloc(bytes, engine_->opts_.huge_pages));
   if (!arena_) fail(ErrorCategory::Device, "cannot allocate a {}-byte arena", bytes);
   std::memset(arena_, 0, bytes);
   const size_t ni = engine_->inputs_.size(), no = engine_->outputs_.size();

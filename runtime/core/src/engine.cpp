@@ -56,6 +56,7 @@ BackendOptions backend_options(const EngineOptions& o) {
   b.threads = o.threads;
   b.profile = o.profile;
   b.strict = o.fallback == FallbackPolicy::Strict;
+  b.huge_pages = o.huge_pages;
   b.cpu = o.cpu;
   b.vulkan = o.vulkan;
   return b;
@@ -66,7 +67,8 @@ BackendOptions backend_options(const EngineOptions& o) {
 // bf16 is the effective setting: the option, or a plan compiled with --precision bf16.
 std::string options_summary(const EngineOptions& o, const plan::Plan& p, const std::vector<std::string>& backends) {
   const char* bf16 = o.cpu.bf16 ? "on" : p.bf16 ? "on (the plan's precision)" : "off";
-  std::string s = fmt::format("fallback {}, cpu: isa {}, bf16 {}, fuse {}", o.fallback == FallbackPolicy::Strict ? "strict" : "allow-cpu",
+  std::string s = fmt::format("fallback {}, huge pages {}, cpu: isa {}, bf16 {}, fuse {}",
+                              o.fallback == FallbackPolicy::Strict ? "strict" : "allow-cpu", o.huge_pages ? "advised" : "off",
                               to_string(o.cpu.isa), bf16, o.cpu.fuse ? "on" : "off");
   if (std::find(backends.begin(), backends.end(), "vulkan") == backends.end()) return s;
   const VulkanOptions& v = o.vulkan;

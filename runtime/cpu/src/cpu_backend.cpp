@@ -8,6 +8,7 @@
 #include "ops.h"
 #include "vilrt/cpu/isa.h"
 #include "vilrt/error.h"
+#include "vilrt/runtime/host_memory.h"
 #include "vilrt/runtime/registry.h"
 
 namespace vilrt::cpu {
@@ -17,7 +18,7 @@ class CpuSegment;
 
 class CpuSegmentContext final : public rt::SegmentContext {
  public:
-  CpuSegmentContext(const CpuSegment& s, int threads, int64_t scratch_floats);
+  CpuSegmentContext(const CpuSegment& s, int threads, int64_t scratch_floats, bool huge_pages);
   ~CpuSegmentContext() override {
     for (float* p : scratch_) std::free(p);
   }
@@ -39,6 +40,7 @@ class CpuSegment final : public rt::PreparedSegment {
     // the CPU has avx512_bf16 (elsewhere the plan runs as FP16 storage, FP32 arithmetic).
     bf16_ = (o.cpu.bf16 || p.bf16) && isa_ == rt::CpuIsa::Avx512 && cpu_features().avx512bf16;
     threads_ = o.threads > 0 ? o.threads : cpu_features().cores;
+    huge_pages_ = o.huge_pages;
     const plan::Plan* src = &p;
     if (first == 0 && last == p.kernels.size()) {  // the whole plan: NC4HW4 may run as plain
       int n = 0;
@@ -66,7 +68,7 @@ class CpuSegment final : public rt::PreparedSegment {
     }
   }
   std::unique_ptr<rt::SegmentContext> create_context() const override {
-    return std::make_unique<CpuSegmentContext>(*this, threads_, scratch_);
+    return std::make_unique<CpuSegmentContext>(*this, threads_, scratch_, huge_pages_);
   }
   uint64_t weight_bytes() const override { return weights_; }
   uint64_t context_scratch_bytes() const override { return uint64_t(scratch_) * 4 * uint64_t(threads_); }
@@ -81,6 +83,7 @@ class CpuSegment final : public rt::PreparedSegment {
   rt::CpuIsa isa_ = rt::CpuIsa::Scalar;
   const KernelTable* table_ = nullptr;
   int threads_ = 1;
+  bool huge_pages_ = true;
   std::vector<std::unique_ptr<Op>> ops_;
   int64_t scratch_ = 0;
   uint64_t weights_ = 0;
@@ -91,11 +94,11 @@ class CpuSegment final : public rt::PreparedSegment {
   int relaid_count_ = 0;
 };
 
-CpuSegmentContext::CpuSegmentContext(const CpuSegment& s, int threads, int64_t scratch_floats)
+CpuSegmentContext::CpuSegmentContext(const CpuSegment& s, int threads, int64_t scratch_floats, bool huge_pages)
     : seg_(s), pool_(threads), scratch_floats_(scratch_floats) {
   for (int t = 0; t < threads; ++t) {
-    const size_t bytes = (size_t(std::max<int64_t>(scratch_floats, 16)) * 4 + 63) / 64 * 64;
-    float* p = static_cast<float*>(std::aligned_alloc(64, bytes));
+    const size_t bytes = size_t(std::max<int64_t>(scratch_floats, 16)) * 4;
+    float* p = static_cast<float*>(rt::host_alloc(bytes, huge_pages));
     if (!p) fail(ErrorCategory::Device, "cannot allocate {} bytes of CPU scratch", bytes);
     scratch_.push_back(p);
   }

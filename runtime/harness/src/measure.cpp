@@ -52,6 +52,7 @@ Session prepare(plan::Plan p, const BenchOptions& o, BenchResult& r) {
   eo.cpu.bf16 = o.bf16;
   eo.cpu.fuse = o.fuse;
   eo.cpu.winograd = o.winograd;
+  eo.huge_pages = o.huge_pages;
   eo.fallback = o.fallback;
   // Device backends record timestamp queries into their command buffers only when the engine is
   // created with profiling on; --profile asks for that (timed runs then carry the queries too).

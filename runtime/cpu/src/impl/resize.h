@@ -26,7 +26,7 @@ inline void up2x_row(const float* t, int64_t w, float* out) {
 
 // One output row at a time: the vertical blend of two source rows into a float row (vectors), then the horizontal
 // pass (vectors for the x2 pattern, else per element through the tables). Scratch: resize_scratch_floats(w, ow).
-void resize(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t h, int64_t w, int64_t oh, int64_t ow, const ResizeTables& t,
+void resize(const Planes& x, const Planes& y, int64_t n, int64_t c, int64_t /*h: in the y tables*/, int64_t w, int64_t oh, int64_t ow, const ResizeTables& t,
             bool nearest, const Exec& ex) {
   ex.pool->parallel_for(n * c * oh, [&](int64_t b, int64_t e, int tid) {
     float* tmp = ex.scratch[tid] + 16;  // tmp[-1] and tmp[w] hold the replicated ends for the x2 pass

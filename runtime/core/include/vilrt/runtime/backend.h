@@ -94,6 +94,7 @@ struct BackendOptions {
   // FallbackPolicy::Strict: a kernel this backend can run only through its reference fallback is
   // refused at prepare (Error(Unsupported) naming the kernel), as an unsupported kernel is.
   bool strict = false;
+  bool huge_pages = true;   // EngineOptions::huge_pages: large scratch blocks on huge pages
   CpuOptions cpu;
   VulkanOptions vulkan;
 };

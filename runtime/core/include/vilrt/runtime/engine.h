@@ -57,6 +57,9 @@ struct EngineOptions {
   CpuOptions cpu;                  // CPU backend knobs (ISA, BF16, fusion), backend.h
   VulkanOptions vulkan;            // Vulkan backend knobs (device, validation, pipeline cache ...), backend.h
   bool log_config = true;          // one info line with the effective configuration at load
+  // Contexts' arenas and CPU scratch of 2 MiB and more on transparent huge pages where the OS grants
+  // them (host_memory.h); false: ordinary pages.
+  bool huge_pages = true;
   // Host memory one Engine and one context may need (arena + backend weights + scratch + I/O
   // buffers), as TensorRT's workspace limit: a plan needing more is refused at load / create with
   // InvalidArgument naming both numbers. 0 = no limit.

@@ -46,6 +46,7 @@ struct BenchOptions {
   std::filesystem::path save_outputs_dir;  // write NAME.f32 of the last run's outputs
   bool measure_peak = true;          // measure the FMA peak to report the fraction of it
   bool winograd = true;              // CPU: Winograd F(4x4, 3x3) where it applies (CpuOptions::winograd)
+  bool huge_pages = true;            // arena and large scratch on huge pages where granted (EngineOptions::huge_pages)
 };
 
 struct LatencyStats {
