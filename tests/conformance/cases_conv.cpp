@@ -23,10 +23,8 @@ Case conv(std::string name, ConvSpec c) {
   const bool depthwise = c.g == c.cin && c.g == c.cout && c.g > 1;
   const int64_t oh = (c.h + 2 * c.p - c.d * (c.k - 1) - 1) / c.s + 1, ow = (c.w + 2 * c.p - c.d * (c.k - 1) - 1) / c.s + 1;
   const bool bf16 = !depthwise && c.cout / c.g >= 32 && c.cin / c.g * c.k * c.k >= 64;
-  // Winograd from 16 tiles of 4x4 outputs (a vector of tiles) up; 16-31 outputs over at most 8 MiB of input
-  const bool narrow_ok = c.cout >= 16 && c.cin * c.h * c.w * 4 <= (int64_t(8) << 20);
-  const bool wino = c.g == 1 && c.k == 3 && c.s == 1 && c.d == 1 && c.cin >= 32 && (c.cout >= 32 || narrow_ok) &&
-                    ((oh + 3) / 4) * ((ow + 3) / 4) >= 16;
+  // Winograd from 16 channels and 16 tiles of 4x4 outputs (a vector of tiles) up
+  const bool wino = c.g == 1 && c.k == 3 && c.s == 1 && c.d == 1 && c.cin >= 16 && c.cout >= 16 && ((oh + 3) / 4) * ((ow + 3) / 4) >= 16;
   Case out{std::move(name), [=] {
              Builder b;
              std::vector<std::string> ins{b.in({1, c.cin, c.h, c.w}), b.w({c.cout, c.cin / c.g, c.k, c.k}, -0.5f, 0.5f),
@@ -95,9 +93,10 @@ void add_conv_cases(std::vector<Case>& v) {
   v.push_back(conv("wino3x3_33to35_13x17_res", same(33, 35, 13, 17, 3, 1, 1, "hardswish", true)));
   v.push_back(conv("wino3x3_37to40_9x101_blend", same(37, 40, 9, 101, 3, 1, 1, "sigmoid", false, true)));
   v.push_back(conv("wino3x3_64to33_27x29_nobias", same(64, 33, 27, 29, 3, 1, 1, "relu", false, false, 1, false)));
-  // narrow outputs (16-31 channels: kWinogradNarrowMinCout), a partial output-channel block
+  // 16-31 channels (the fewest Winograd takes), a partial output-channel block
   v.push_back(conv("wino3x3_narrow_40to17_13x37_res", same(40, 17, 13, 37, 3, 1, 1, "relu", true)));
   v.push_back(conv("wino3x3_narrow_48to16_10x33", same(48, 16, 10, 33, 3, 1, 1, "hardswish")));
+  v.push_back(conv("wino3x3_narrow_16to16_9x101_blend", same(16, 16, 9, 101, 3, 1, 1, "sigmoid", false, true)));
   {
     // CPU only: Vulkan has no Winograd path, and its FP16-arithmetic run of a 4,320-deep reduction
     // over this many outputs sits at its bound (2.15e-2 against 2e-2); the 7x9 case below gives Vulkan

@@ -104,10 +104,11 @@ void BM_Wino(benchmark::State& st, ConvCase c) {
 }
 #define WINO(name, ...) \
   BENCHMARK_CAPTURE(BM_Wino, name, ConvCase{__VA_ARGS__})->Arg(0)->Arg(1)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
-WINO(c3_16to16_96x312, 16, 16, 96, 312, 3, 1, 1, "relu")  // GEMM by the rule (cin < 32): both args run it
+WINO(c3_16to16_96x312, 16, 16, 96, 312, 3, 1, 1, "relu")
+WINO(c3_16to16_192x624, 16, 16, 192, 624, 3, 1, 1, "relu")  // geo.stem.3, decoder.up.3.conv.3
 WINO(c3_32to16_96x312, 32, 16, 96, 312, 3, 1, 1, "relu")
+WINO(c3_32to16_192x624, 32, 16, 192, 624, 3, 1, 1, "relu")  // decoder.up.3.conv.0
 WINO(c3_48to16_96x312, 48, 16, 96, 312, 3, 1, 1, "relu")    // decoder.up.2.conv.0
-WINO(c3_32to16_192x624, 32, 16, 192, 624, 3, 1, 1, "relu")  // decoder.up.3.conv.0: GEMM by the rule (input 15 MB)
 WINO(c3_24to24_96x312, 24, 24, 96, 312, 3, 1, 1, "relu")
 WINO(c3_32to32_96x312, 32, 32, 96, 312, 3, 1, 1, "relu")
 WINO(c3_48to48_48x156, 48, 48, 48, 156, 3, 1, 1, "relu")

@@ -38,9 +38,7 @@ int64_t winograd_scratch_floats(const KernelTable& t, const ConvDesc& d) {
 }
 bool winograd_eligible(const ConvDesc& d) {
   return d.groups == 1 && d.kh == 3 && d.kw == 3 && d.sh == 1 && d.sw == 1 && d.dh == 1 && d.dw == 1 &&
-         d.cin >= kWinogradMinChannels && ((d.oh + 3) / 4) * ((d.ow + 3) / 4) >= kWinogradMinTiles &&
-         (d.cout >= kWinogradMinChannels ||
-          (d.cout >= kWinogradNarrowMinCout && d.cin * d.h * d.w * int64_t(sizeof(float)) <= kWinogradNarrowMaxInputBytes));
+         d.cin >= kWinogradMinChannels && d.cout >= kWinogradMinChannels && ((d.oh + 3) / 4) * ((d.ow + 3) / 4) >= kWinogradMinTiles;
 }
 std::vector<float> pack_winograd(const float* w, int64_t cout, int64_t cin, int mr) {
   static constexpr double G[6][3] = {{1.0 / 4, 0, 0},          {-1.0 / 6, -1.0 / 6, -1.0 / 6}, {-1.0 / 6, 1.0 / 6, -1.0 / 6},

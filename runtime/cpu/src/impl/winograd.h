@@ -37,6 +37,24 @@ inline void wino_at(const R (&m)[6], R (&o)[4]) {
 // Scratch layout (floats, per thread; winograd_scratch_floats): vp[36][cin][NT] | mb[kWinogradGroup][36][MR][NT] |
 // stage[16][NT] | gather[36][NT] | row[4*NT + 3*VW + 64] (the output rows; the input gather's rows).
 
+// Prefetch columns [x0, x0 + n) of an input row (clamped to [0, w)), at most 16 cache lines (a tile
+// block's row span is 4 NT + 2 elements: 13 lines as FP32): the next channel's rows of a tile block,
+// short runs in planes far apart that the hardware prefetchers do not follow (without it the input
+// transform of c3_32to16_192x624 spent 45 % of its samples waiting on its row loads, 15 % with it). GCC 12 deletes conditional prefetches
+// once this is inlined (a loop bounded by `bytes` too); the empty asm on each address keeps them.
+template <typename TX>
+inline void prefetch_span(const TX* row, int64_t x0, int64_t n, int64_t w) {
+  const int64_t a = std::max<int64_t>(0, x0), b = std::min<int64_t>(w, x0 + n);
+  const char* p = reinterpret_cast<const char*>(row + a);
+  const int64_t bytes = (b - a) * int64_t(sizeof(TX)) + (reinterpret_cast<uintptr_t>(p) & 63);
+  for (int k = 0; k < 16; ++k)
+    if (int64_t(k) * 64 < bytes) {
+      const char* q = p + k * 64;
+      __asm__ volatile("" ::"r"(q));
+      __builtin_prefetch(q);
+    }
+}
+
 // The input transform of tiles [t0, t0 + nt) of image xg (channel stride sc), channels [c0, c1),
 // into vp; lanes from nt up to the next whole vector are zero. The 6x6 patches are gathered per
 // run of lanes that share a tile row: each of its 6 input rows is copied once (zero outside the
@@ -59,6 +77,7 @@ void wino_input(const ConvDesc& d, const TX* __restrict xg, int64_t sc, int64_t 
           for (int64_t q = 0; q < span; q += VW) V::store(rowb + q, V::zero());
         } else {
           const TX* row = xc + iy * d.w;
+          if (c + 1 < c1) prefetch_span(row + sc, ix0, span, d.w);
           for (int64_t q = 0; q < span; q += VW) V::store(rowb + q, load_row_padded(row, ix0 + q, d.w));
         }
         for (int j = 0; j < 6; ++j) {

@@ -181,18 +181,16 @@ constexpr int64_t conv_window_width(int64_t nt, int64_t vw, const ConvDesc& d) {
 int64_t winograd_scratch_floats(const KernelTable& t, const ConvDesc& d);
 
 // Winograd F(4x4, 3x3): which convs it takes (dense, groups 1, 3x3, stride 1, dilation 1, at least
-// kWinogradMinChannels input and output channels (or kWinogradNarrowMinCout outputs over a small
-// enough input): the crossover measured in bench/cpu; at least
-// kWinogradMinTiles 4x4 output tiles: the tile GEMM runs across tiles, so a smaller map leaves most
-// of a vector idle and the GEMM conv, across pixels, wins), and the weight transform U = G g G^T into
-// PackedConv layout [36][cblocks][cin][mr] (w: [cout][cin][3][3]).
-constexpr int64_t kWinogradMinChannels = 32;
-// Narrower outputs (16-31 channels, each input transform shared by fewer of them) only while the
-// input is at most kWinogradNarrowMaxInputBytes (as FP32): bench_cpu_kernels BM_Wino, 1 thread,
-// GEMM against Winograd, min of 3x5 runs: 48 -> 16 at 96x312 (5.6 MB) 3.17 -> 2.13 ms, 32 -> 16 at
-// 96x312 (3.7 MB) 2.16 -> 1.76, but 32 -> 16 at 192x624 (15 MB) 7.99 -> 8.29 and 16 -> 16 level.
-constexpr int64_t kWinogradNarrowMinCout = 16;
-constexpr int64_t kWinogradNarrowMaxInputBytes = int64_t(8) << 20;
+// kWinogradMinChannels input and output channels: the crossover measured in bench/cpu, BM_Wino; at
+// least kWinogradMinTiles 4x4 output tiles: the tile GEMM runs across tiles, so a smaller map leaves
+// most of a vector idle and the GEMM conv, across pixels, wins), and the weight transform
+// U = G g G^T into PackedConv layout [36][cblocks][cin][mr] (w: [cout][cin][3][3]).
+// 16 channels: BM_Wino, 1 thread, GEMM against Winograd, min of 3x5 and 5x5 runs on a loaded host:
+// 16 -> 16 at 192x624 4.58 -> 4.24 and 4.71 -> 4.56 ms, at 96x312 1.13 -> 0.92 and 1.16 -> 1.11;
+// 24 -> 24 at 96x312 2.20 -> 1.56 and 2.17 -> 1.80; 32 -> 16 at 192x624 9.12 -> 6.90 and 7.83 ->
+// 7.15; 48 -> 16 at 96x312 3.19 -> 2.13 (the input transform's next-channel prefetch made the
+// high-resolution ones win; without it they lost, and the crossover was 32).
+constexpr int64_t kWinogradMinChannels = 16;
 constexpr int64_t kWinogradMinTiles = 16;
 // Output-channel blocks whose 36 tile GEMMs run position by position over one transformed-input
 // panel (kept in L2 across the group) before their output transforms.
