@@ -142,7 +142,17 @@ void wino_out(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, con
       for (int i = 0; i < 4; ++i) {
         const int64_t oy = ty * 4 + i;
         if (oy >= d.oh) break;
-        for (int k = 0; k < len; ++k) rowb[k] = stage[(i * 4 + (k & 3)) * NT + la + (k >> 2)];
+        // rowb[4 t + j] = stage[i * 4 + j][la + t]: two rounds of 2-way interleave (a scalar copy
+        // was 45 % of wino_block's samples on c3_32to16_192x624). Lanes past the run (up to the
+        // next whole vector of tiles; within stage, or gt after it) land past len, unused.
+        const float* s0 = stage + (i * 4) * NT + la;
+        for (int t = 0; t < (len + 3) / 4; t += VW) {
+          alignas(64) float ev[2 * VW], od[2 * VW];
+          V::store_interleave(ev, V::load(s0 + t), V::load(s0 + 2 * NT + t));
+          V::store_interleave(od, V::load(s0 + NT + t), V::load(s0 + 3 * NT + t));
+          V::store_interleave(rowb + 4 * t, V::load(ev), V::load(od));
+          V::store_interleave(rowb + 4 * t + 2 * VW, V::load(ev + VW), V::load(od + VW));
+        }
         const int64_t p0 = oy * d.ow + x0;
         const int64_t oyo = n * args.y.sn + co * args.y.sc + p0, orr = n * args.res.sn + co * args.res.sc + p0;
         const int64_t oa = n * args.blend_a.sn + co * args.blend_a.sc + p0, ob = n * args.blend_b.sn + co * args.blend_b.sc + p0;
