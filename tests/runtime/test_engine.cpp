@@ -24,16 +24,18 @@
 namespace vilrt {
 namespace {
 
+plan::Plan litevilnet_plan(int64_t h, int64_t w) {
+  models::LiteViLNetOptions o;
+  o.height = h;
+  o.width = w;
+  o.seed = 5;
+  compiler::CompileOptions co;
+  co.layout = compiler::LayoutPolicy::Plain;
+  return compiler::compile(models::build_litevilnet(o), co).plan;
+}
+
 const plan::Plan& small_plan() {
-  static const plan::Plan p = [] {
-    models::LiteViLNetOptions o;
-    o.height = 64;
-    o.width = 96;
-    o.seed = 5;
-    compiler::CompileOptions co;
-    co.layout = compiler::LayoutPolicy::Plain;
-    return compiler::compile(models::build_litevilnet(o), co).plan;
-  }();
+  static const plan::Plan p = litevilnet_plan(64, 96);
   return p;
 }
 
@@ -174,14 +176,7 @@ TEST(HostMemory, LargeBlocksAre2MiBAlignedSmallOnesCacheLineAligned) {
 }
 
 TEST(Engine, HugePagesOnAndOffGiveTheSameOutput) {
-  // A plan whose arena takes the huge-page path (at least 2 MiB).
-  models::LiteViLNetOptions mo;
-  mo.height = 128;
-  mo.width = 256;
-  mo.seed = 5;
-  compiler::CompileOptions co;
-  co.layout = compiler::LayoutPolicy::Plain;
-  const plan::Plan p = compiler::compile(models::build_litevilnet(mo), co).plan;
+  const plan::Plan p = litevilnet_plan(128, 256);  // an arena that takes the huge-page path (>= 2 MiB)
   ASSERT_GE(p.memory.arena_bytes, rt::kHugePageBytes);
   std::vector<float> outs[2];
   for (const bool huge : {false, true}) {
