@@ -123,13 +123,14 @@ TEST(ConformanceCpuPlan, Bf16PlanRunsBf16DotsOutsideItsIslands) {
 
 // The per-kernel flag decides, not a channel rule: a bf16 plan compiled with every dense conv as a
 // BF16 candidate (what the calibration starts from) runs a 20-output-channel stride-1 3x3 on the BF16
-// row path, which the default rule (from 32 output channels) leaves on FP32 dot products. A 1x1 with
-// 24 outputs has no BF16 path under 32 (im2col / direct) and keeps the FP32 kernel either way.
+// row path, which the default rule (from 32 output channels) leaves on FP32 dot products (15 input
+// channels: below Winograd's 16, which would take it first). A 1x1 with 24 outputs has no BF16 path
+// under 32 (im2col / direct) and keeps the FP32 kernel either way.
 TEST(ConformanceCpuPlan, Bf16KernelFlagsChooseTheConvs) {
   Builder b;
-  const auto x = b.in({1, 17, 7, 130});
+  const auto x = b.in({1, 15, 7, 130});
   const ir::Attrs a3 = {{"strides", std::vector<int64_t>{1, 1}}, {"pads", std::vector<int64_t>{1, 1, 1, 1}}, {"activation", std::string("relu")}};
-  const auto h = b.b.g.add_node(OpType::FusedConv, "narrow3x3", {x, b.w({20, 17, 3, 3}), b.w({20})}, a3);
+  const auto h = b.b.g.add_node(OpType::FusedConv, "narrow3x3", {x, b.w({20, 15, 3, 3}), b.w({20})}, a3);
   const auto q = b.b.g.add_node(OpType::FusedConv, "narrow1x1", {h, b.w({24, 20, 1, 1}), b.w({24})}, {{"activation", std::string("relu")}});
   b.b.g.add_output(b.b.g.add_node(OpType::FusedConv, "logits", {q, b.w({1, 24, 1, 1}), b.w({1})}, {{"activation", std::string("none")}}));
   ir::verify(b.b.g);

@@ -40,8 +40,9 @@ inline void wino_at(const R (&m)[6], R (&o)[4]) {
 // Prefetch columns [x0, x0 + n) of an input row (clamped to [0, w)), at most 16 cache lines (a tile
 // block's row span is 4 NT + 2 elements: 13 lines as FP32): the next channel's rows of a tile block,
 // short runs in planes far apart that the hardware prefetchers do not follow (without it the input
-// transform of c3_32to16_192x624 spent 45 % of its samples waiting on its row loads, 15 % with it). GCC 12 deletes conditional prefetches
-// once this is inlined (a loop bounded by `bytes` too); the empty asm on each address keeps them.
+// transform of c3_32to16_192x624 spent 45 % of its samples waiting on its row loads, 15 % with it).
+// GCC 12 deletes conditional prefetches once this is inlined (a loop bounded by `bytes` too); the
+// empty asm on each address keeps them.
 template <typename TX>
 inline void prefetch_span(const TX* row, int64_t x0, int64_t n, int64_t w) {
   const int64_t a = std::max<int64_t>(0, x0), b = std::min<int64_t>(w, x0 + n);

@@ -46,15 +46,12 @@ std::unique_ptr<Op> make_op(const Plan& p, uint32_t k, const KernelTable& t, int
         // Which convs may take BF16: a bf16 plan says so per kernel (plan::Kernel::bf16: the
         // compiler's rule or its calibration); the engine option on an fp16 plan applies the
         // compiler's default rule (plan::kBf16MinCoutPerGroup, no FP32 island).
-        const int64_t cout_g = conv.d.cout / conv.d.groups;
-        const bool allowed = p.bf16 ? kn.bf16 : kn.fp32_reason.empty() && cout_g >= plan::kBf16MinCoutPerGroup;
-        // Winograd first: where it applies it beats the BF16 GEMM and keeps FP32 arithmetic (LiteViLNet
-        // 384x1248, 2 threads: msfm.4's 3x3 convs 2.7 ms against 3.1); FP32 islands never take BF16.
-        // Except the narrow convs (fewer than kBf16MinCoutPerGroup outputs) that a calibrated plan
-        // lets take BF16: they keep the BF16 row path measured for them (LiteViLNet's 16-channel
-        // 3x3s at 192x624: bf16 plan 51.0 -> 45.5 ms), not Winograd's smaller gain there.
-        const bool narrow_bf16 = bf16 && allowed && cout_g < plan::kBf16MinCoutPerGroup;
-        const bool wino = winograd && !narrow_bf16 && to_winograd(conv, t);
+        const bool allowed = p.bf16 ? kn.bf16 : kn.fp32_reason.empty() && conv.d.cout / conv.d.groups >= plan::kBf16MinCoutPerGroup;
+        // Winograd first: where it applies it beats the BF16 GEMM or matches it, and keeps FP32
+        // arithmetic (LiteViLNet 384x1248, 2 threads: msfm.4's 3x3 convs 2.7 ms against 3.1; a
+        // calibrated bf16 plan's 16-output 3x3s at 96x312 and 192x624, three alternating profiles:
+        // 9.1-11.2 ms on the BF16 row path, 9.1-10.8 on Winograd); FP32 islands never take BF16.
+        const bool wino = winograd && to_winograd(conv, t);
         if (!wino && bf16 && allowed) to_bf16(conv, t);
         return op;
       }
