@@ -23,8 +23,8 @@ Case conv(std::string name, ConvSpec c) {
   const bool depthwise = c.g == c.cin && c.g == c.cout && c.g > 1;
   const int64_t oh = (c.h + 2 * c.p - c.d * (c.k - 1) - 1) / c.s + 1, ow = (c.w + 2 * c.p - c.d * (c.k - 1) - 1) / c.s + 1;
   const bool bf16 = !depthwise && c.cout / c.g >= 32 && c.cin / c.g * c.k * c.k >= 64;
-  // Winograd from 16 channels and 16 tiles of 4x4 outputs (a vector of tiles) up
-  const bool wino = c.g == 1 && c.k == 3 && c.s == 1 && c.d == 1 && c.cin >= 16 && c.cout >= 16 && ((oh + 3) / 4) * ((ow + 3) / 4) >= 16;
+  // Winograd from 8 channels and 16 tiles of 4x4 outputs (a vector of tiles) up
+  const bool wino = c.g == 1 && c.k == 3 && c.s == 1 && c.d == 1 && c.cin >= 8 && c.cout >= 8 && ((oh + 3) / 4) * ((ow + 3) / 4) >= 16;
   Case out{std::move(name), [=] {
              Builder b;
              std::vector<std::string> ins{b.in({1, c.cin, c.h, c.w}), b.w({c.cout, c.cin / c.g, c.k, c.k}, -0.5f, 0.5f),
@@ -55,7 +55,7 @@ ConvSpec same(int64_t cin, int64_t cout, int64_t h, int64_t w, int64_t k, int64_
 
 void add_conv_cases(std::vector<Case>& v) {
   // dense convs (GEMM: implicit im2col; flat 1x1 direct; row-direct on wide rows)
-  v.push_back(conv("conv3x3_13to24_17x23", same(13, 24, 17, 23, 3, 1, 1, "relu")));
+  v.push_back(conv("conv3x3_7to24_17x23", same(7, 24, 17, 23, 3, 1, 1, "relu")));
   v.push_back(conv("conv3x3_s2_3to16_19x29", same(3, 16, 19, 29, 3, 2, 1, "hardswish")));
   v.push_back(conv("conv3x3_wide_5to13_7x101", same(5, 13, 7, 101, 3, 1, 1, "sigmoid")));
   v.push_back(conv("conv5x5_wide_3to9_6x130", same(3, 9, 6, 130, 5, 1, 1, "gelu")));
@@ -87,13 +87,16 @@ void add_conv_cases(std::vector<Case>& v) {
   v.push_back(conv("conv3x3_40to48_9x13", same(40, 48, 9, 13, 3, 1, 1, "relu")));
   v.push_back(conv("conv3x3_oddK_15to33_11x7_res", same(15, 33, 11, 7, 3, 1, 1, "hardswish", true)));
   // padding lanes after an activation with act(0) != 0
-  v.push_back(conv("conv3x3_17to12_5x39_hardsigmoid_res", same(17, 12, 5, 39, 3, 1, 1, "hardsigmoid", true)));
+  v.push_back(conv("conv3x3_17to7_5x39_hardsigmoid_res", same(17, 7, 5, 39, 3, 1, 1, "hardsigmoid", true)));
   // Winograd F(4x4, 3x3): odd channel counts, partial edge tiles, tile blocks that span tile rows,
   // every epilogue, and a deep reduction (480 input channels) for the FP32 bound.
   v.push_back(conv("wino3x3_33to35_13x17_res", same(33, 35, 13, 17, 3, 1, 1, "hardswish", true)));
   v.push_back(conv("wino3x3_37to40_9x101_blend", same(37, 40, 9, 101, 3, 1, 1, "sigmoid", false, true)));
   v.push_back(conv("wino3x3_64to33_27x29_nobias", same(64, 33, 27, 29, 3, 1, 1, "relu", false, false, 1, false)));
-  // 16-31 channels (the fewest Winograd takes), a partial output-channel block
+  // 8-31 channels (8: the fewest Winograd takes), partial output-channel blocks
+  v.push_back(conv("wino3x3_narrow_8to8_9x101", same(8, 8, 9, 101, 3, 1, 1, "relu")));
+  v.push_back(conv("wino3x3_narrow_12to9_13x37_res", same(12, 9, 13, 37, 3, 1, 1, "hardsigmoid", true)));
+  v.push_back(conv("wino3x3_narrow_9to24_10x33_blend", same(9, 24, 10, 33, 3, 1, 1, "relu", false, true)));
   v.push_back(conv("wino3x3_narrow_40to17_13x37_res", same(40, 17, 13, 37, 3, 1, 1, "relu", true)));
   v.push_back(conv("wino3x3_narrow_48to16_10x33", same(48, 16, 10, 33, 3, 1, 1, "hardswish")));
   v.push_back(conv("wino3x3_narrow_16to16_9x101_blend", same(16, 16, 9, 101, 3, 1, 1, "sigmoid", false, true)));
@@ -136,6 +139,9 @@ void add_conv_cases(std::vector<Case>& v) {
   v.push_back(conv("dw3x3_dil2_5_9x70", same(5, 5, 9, 70, 3, 1, 5, "none", false, false, 2)));
   v.push_back(conv("dw5x5_s2_40_15x11_blend", same(40, 40, 15, 11, 5, 2, 40, "relu", true, true)));
   v.push_back(conv("dw7x7_128_12x39_nobias", same(128, 128, 12, 39, 7, 1, 128, "gelu", false, false, 1, false)));
+  // rows wider than the depthwise row buffer (1024 outputs): the epilogue runs segment by segment
+  v.push_back(conv("dw3x3_3_3x2085_res", same(3, 3, 3, 2085, 3, 1, 3, "hardswish", true)));
+  v.push_back(conv("dw5x5_s2_2_5x2110_blend", same(2, 2, 5, 2110, 5, 2, 2, "relu", false, true)));
   // Conv1d (ECA's channel conv): as FusedConv, and as the plain Conv op an importer leaves
   v.push_back({"conv1d_k3_13", [] {
                  Builder b;

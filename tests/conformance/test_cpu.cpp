@@ -129,8 +129,9 @@ TEST(ConformanceCpuPlan, Bf16PlanRunsBf16DotsOutsideItsIslands) {
 TEST(ConformanceCpuPlan, Bf16KernelFlagsChooseTheConvs) {
   Builder b;
   const auto x = b.in({1, 15, 7, 130});
-  const ir::Attrs a3 = {{"strides", std::vector<int64_t>{1, 1}}, {"pads", std::vector<int64_t>{1, 1, 1, 1}}, {"activation", std::string("relu")}};
-  const auto h = b.b.g.add_node(OpType::FusedConv, "narrow3x3", {x, b.w({20, 15, 3, 3}), b.w({20})}, a3);
+  // a 5x5: Winograd (which runs first) takes no 5x5, so it stays on the BF16 row path
+  const ir::Attrs a5 = {{"strides", std::vector<int64_t>{1, 1}}, {"pads", std::vector<int64_t>{2, 2, 2, 2}}, {"activation", std::string("relu")}};
+  const auto h = b.b.g.add_node(OpType::FusedConv, "narrow5x5", {x, b.w({20, 15, 5, 5}), b.w({20})}, a5);
   const auto q = b.b.g.add_node(OpType::FusedConv, "narrow1x1", {h, b.w({24, 20, 1, 1}), b.w({24})}, {{"activation", std::string("relu")}});
   b.b.g.add_output(b.b.g.add_node(OpType::FusedConv, "logits", {q, b.w({1, 24, 1, 1}), b.w({1})}, {{"activation", std::string("none")}}));
   ir::verify(b.b.g);
@@ -148,7 +149,7 @@ TEST(ConformanceCpuPlan, Bf16KernelFlagsChooseTheConvs) {
       const plan::Kernel& kn = plan.kernels[ki.kernel];
       if (!plan::is_conv_kind(kn.kind)) continue;
       EXPECT_EQ(kn.bf16, all && kn.name != "logits") << kn.name;
-      EXPECT_EQ(ki.impl == "conv_gemm_bf16", dots && all && kn.name == "narrow3x3") << kn.name << " ran " << ki.impl;
+      EXPECT_EQ(ki.impl == "conv_gemm_bf16", dots && all && kn.name == "narrow5x5") << kn.name << " ran " << ki.impl;
     }
     rt::EngineOptions eo;
     eo.backend = "cpu";

@@ -93,6 +93,8 @@ CONV(dw5_120_48x156, 120, 120, 48, 156, 5, 1, 120, "relu")
 CONV(dw7_128_12x39, 128, 128, 12, 39, 7, 1, 128, "gelu")
 CONV(dw5_960_12x39, 960, 960, 12, 39, 5, 1, 960, "hardswish")  // the deepest blocks: small planes, borders on most vectors
 CONV(dw3_184_24x78, 184, 184, 24, 78, 3, 1, 184, "hardswish")
+CONV(dw3_16_s2_32x312, 16, 16, 32, 312, 3, 2, 16, "relu")  // L2-resident: the kernel without memory traffic
+CONV(dw3_16_32x312, 16, 16, 32, 312, 3, 1, 16, "relu")
 
 // Winograd F(4x4, 3x3) against the GEMM conv on the same stride-1 3x3 conv (Arg 0: GEMM, 1: Winograd),
 // 1 thread: the crossover behind kWinogradMinChannels (runtime/cpu kernels.h). GMAC/s counts the
@@ -104,6 +106,10 @@ void BM_Wino(benchmark::State& st, ConvCase c) {
 }
 #define WINO(name, ...) \
   BENCHMARK_CAPTURE(BM_Wino, name, ConvCase{__VA_ARGS__})->Arg(0)->Arg(1)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
+WINO(c3_8to8_192x624, 8, 8, 192, 624, 3, 1, 1, "relu")     // msfm.0 rgb_conv / geo_conv (GEMM below 16 channels)
+WINO(c3_8to16_192x624, 8, 16, 192, 624, 3, 1, 1, "relu")    // msfm.0 fuse
+WINO(c3_12to12_96x312, 12, 12, 96, 312, 3, 1, 1, "relu")   // msfm.1 rgb_conv / geo_conv
+WINO(c3_12to24_96x312, 12, 24, 96, 312, 3, 1, 1, "relu")   // msfm.1 fuse
 WINO(c3_16to16_96x312, 16, 16, 96, 312, 3, 1, 1, "relu")
 WINO(c3_16to16_192x624, 16, 16, 192, 624, 3, 1, 1, "relu")  // geo.stem.3, decoder.up.3.conv.3
 WINO(c3_32to16_96x312, 32, 16, 96, 312, 3, 1, 1, "relu")

@@ -27,6 +27,7 @@ inline ChunkSplit split_cblocks(int64_t cblocks, int64_t base_items, int64_t tar
 // Per-vector helpers of the kernels' inner loops and epilogues: inlined even where GCC's size
 // heuristics would call them (a call per output vector, its activation switch re-dispatched).
 #define VILRT_HOT_INLINE __attribute__((always_inline)) inline
+#define VILRT_HOT_INLINE_LAMBDA __attribute__((always_inline))  // after a lambda's parameter list
 
 using namespace vilrt::cpu;
 using vilrt::plan::Activation;
@@ -92,6 +93,18 @@ VILRT_HOT_INLINE R act_apply(R v, const Act& a) {
     }
   }
   return v;
+}
+
+// Calls fn(f) with f(v) = the activation: a compile-time function for the common kinds, so that a
+// store loop written once runs without the activation's switch per vector (checked once per call).
+template <typename Fn>
+VILRT_HOT_INLINE void with_act(const Act& a, Fn&& fn) {
+  switch (a.kind) {
+    case Activation::None: return fn([](R v) VILRT_HOT_INLINE_LAMBDA { return v; });
+    case Activation::Relu: return fn([](R v) VILRT_HOT_INLINE_LAMBDA { return V::max(V::zero(), v); });
+    case Activation::HardSwish: return fn([](R v) VILRT_HOT_INLINE_LAMBDA { return act_apply(v, Act{Activation::HardSwish}); });
+    default: return fn([&a](R v) VILRT_HOT_INLINE_LAMBDA { return act_apply(v, a); });
+  }
 }
 
 // Epilogue of conv kernels at element offset `off` of the output planes (same for res / blend).

@@ -216,16 +216,17 @@ inline void conv_store(const ConvDesc& d, const PackedConv& pk, const ConvArgs& 
     const int64_t orr = n * args.res.sn + coa * args.res.sc + p0;
     const int64_t oa = n * args.blend_a.sn + coa * args.blend_a.sc + p0;
     const int64_t ob = n * args.blend_b.sn + coa * args.blend_b.sc + p0;
-    for (int j = 0; j < NV; ++j) {
-      const int lanes = np - j * VW;
-      if (lanes <= 0) break;
-      const bool full = lanes >= VW;
-      const M m = V::first(lanes);
-      R v = act_apply(V::add(acc[r][j], bv), d.act);
-      v = epi.apply(v, oy + j * VW, orr + j * VW, oa + j * VW, ob + j * VW, m, full);
-      if (full) V::store(y + oy + j * VW, v);
-      else V::store(m, y + oy + j * VW, v);
-    }
+    with_act(d.act, [&](auto f) VILRT_HOT_INLINE_LAMBDA {
+      for (int j = 0; j < NV; ++j) {
+        const int lanes = np - j * VW;
+        if (lanes <= 0) break;
+        const bool full = lanes >= VW;
+        const M m = V::first(lanes);
+        const R v = epi.apply(f(V::add(acc[r][j], bv)), oy + j * VW, orr + j * VW, oa + j * VW, ob + j * VW, m, full);
+        if (full) V::store(y + oy + j * VW, v);
+        else V::store(m, y + oy + j * VW, v);
+      }
+    });
   }
 }
 

@@ -116,6 +116,20 @@ VILRT_HOT_INLINE void dw_interior(const TX* const* rows, int nrows, const float*
   for (int j = 0; j < NVV; ++j) acc[j] = V::add(a0[j], a1[j]);
 }
 
+// Activation and epilogue over n raw outputs of one row (the activation's switch once per row).
+constexpr int64_t kDwRowFloats = 1024;  // outputs per row segment (4 KB of stack)
+template <typename TY>
+void dw_row_epilogue(const float* ob, int64_t n, TY* y, const Act& act, const Epi& epi, int64_t ro, int64_t ao, int64_t bo) {
+  with_act(act, [&](auto f) VILRT_HOT_INLINE_LAMBDA {
+    int64_t i = 0;
+    for (; i + VW <= n; i += VW) V::store(y + i, epi.apply(f(V::load(ob + i)), 0, ro + i, ao + i, bo + i, V::first(VW), true));
+    if (i < n) {
+      const M m = V::first(int(n - i));
+      V::store(m, y + i, epi.apply(f(V::load(ob + i)), 0, ro + i, ao + i, bo + i, m, false));
+    }
+  });
+}
+
 template <int K, int S, typename TX, typename TY>
 void dw_plane(const ConvDesc& d, const ConvArgs& args, const Epi& epi, const float* wt, const float* bias, int64_t n, int64_t c, int64_t oh0,
               int64_t oh1) {
@@ -125,12 +139,24 @@ void dw_plane(const ConvDesc& d, const ConvArgs& args, const Epi& epi, const flo
   const R bv = V::set1(bias[c]);
   const int64_t ro = n * args.res.sn + c * args.res.sc, ao = n * args.blend_a.sn + c * args.blend_a.sc,
                 bo = n * args.blend_b.sn + c * args.blend_b.sc;
-  auto emit = [&](R v, int64_t pix, int lanes) {
-    const bool full = lanes >= VW;
-    const M m = V::first(lanes);
-    v = epi.apply(act_apply(v, d.act), 0, ro + pix, ao + pix, bo + pix, m, full);
-    if (full) V::store(yc + pix, v);
-    else V::store(m, yc + pix, v);
+  // Output vectors collect raw in a row buffer; each row (segment) then gets its activation and
+  // epilogue in one loop (dw_row_epilogue). Applied per vector, the activation's switch and the call
+  // GCC made of it (every vector register saved around it) cost as much as the taps.
+  alignas(64) float ob[kDwRowFloats + VW];
+  int64_t seg0 = 0, end = 0;  // ob holds the raw outputs [seg0, end) of the current row
+  auto flush = [&](int64_t oh) {
+    const int64_t pix = oh * d.ow + seg0;
+    dw_row_epilogue<TY>(ob, end - seg0, yc + pix, d.act, epi, ro + pix, ao + pix, bo + pix);
+    seg0 = end;
+  };
+  auto emit = [&](R v, int64_t oh, int64_t ow) VILRT_HOT_INLINE_LAMBDA {
+    if (ow - seg0 + VW > kDwRowFloats) flush(oh);
+    V::store(ob + (ow - seg0), v);
+    end = std::min<int64_t>(ow + VW, d.ow);
+  };
+  auto row_done = [&](int64_t oh) {
+    if (end > seg0) flush(oh);
+    seg0 = end = 0;
   };
   const bool fast = K > 0 && d.dw == 1 && d.dh == 1;
   // interior vector starts: ow*S - pl >= 0 and (ow + VW - 1)*S - pl + K - 1 <= w - 1, and for
@@ -164,7 +190,7 @@ void dw_plane(const ConvDesc& d, const ConvArgs& args, const Epi& epi, const flo
         for (; ow + DWV * VW <= vend; ow += DWV * VW) {
           R acc[DWV];
           dw_interior<K, S, DWV, float>(rows, K, wc, 0, bv, ow * S, acc);
-          for (int j = 0; j < DWV; ++j) emit(acc[j], oh * d.ow + ow + j * VW, int(std::min<int64_t>(VW, d.ow - ow - j * VW)));
+          for (int j = 0; j < DWV; ++j) emit(acc[j], oh, ow + j * VW);
         }
         if (ow < d.ow) {  // the last 1-3 vectors in one call
           const int nv = int((vend - ow) / VW);
@@ -172,8 +198,9 @@ void dw_plane(const ConvDesc& d, const ConvArgs& args, const Epi& epi, const flo
           if (nv == 3) dw_interior<K, S, 3, float>(rows, K, wc, 0, bv, ow * S, acc);
           else if (nv == 2) dw_interior<K, S, 2, float>(rows, K, wc, 0, bv, ow * S, acc);
           else dw_interior<K, S, 1, float>(rows, K, wc, 0, bv, ow * S, acc);
-          for (int j = 0; j < nv; ++j) emit(acc[j], oh * d.ow + ow + j * VW, int(std::min<int64_t>(VW, d.ow - ow - j * VW)));
+          for (int j = 0; j < nv; ++j) emit(acc[j], oh, ow + j * VW);
         }
+        row_done(oh);
       }
       return;
     }
@@ -186,7 +213,7 @@ void dw_plane(const ConvDesc& d, const ConvArgs& args, const Epi& epi, const flo
   };
   for (int64_t oh = oh0; oh < oh1; ++oh) {
     int64_t ow = 0;
-    for (; ow < std::min(lo, d.ow); ow += VW) emit(border(oh, ow), oh * d.ow + ow, int(std::min<int64_t>(VW, d.ow - ow)));
+    for (; ow < std::min(lo, d.ow); ow += VW) emit(border(oh, ow), oh, ow);
     if (fast && ow < hi) {
       const TX* rows[16];
       int kh0 = -1, nrows = 0;
@@ -199,17 +226,18 @@ void dw_plane(const ConvDesc& d, const ConvArgs& args, const Epi& epi, const flo
       for (; ow + DWV * VW <= hi + VW - 1 && nrows > 0; ow += DWV * VW) {
         R acc[DWV];
         dw_interior<K, S, DWV, TX>(rows, nrows, wc, kh0, bv, ow * S - d.pl, acc);
-        for (int j = 0; j < DWV; ++j) emit(acc[j], oh * d.ow + ow + j * VW, VW);
+        for (int j = 0; j < DWV; ++j) emit(acc[j], oh, ow + j * VW);
       }
       for (; ow < hi && nrows > 0; ow += VW) {
         R acc[DWV];
         dw_interior<K, S, 1, TX>(rows, nrows, wc, kh0, bv, ow * S - d.pl, acc);
-        emit(acc[0], oh * d.ow + ow, VW);
+        emit(acc[0], oh, ow);
       }
       if (nrows == 0)
-        for (; ow < hi; ow += VW) emit(bv, oh * d.ow + ow, VW);
+        for (; ow < hi; ow += VW) emit(bv, oh, ow);
     }
-    for (; ow < d.ow; ow += VW) emit(border(oh, ow), oh * d.ow + ow, int(std::min<int64_t>(VW, d.ow - ow)));
+    for (; ow < d.ow; ow += VW) emit(border(oh, ow), oh, ow);
+    row_done(oh);
   }
 }
 

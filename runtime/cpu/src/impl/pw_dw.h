@@ -70,13 +70,15 @@ void pw_dw_t(const ConvDesc& pw, const PackedConv& pk, const ConvDesc& dw, const
             if (c * MR + r >= C) break;
             float* o = scr + ((c - c0) * MR + r) * plane + (p0 - ih0 * W);
             const R bv = V::set1(bias[r]);
-            for (int j = 0; j < NV; ++j) {
-              const int lanes = np - j * VW;
-              if (lanes <= 0) break;
-              const R v = act_apply(V::add(acc[r][j], bv), pw.act);
-              if (lanes >= VW) V::store(o + j * VW, v);
-              else V::store(V::first(lanes), o + j * VW, v);
-            }
+            with_act(pw.act, [&](auto f) VILRT_HOT_INLINE_LAMBDA {
+              for (int j = 0; j < NV; ++j) {
+                const int lanes = np - j * VW;
+                if (lanes <= 0) break;
+                const R v = f(V::add(acc[r][j], bv));
+                if (lanes >= VW) V::store(o + j * VW, v);
+                else V::store(V::first(lanes), o + j * VW, v);
+              }
+            });
           }
         }
       }

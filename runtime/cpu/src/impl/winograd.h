@@ -157,14 +157,15 @@ void wino_out(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, con
         const int64_t p0 = oy * d.ow + x0;
         const int64_t oyo = n * args.y.sn + co * args.y.sc + p0, orr = n * args.res.sn + co * args.res.sc + p0;
         const int64_t oa = n * args.blend_a.sn + co * args.blend_a.sc + p0, ob = n * args.blend_b.sn + co * args.blend_b.sc + p0;
-        for (int k = 0; k < len; k += VW) {
-          const bool full = len - k >= VW;
-          const M m = V::first(len - k);
-          R val = act_apply(V::load(rowb + k), d.act);
-          val = epi.apply(val, oyo + k, orr + k, oa + k, ob + k, m, full);
-          if (full) V::store(y + oyo + k, val);
-          else V::store(m, y + oyo + k, val);
-        }
+        with_act(d.act, [&](auto f) VILRT_HOT_INLINE_LAMBDA {
+          for (int k = 0; k < len; k += VW) {
+            const bool full = len - k >= VW;
+            const M m = V::first(len - k);
+            const R val = epi.apply(f(V::load(rowb + k)), oyo + k, orr + k, oa + k, ob + k, m, full);
+            if (full) V::store(y + oyo + k, val);
+            else V::store(m, y + oyo + k, val);
+          }
+        });
       }
       la = lb;
     }

@@ -185,12 +185,12 @@ int64_t winograd_scratch_floats(const KernelTable& t, const ConvDesc& d);
 // least kWinogradMinTiles 4x4 output tiles: the tile GEMM runs across tiles, so a smaller map leaves
 // most of a vector idle and the GEMM conv, across pixels, wins), and the weight transform
 // U = G g G^T into PackedConv layout [36][cblocks][cin][mr] (w: [cout][cin][3][3]).
-// 16 channels: BM_Wino, 1 thread, GEMM against Winograd, min of 3x5 and 5x5 runs on a loaded host:
-// 16 -> 16 at 192x624 4.58 -> 4.24 and 4.71 -> 4.56 ms, at 96x312 1.13 -> 0.92 and 1.16 -> 1.11;
-// 24 -> 24 at 96x312 2.20 -> 1.56 and 2.17 -> 1.80; 32 -> 16 at 192x624 9.12 -> 6.90 and 7.83 ->
-// 7.15; 48 -> 16 at 96x312 3.19 -> 2.13 (the input transform's next-channel prefetch made the
-// high-resolution ones win; without it they lost, and the crossover was 32).
-constexpr int64_t kWinogradMinChannels = 16;
+// 8 channels: BM_Wino, 1 thread, GEMM against Winograd, min (median) of 8 alternating runs on a
+// loaded host: 8 -> 8 at 192x624 1.51 -> 1.00 (1.55 -> 1.06) ms, 8 -> 16 at 192x624 2.35 -> 1.67
+// (2.47 -> 1.76), 12 -> 12 at 96x312 0.87 -> 0.45, 12 -> 24 at 96x312 1.17 -> 0.61 (LiteViLNet's
+// msfm.0 and msfm.1 3x3s); earlier, 16 -> 16 at 192x624 4.58 -> 4.24 and 24 -> 24 at 96x312
+// 2.20 -> 1.56. (Before the input transform's next-channel prefetch the crossover was 32.)
+constexpr int64_t kWinogradMinChannels = 8;
 constexpr int64_t kWinogradMinTiles = 16;
 // Output-channel blocks whose 36 tile GEMMs run position by position over one transformed-input
 // panel (kept in L2 across the group) before their output transforms.
