@@ -15,7 +15,7 @@ namespace {
 
 struct CalibrateArgs {
   std::vector<std::string> dirs;
-  double target_pct = 99.95;
+  double target_pct = 99.985;  // Bf16CalibrationOptions::target_agreement
   int max_frames = 0, threads = 0;
 };
 
@@ -90,7 +90,7 @@ void add_compile(CLI::App& app) {
       ->check(CLI::ExistingDirectory);
   c->add_option("--calibrate-target", a->cal.target_pct, "percent of pixels whose road decision must match the FP32 reference")
       ->check(CLI::Range(0.0, 100.0))
-      ->default_val(99.95);
+      ->default_val(99.985);
   c->add_option("--calibrate-frames", a->cal.max_frames, "use at most N frames of each --calibrate folder (0 = all)")->default_val(0);
   c->add_option("--threads", a->cal.threads, "CPU threads of the calibration runs (0 = one per core)")->default_val(0);
   add_shapes_option(c, a->shapes);
