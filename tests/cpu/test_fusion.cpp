@@ -69,6 +69,7 @@ void check_fused_and_unfused(const plan::Plan& plan, const ir::Graph& g, const T
 struct Case {
   int64_t cin, cexp, h, w, k, s;
   bool chain, fp16;
+  bool narrow = false;  // depthwise rows <= cpu::kDwNarrowMax: left unfused
 };
 
 class PwDwFusion : public ::testing::TestWithParam<Case> {};
@@ -83,17 +84,18 @@ TEST_P(PwDwFusion, MatchesReferenceFusedAndUnfused) {
   co.layout = compiler::LayoutPolicy::Plain;
   co.disable_passes = testing_cpu::passes_but_dead_code();
   const plan::Plan plan = compiler::compile(g, co).plan;
-  check_fused_and_unfused(plan, g, x, want, c.fp16, c.chain ? "" : "1 pointwise->depthwise fused");
+  check_fused_and_unfused(plan, g, x, want, c.fp16,
+                          c.chain ? "" : c.narrow ? "0 pointwise->depthwise fused" : "1 pointwise->depthwise fused");
 }
 
-// Intermediates: 64x130x161 f32 (5.1 MiB, s2), 56x211x403 f32 (18.2 MiB, s1: fused from 6 MiB),
-// 48x200x230 f32 (8.4 MiB, s1 5x5: each band keeps 4 expanded rows of the one before),
-// 128x130x161 f16 (5.1 MiB, s2).
+// Intermediates: 64x70x301 f32 (5.1 MiB, s2 to 151 columns), 56x211x403 f32 (18.2 MiB, s1: fused from
+// 6 MiB), 48x200x230 f32 (8.4 MiB, s1 5x5: each band keeps 4 expanded rows of the one before),
+// 128x70x301 f16 (5.1 MiB, s2); 64x130x161 f32 (5.1 MiB, s2 to 81 columns: narrow, not fused).
 INSTANTIATE_TEST_SUITE_P(All, PwDwFusion,
-                         ::testing::Values(Case{13, 64, 130, 161, 3, 2, false, false}, Case{13, 64, 130, 161, 5, 2, false, false},
+                         ::testing::Values(Case{13, 64, 70, 301, 3, 2, false, false}, Case{13, 64, 70, 301, 5, 2, false, false},
                                            Case{9, 56, 211, 403, 3, 1, false, false},
-                                           Case{11, 48, 200, 230, 5, 1, false, false}, Case{13, 64, 130, 161, 3, 2, true, false},
-                                           Case{13, 128, 130, 161, 3, 2, false, true}));
+                                           Case{11, 48, 200, 230, 5, 1, false, false}, Case{13, 64, 70, 301, 3, 2, true, false},
+                                           Case{13, 128, 70, 301, 3, 2, false, true}, Case{13, 64, 130, 161, 3, 2, false, false, true}));
 
 struct SeCase {
   int64_t c, cout, h, w;

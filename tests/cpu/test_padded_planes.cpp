@@ -108,12 +108,12 @@ TEST_P(PaddedPlanes, MatchReferenceAndDensePlan) {
   }
 }
 
-// A 1x1 conv -> stride-2 depthwise pair whose intermediate (64 x 128x128 FP32, 4.2 MB) is padded: the
-// backend must still fuse it (the fused op never writes the intermediate) and match the reference.
+// A 1x1 conv -> stride-2 depthwise pair whose intermediate (64 x 64x320 FP32, 5.2 MB, planes of 80 KiB; depthwise
+// rows of 160, wider than the narrow-plane path's) is padded: the backend must still fuse it (the fused op never writes the intermediate) and match the reference.
 TEST(PaddedPlanes, PointwiseDepthwiseStillFuses) {
   using I = std::vector<int64_t>;
   ir::Graph g;
-  g.add_input("x", {1, 13, 128, 128});
+  g.add_input("x", {1, 13, 64, 320});
   g.add_weight("w1", rnd({64, 13, 1, 1}, 1, -0.5f, 0.5f));
   g.add_weight("b1", rnd({64}, 2));
   g.add_weight("w2", rnd({64, 1, 3, 3}, 3));
@@ -122,7 +122,7 @@ TEST(PaddedPlanes, PointwiseDepthwiseStillFuses) {
   g.add_output(g.add_node(ir::OpType::FusedConv, "y", {e, "w2", "b2"},
                           {{"strides", I{2, 2}}, {"pads", I{1, 1, 1, 1}}, {"group", int64_t(64)}, {"activation", std::string("relu")}}));
   ir::verify(g);
-  const Tensor x = rnd({1, 13, 128, 128}, 11);
+  const Tensor x = rnd({1, 13, 64, 320}, 11);
   const Tensor want = ref::Executor(g).run({{"x", x}}).at("y");
   compiler::CompileOptions co;
   co.pad_planes = true;

@@ -103,10 +103,14 @@ FuseCounts fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<O
     if (may_alias(a->x.b, b->y.b)) continue;  // the banded op reads the 1x1 input while writing
     // Worth it only where the intermediate is large (memory-bound): LiteViLNet 384x1248 FP32, fused
     // against unfused per block, 2 threads: 72-ch s1 at 96x312 (8.6 MB) 1.62 against 2.08 ms, 672-ch
-    // s2 at 24x78 (5 MB) 1.44 against 1.69; the 120- and 672-ch s1 blocks at 48x156 and 24x78
+    // s2 at 24x78 (5 MB) 1.44 against 1.69 (before the depthwise narrow-plane path; see below); the 120- and 672-ch s1 blocks at 48x156 and 24x78
     // (3.6-5 MB) ran 1-20 % slower fused (the per-band depthwise calls cost more than the traffic saved).
     const uint64_t mid_bytes = p.bindings[mid].extent;
     if (mid_bytes < (b->d.sh == 2 ? (4u << 20) : (6u << 20))) continue;
+    // Nor onto narrow depthwise planes, whose path copies each band's rows once more, per channel:
+    // the s2 blocks at 48x156 -> 24x78 (240 ch) and 24x78 -> 12x39 (672 ch), FP32 2 threads, two
+    // alternating profiles fused / unfused: 1.40, 1.61 / 1.16, 1.53 ms and 2.34, 2.67 / 1.64, 2.02.
+    if (b->d.ow <= kDwNarrowMax) continue;
     auto f = std::make_unique<PwDwOp>();
     f->pw.reset(static_cast<ConvOp*>(ops[i].release()));
     f->dw.reset(static_cast<ConvOp*>(ops[i + 1].release()));

@@ -199,6 +199,9 @@ bool winograd_eligible(const ConvDesc& d);
 std::vector<float> pack_winograd(const float* w, int64_t cout, int64_t cin, int mr);
 int64_t resize_scratch_floats(int64_t w, int64_t ow);
 int64_t pw_dw_scratch_floats(const KernelTable& t, const ConvDesc& pw, const ConvDesc& dw);
+// Depthwise output rows up to this wide take the narrow-plane path (a work item's rows copied, with a
+// zero halo, to a stack buffer); the pw->dw fusion leaves such pairs unfused (ops/fusion.cpp).
+constexpr int64_t kDwNarrowMax = 128;
 int64_t se_scratch_floats(int64_t c, int64_t s);
 // se_pw: the SE's pooled, hidden and scale vectors, then the scaled weights (64-byte aligned).
 constexpr int64_t se_pw_weights_offset(int64_t c, int64_t s) { return (2 * c + s + 64 + 15) / 16 * 16; }
