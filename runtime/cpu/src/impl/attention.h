@@ -179,16 +179,17 @@ void global_query_attention(const Strided& q, const Planes& k, const Planes& v, 
                             float scale, const Exec& ex) {
   const int T = ex.pool->threads();
   float* score = ex.scratch[0];  // n
-  float* part = score + n;       // 2*T partial max / sum
+  float* part = score + n;       // partial max / sum per chunk (at most T chunks each)
   float* qv = part + 2 * T;      // d
   const int64_t chunk = std::max<int64_t>(VW * 64, (n + T - 1) / T);
-  const int64_t chunks = (n + chunk - 1) / chunk;
+  const int64_t chunks = (n + chunk - 1) / chunk;  // <= T
+  // Partials are kept per chunk, not per participant: the pool's chunks go to whichever thread claims
+  // them first, so per-thread sums would change their rounding from run to run.
   for (int64_t bi = 0; bi < b; ++bi) {
     for (int64_t c = 0; c < d; ++c) qv[c] = ld1(q.dt, q.p, bi * q.st[0] + c * q.st[1]) * scale;
-    for (int t = 0; t < 2 * T; ++t) part[t] = t < T ? -INFINITY : 0.f;
-    ex.pool->parallel_for(chunks, [&](int64_t cb, int64_t ce, int tid) {
-      float mx = -INFINITY;
+    ex.pool->parallel_for(chunks, [&](int64_t cb, int64_t ce, int) {
       for (int64_t ch = cb; ch < ce; ++ch) {
+        float mx = -INFINITY;
         const int64_t p0 = ch * chunk, p1 = std::min(n, p0 + chunk);
         for (int64_t p = p0; p < p1; p += VW) {
           const int lanes = int(std::min<int64_t>(VW, p1 - p));
@@ -198,15 +199,15 @@ void global_query_attention(const Strided& q, const Planes& k, const Planes& v, 
           V::store(mm, score + p, acc);
           for (int l = 0; l < lanes; ++l) mx = std::max(mx, score[p + l]);
         }
+        part[ch] = mx;
       }
-      part[tid] = std::max(part[tid], mx);
     }, n * d);
     float mx = -INFINITY;
-    for (int t = 0; t < T; ++t) mx = std::max(mx, part[t]);
-    ex.pool->parallel_for(chunks, [&](int64_t cb, int64_t ce, int tid) {
-      R s = V::zero();
+    for (int64_t ch = 0; ch < chunks; ++ch) mx = std::max(mx, part[ch]);
+    ex.pool->parallel_for(chunks, [&](int64_t cb, int64_t ce, int) {
       const R vm = V::set1(mx);
       for (int64_t ch = cb; ch < ce; ++ch) {
+        R s = V::zero();
         const int64_t p0 = ch * chunk, p1 = std::min(n, p0 + chunk);
         for (int64_t p = p0; p < p1; p += VW) {
           const int lanes = int(std::min<int64_t>(VW, p1 - p));
@@ -221,11 +222,11 @@ void global_query_attention(const Strided& q, const Planes& k, const Planes& v, 
           }
           s = V::add(s, e);
         }
+        part[T + ch] = V::sum(s);
       }
-      part[T + tid] += V::sum(s);
     }, n * 8);
     double sum = 0;
-    for (int t = 0; t < T; ++t) sum += part[T + t];
+    for (int64_t ch = 0; ch < chunks; ++ch) sum += part[T + ch];
     const float inv = float(1.0 / sum);
     ex.pool->parallel_for(d, [&](int64_t cb, int64_t ce, int) {
       for (int64_t c = cb; c < ce; ++c) {
