@@ -39,16 +39,19 @@ ir::Graph pair_graph(int64_t cin, int64_t cexp, int64_t h, int64_t w, int64_t k,
   return g;
 }
 
-// Runs `plan` (graph g, input "x") on fused and unfused 2-thread CPU engines and checks each against
-// the reference output `want` (relative max error 1e-4, FP16 storage 1e-2); the fused engine's
-// description must contain `fused_line` unless it is empty.
+// Runs `plan` (graph g, input "x") on fused and unfused 2-thread CPU engines, at this CPU's best
+// kernel level and (fused) at the portable scalar level, and checks each against the reference output
+// `want` (relative max error 1e-4, FP16 storage 1e-2); the fused engines' description must contain
+// `fused_line` unless it is empty.
 void check_fused_and_unfused(const plan::Plan& plan, const ir::Graph& g, const Tensor& x, const Tensor& want, bool fp16,
                              const std::string& fused_line) {
-  for (bool fuse : {true, false}) {
+  for (int run = 0; run < 3; ++run) {
+    const bool fuse = run != 1;
     rt::EngineOptions eo;
     eo.backend = "cpu";
     eo.threads = 2;
     eo.cpu.fuse = fuse;
+    if (run == 2) eo.cpu.isa = rt::CpuIsa::Scalar;
     eo.log_config = false;
     auto e = rt::Engine::create(plan, eo);
     if (fuse && !fused_line.empty()) EXPECT_NE(e->describe().find(fused_line), std::string::npos) << e->describe();
@@ -96,6 +99,43 @@ INSTANTIATE_TEST_SUITE_P(All, PwDwFusion,
                                            Case{9, 56, 211, 403, 3, 1, false, false},
                                            Case{11, 48, 200, 230, 5, 1, false, false}, Case{13, 64, 70, 301, 3, 2, true, false},
                                            Case{13, 128, 70, 301, 3, 2, false, true}, Case{13, 64, 130, 161, 3, 2, false, false, true}));
+
+// Expand 1x1 -> depthwise -> project 1x1 (+ the block input): the whole inverted residual as one op,
+// the project reading each band's depthwise output from scratch.
+struct BlockCase {
+  int64_t cin, cexp, cout, h, w, k, s;
+  bool res, fp16;
+};
+
+class PwDwPwFusion : public ::testing::TestWithParam<BlockCase> {};
+
+TEST_P(PwDwPwFusion, MatchesReferenceFusedAndUnfused) {
+  const BlockCase c = GetParam();
+  ir::Graph g = pair_graph(c.cin, c.cexp, c.h, c.w, c.k, c.s, false);
+  const std::string dw = g.outputs[0];
+  g.outputs.clear();
+  g.add_weight("wp", rnd({c.cout, c.cexp, 1, 1}, 5, -0.3f, 0.3f));
+  g.add_weight("bp", rnd({c.cout}, 6));
+  std::string out = g.add_node(ir::OpType::FusedConv, "project", {dw, "wp", "bp"}, {{"activation", std::string("none")}});
+  if (c.res) out = g.add_node(ir::OpType::Add, "add", {out, "x"}, {});  // folded into the project's epilogue
+  g.add_output(out);
+  ir::verify(g);
+  const Tensor x = rnd({1, c.cin, c.h, c.w}, 11);
+  const Tensor want = ref::Executor(g).run({{"x", x}}).at(g.outputs[0]);
+  compiler::CompileOptions co;
+  co.fp16 = c.fp16;
+  co.layout = compiler::LayoutPolicy::Plain;
+  const plan::Plan plan = compiler::compile(g, co).plan;
+  check_fused_and_unfused(plan, g, x, want, c.fp16, "1 pointwise->depthwise fused (1 with their project pointwise)");
+}
+
+// s2 to 151 columns (64 ch, 5.1 MiB expanded: 2 output rows per band), s1 at 211x403 with the
+// residual (56 ch: 2 rows per band fit), s1 5x5 with 30 outputs (a partial channel block), FP16
+// storage with the residual (112 ch at 96x312, 6.4 MiB).
+INSTANTIATE_TEST_SUITE_P(All, PwDwPwFusion,
+                         ::testing::Values(BlockCase{13, 64, 24, 70, 301, 3, 2, false, false}, BlockCase{9, 56, 9, 211, 403, 3, 1, true, false},
+                                           BlockCase{11, 48, 30, 200, 230, 5, 1, false, false},
+                                           BlockCase{24, 112, 24, 96, 312, 3, 1, true, true}));
 
 struct SeCase {
   int64_t c, cout, h, w;

@@ -72,11 +72,9 @@ uint16_t float_to_bf16(float f) {
   x += 0x7FFFu + ((x >> 16) & 1u);
   return uint16_t(x >> 16);
 }
-int64_t pw_dw_scratch_floats(const KernelTable& t, const ConvDesc& pw, const ConvDesc& dw) {
-  const int64_t rb = dw.sh == 1 ? 4 : 2, rows = (rb - 1) * dw.sh + dw.kh;
-  const int64_t cb = (pw.cout + t.conv_mr - 1) / t.conv_mr;
-  const int64_t g = std::clamp<int64_t>(384 * 1024 / 4 / (t.conv_mr * rows * pw.w), 1, cb);
-  return g * t.conv_mr * rows * pw.w + 64;
+int64_t pw_dw_scratch_floats(const KernelTable& t, const ConvDesc& pw, const ConvDesc& dw, bool project) {
+  const PwDwGeometry g = pw_dw_geometry(t.conv_mr, pw, dw, project);
+  return g.group * t.conv_mr * (g.rows * pw.w + (project ? g.band_rows * dw.ow : 0)) + 64;
 }
 int64_t resize_scratch_floats(int64_t w, int64_t ow) { return w + ow + 128; }
 int64_t se_scratch_floats(int64_t c, int64_t s) { return 2 * c + s + 64; }

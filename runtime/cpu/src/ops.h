@@ -50,6 +50,7 @@ std::unique_ptr<Op> make_op(const plan::Plan& p, uint32_t k, const KernelTable& 
 // input's storage. Returns the number of each.
 struct FuseCounts {
   int pw_dw = 0, se_pw = 0;
+  int pw_dw_pw = 0;  // of pw_dw, those with their project 1x1 conv
 };
 FuseCounts fuse_ops(const plan::Plan& p, uint32_t first, std::vector<std::unique_ptr<Op>>& ops, const KernelTable& t);
 

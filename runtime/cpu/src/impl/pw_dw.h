@@ -1,4 +1,5 @@
-// The fused 1x1 conv -> depthwise conv by row bands (intermediate in per-thread scratch).
+// The fused 1x1 conv -> depthwise conv (-> 1x1 project conv) by row bands (intermediates in per-thread
+// scratch).
 // Internal linkage (anonymous namespace); see kernels_impl.h.
 #pragma once
 
@@ -13,15 +14,16 @@ namespace {
 // The 1x1 expand conv's output for a band of rows and a group of channel blocks goes to per-thread
 // scratch (FP32, L2-sized) and the depthwise conv reads it from there: the expanded tensor never
 // touches memory. Bands overlap by the depthwise halo (recomputed).
+// With a project conv (pj, TY = float: the depthwise output goes to scratch) each band's depthwise
+// output [C][RB][ow] follows the expanded planes in scratch and the project GEMM runs over the band's
+// pixels, through the GEMM conv's epilogue (conv_store) into pja's y.
 template <typename TX, typename TY>
 void pw_dw_t(const ConvDesc& pw, const PackedConv& pk, const ConvDesc& dw, const float* dww, const float* dwb, const ConvArgs& pa,
-             const ConvArgs& da, const Exec& ex) {
+             const ConvArgs& da, const ConvDesc* pj, const PackedConv* pjk, const ConvArgs* pja, const Exec& ex) {
   const int64_t W = pw.w, H = pw.h, P = H * W, cb = pk.cblocks, C = pw.cout;
   const int K = dw.kh, S = dw.sh;
-  const int64_t RB = S == 1 ? 4 : 2;                          // output rows per band
-  const int64_t rows_max = (RB - 1) * S + K;
-  const int64_t budget = 384 * 1024 / 4;                        // floats of scratch per thread
-  const int64_t G = std::clamp<int64_t>(budget / (MR * rows_max * W), 1, cb);
+  const PwDwGeometry geo = pw_dw_geometry(MR, pw, dw, pj != nullptr);
+  const int64_t RB = geo.band_rows, rows_max = geo.rows, G = geo.group;  // output rows per band, rows held, blocks per group
   const int64_t groups = (cb + G - 1) / G, bands = (dw.oh + RB - 1) / RB;
   using PlaneFn = void (*)(const ConvDesc&, const ConvArgs&, const Epi&, const float*, const float*, int64_t, int64_t, int64_t, int64_t);
   PlaneFn fn = dw_plane<0, 1, float, TY>;
@@ -34,6 +36,8 @@ void pw_dw_t(const ConvDesc& pw, const PackedConv& pk, const ConvDesc& dw, const
   const Epi depi{&da, dw.has_res, dw.has_blend};
   const TX* x = static_cast<const TX*>(pa.x.p);
   const int64_t plane = rows_max * W;                           // scratch plane stride (floats)
+  const int64_t dplane = RB * dw.ow;                            // project input: depthwise output plane (floats)
+  const Epi pepi{pja, pj && pj->has_res, pj && pj->has_blend};
   ex.pool->parallel_for(pw.n * groups * bands, [&](int64_t b, int64_t e, int tid) {
     float* scr = ex.scratch[tid];
     // The scratch holds expanded rows [s0, s1) of (sn, sg); the next band of the same group keeps
@@ -86,18 +90,37 @@ void pw_dw_t(const ConvDesc& pw, const PackedConv& pk, const ConvDesc& dw, const
       ConvArgs a2 = da;
       a2.x = Planes{nullptr, DType::F32, 0, plane};
       a2.x.p = reinterpret_cast<void*>(reinterpret_cast<uintptr_t>(scr) - uintptr_t((ih0 * W + cfirst * plane) * int64_t(sizeof(float))));
+      float* dscr = scr + G * MR * plane;  // the band's depthwise output (project conv only): row oh at (oh - oh0) * ow
+      if (pj) {
+        a2.y = Planes{nullptr, DType::F32, 0, dplane};
+        a2.y.p = reinterpret_cast<void*>(reinterpret_cast<uintptr_t>(dscr) - uintptr_t(oh0 * dw.ow * int64_t(sizeof(float))));
+      }
       for (int64_t c = cfirst; c < clast; ++c) fn(dw, a2, depi, dww, dwb, n, c, oh0, oh1);
+      if (!pj) continue;
+      // (c) the project 1x1 over the band's pixels, all C depthwise channels its reduction
+      const int64_t bp = (oh1 - oh0) * dw.ow, q0 = oh0 * dw.ow;
+      for (int64_t p0 = 0; p0 < bp; p0 += NT) {
+        const int np = int(std::min<int64_t>(NT, bp - p0));
+        for (int64_t c = 0; c < pjk->cblocks; ++c) {
+          R acc[MR][NV];
+          const float* a = pjk->a + c * pjk->k * MR;
+          if (np < NT) ukernel<true>(a, dscr + p0, dplane, pjk->k, np, acc);
+          else ukernel<false>(a, dscr + p0, dplane, pjk->k, np, acc);
+          if (pja->y.dt == DType::F16) conv_store(*pj, *pjk, *pja, pepi, static_cast<half_t*>(pja->y.p), acc, 0, c, n, q0 + p0, np);
+          else conv_store(*pj, *pjk, *pja, pepi, static_cast<float*>(pja->y.p), acc, 0, c, n, q0 + p0, np);
+        }
+      }
     }
-  }, pw.n * P * pk.k * C);
+  }, pw.n * P * pk.k * C + (pj ? pw.n * dw.oh * dw.ow * pjk->k * pj->cout : 0));
 }
 
 void pw_dw(const ConvDesc& pw, const PackedConv& pk, const ConvDesc& dw, const float* dww, const float* dwb, const ConvArgs& pa,
-           const ConvArgs& da, const Exec& ex) {
-  const bool xh = pa.x.dt == DType::F16, yh = da.y.dt == DType::F16;
-  if (!xh && !yh) pw_dw_t<float, float>(pw, pk, dw, dww, dwb, pa, da, ex);
-  else if (!xh && yh) pw_dw_t<float, half_t>(pw, pk, dw, dww, dwb, pa, da, ex);
-  else if (xh && !yh) pw_dw_t<half_t, float>(pw, pk, dw, dww, dwb, pa, da, ex);
-  else pw_dw_t<half_t, half_t>(pw, pk, dw, dww, dwb, pa, da, ex);
+           const ConvArgs& da, const ConvDesc* pj, const PackedConv* pjk, const ConvArgs* pja, const Exec& ex) {
+  const bool xh = pa.x.dt == DType::F16, yh = !pj && da.y.dt == DType::F16;  // (with pj, dw writes FP32 scratch)
+  if (!xh && !yh) pw_dw_t<float, float>(pw, pk, dw, dww, dwb, pa, da, pj, pjk, pja, ex);
+  else if (!xh && yh) pw_dw_t<float, half_t>(pw, pk, dw, dww, dwb, pa, da, pj, pjk, pja, ex);
+  else if (xh && !yh) pw_dw_t<half_t, float>(pw, pk, dw, dww, dwb, pa, da, pj, pjk, pja, ex);
+  else pw_dw_t<half_t, half_t>(pw, pk, dw, dww, dwb, pa, da, pj, pjk, pja, ex);
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
-// Backend-level fusions (ops.h fuse_ops): a 1x1 conv feeding a depthwise conv into one banded op;
-// a squeeze-excite feeding a 1x1 conv into one op that folds the SE scale into the conv's weights.
+// Backend-level fusions (ops.h fuse_ops): a 1x1 conv feeding a depthwise conv (and that one a project
+// 1x1 conv) into one banded op; a squeeze-excite feeding a 1x1 conv into one op that folds the SE scale
+// into the conv's weights.
 #include "conv.h"
 #include "factories.h"
 
@@ -14,16 +15,18 @@ class NoOp final : public Op {
 
 class PwDwOp final : public Op {
  public:
-  std::unique_ptr<ConvOp> pw, dw;
+  std::unique_ptr<ConvOp> pw, dw, pj;  // pj: the project 1x1 conv, or null
   int64_t scratch = 0;
   void run(const RunEnv& e) const override {
     ConvArgs pa{pw->x.at(e), {}, {}, {}, {}};
-    ConvArgs da{{}, dw->y.at(e), dw->res.at(e), dw->ga.at(e), dw->gb.at(e)};
-    pw->t->pw_dw(pw->d, pw->pk, dw->d, dw->a.data(), dw->bias.data(), pa, da, e.ex);
+    ConvArgs da{{}, pj ? Planes{} : dw->y.at(e), dw->res.at(e), dw->ga.at(e), dw->gb.at(e)};
+    if (!pj) return pw->t->pw_dw(pw->d, pw->pk, dw->d, dw->a.data(), dw->bias.data(), pa, da, nullptr, nullptr, nullptr, e.ex);
+    const ConvArgs ja{{}, pj->y.at(e), pj->res.at(e), pj->ga.at(e), pj->gb.at(e)};
+    pw->t->pw_dw(pw->d, pw->pk, dw->d, dw->a.data(), dw->bias.data(), pa, da, &pj->d, &pj->pk, &ja, e.ex);
   }
   int64_t scratch_floats(int) const override { return scratch; }
-  uint64_t weight_bytes() const override { return pw->weight_bytes() + dw->weight_bytes(); }
-  const char* impl() const override { return "pw_dw"; }
+  uint64_t weight_bytes() const override { return pw->weight_bytes() + dw->weight_bytes() + (pj ? pj->weight_bytes() : 0); }
+  const char* impl() const override { return pj ? "pw_dw_pw" : "pw_dw"; }
 };
 
 class SePwOp final : public Op {
@@ -111,11 +114,25 @@ FuseCounts fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<O
     // the s2 blocks at 48x156 -> 24x78 (240 ch) and 24x78 -> 12x39 (672 ch), FP32 2 threads, two
     // alternating profiles fused / unfused: 1.40, 1.61 / 1.16, 1.53 ms and 2.34, 2.67 / 1.64, 2.02.
     if (b->d.ow <= kDwNarrowMax) continue;
+    // ... and the project 1x1 conv that reads only the depthwise output, where the whole band fits the
+    // scratch (every channel: the project's reduction runs over all of them)
+    ConvOp* c = i + 2 < ops.size() ? dynamic_cast<ConvOp*>(ops[i + 2].get()) : nullptr;
+    const uint32_t dwo = p.kernels[first + i + 1].outputs[0];
+    const bool project = c && !c->depthwise && !c->bf16 && !c->winograd && c->d.kh == 1 && c->d.kw == 1 && c->d.sh == 1 &&
+                         c->d.sw == 1 && c->d.pt == 0 && c->d.pl == 0 && c->d.groups == 1 && c->d.oh == c->d.h && c->d.ow == c->d.w &&
+                         c->x.b == dwo && private_mid(dwo) && !b->d.has_res && !b->d.has_blend &&
+                         !may_alias(a->x.b, c->y.b) && pw_dw_geometry(t.conv_mr, d, b->d, true).fits;
     auto f = std::make_unique<PwDwOp>();
     f->pw.reset(static_cast<ConvOp*>(ops[i].release()));
     f->dw.reset(static_cast<ConvOp*>(ops[i + 1].release()));
-    f->scratch = pw_dw_scratch_floats(t, f->pw->d, f->dw->d);
     ops[i] = std::make_unique<NoOp>();
+    if (project) {
+      f->pj.reset(static_cast<ConvOp*>(ops[i + 2].release()));
+      ops[i + 1] = std::make_unique<NoOp>();
+      ++i;
+      ++fused.pw_dw_pw;
+    }
+    f->scratch = pw_dw_scratch_floats(t, f->pw->d, f->dw->d, project);
     ops[i + 1] = std::move(f);
     ++fused.pw_dw;
     ++i;

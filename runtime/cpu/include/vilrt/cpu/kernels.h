@@ -124,9 +124,11 @@ struct KernelTable {
                                  float scale, const Exec&);
   // A 1x1 stride-1 conv (pw, packed weights pk, args pa: x in, y unused) feeding a depthwise conv (dw,
   // weights [C][k*k], bias, args da: y out, res/blend): fused by row bands, the intermediate in scratch
-  // (pw_dw_scratch_floats).
+  // (pw_dw_scratch_floats). With a project 1x1 conv (pj: direct, packed weights pjk, args pja: y out,
+  // res/blend; da's y unused, dw without res/blend) the depthwise output of each band goes to scratch
+  // too and the project conv runs on it: the expand -> depthwise -> project block as one op.
   void (*pw_dw)(const ConvDesc& pw, const PackedConv& pk, const ConvDesc& dw, const float* dw_w, const float* dw_b, const ConvArgs& pa,
-                const ConvArgs& da, const Exec&);
+                const ConvArgs& da, const ConvDesc* pj, const PackedConv* pjk, const ConvArgs* pja, const Exec&);
   // Winograd F(4x4, 3x3) for dense stride-1 3x3 convs (winograd_eligible): weights transformed by
   // pack_winograd, scratch winograd_scratch_floats.
   void (*conv_winograd)(const ConvDesc&, const PackedConv&, const ConvArgs&, const Exec&);
@@ -198,7 +200,30 @@ constexpr int64_t kWinogradGroup = 8;
 bool winograd_eligible(const ConvDesc& d);
 std::vector<float> pack_winograd(const float* w, int64_t cout, int64_t cin, int mr);
 int64_t resize_scratch_floats(int64_t w, int64_t ow);
-int64_t pw_dw_scratch_floats(const KernelTable& t, const ConvDesc& pw, const ConvDesc& dw);
+// The fused pw->dw op's band geometry: `band_rows` depthwise output rows per band, `rows` expanded
+// input rows held per channel, `group` channel blocks of mr per band. With a project conv every
+// channel block is in the one group (the project reads all channels of a pixel) and the band shrinks
+// to fit the scratch budget; fits is false where even one row does not.
+struct PwDwGeometry {
+  int64_t band_rows, rows, group;
+  bool fits;
+};
+constexpr int64_t kPwDwScratchFloats = 384 * 1024 / 4;  // per thread, pw->dw
+constexpr int64_t kPwDwPwScratchFloats = 640 * 1024 / 4;  // per thread, with the project conv (L2 is 1 MB on Zen 5)
+constexpr PwDwGeometry pw_dw_geometry(int64_t mr, const ConvDesc& pw, const ConvDesc& dw, bool project) {
+  const int64_t cb = (pw.cout + mr - 1) / mr;
+  if (!project) {
+    const int64_t rb = dw.sh == 1 ? 4 : 2, rows = (rb - 1) * dw.sh + dw.kh;
+    const int64_t g = kPwDwScratchFloats / (mr * rows * pw.w);
+    return {rb, rows, g < 1 ? 1 : g > cb ? cb : g, true};
+  }
+  for (int64_t rb = dw.sh == 1 ? 4 : 2; rb >= 1; --rb) {
+    const int64_t rows = (rb - 1) * dw.sh + dw.kh;
+    if (cb * mr * (rows * pw.w + rb * dw.ow) + 64 <= kPwDwPwScratchFloats) return {rb, rows, cb, true};
+  }
+  return {1, dw.kh, cb, false};
+}
+int64_t pw_dw_scratch_floats(const KernelTable& t, const ConvDesc& pw, const ConvDesc& dw, bool project);
 // Depthwise output rows up to this wide take the narrow-plane path (a work item's rows copied, with a
 // zero halo, to a stack buffer); the pw->dw fusion leaves such pairs unfused (ops/fusion.cpp).
 constexpr int64_t kDwNarrowMax = 128;
