@@ -38,7 +38,8 @@ struct Bf16CalibrationOptions {
   // Fraction of pixels with the reference's decision, in (0, 1]. Unseen frames flip more pixels than
   // the calibration frames do, so the default sits well above the 99.9 % a plan must hold: calibrated
   // on KITTI object 000000 + 3 ORFD frames (LiteViLNet 384x1248), 99.95 % left the held-out KITTI
-  // frame at 99.89 %; 99.985 % kept it at 99.92 % (ORFD 99.99 %) with 77 % of the BF16 MACs (docs/bench.md).
+  // frame at 99.89 %; 99.985 % kept it at 99.92-99.95 % (ORFD 99.99 %) with 65-77 % of the candidate
+  // convs' MACs on BF16 (docs/bench.md).
   double target_agreement = 0.99985;
   float threshold = 0.5f;            // road where p > threshold
   int threads = 0;                   // CPU threads of each run (0 = one per core)
