@@ -131,11 +131,13 @@ TEST_P(PwDwPwFusion, MatchesReferenceFusedAndUnfused) {
 
 // s2 to 151 columns (64 ch, 5.1 MiB expanded: 2 output rows per band), s1 at 211x403 with the
 // residual (56 ch: 2 rows per band fit), s1 5x5 with 30 outputs (a partial channel block), FP16
-// storage with the residual (112 ch at 96x312, 6.4 MiB).
+// storage with the residual (112 ch at 96x312, 6.4 MiB), and a 2.7 MiB block (24 ch at 96x312): fused
+// only because the project conv joins (a pair alone needs 6 MiB at stride 1).
 INSTANTIATE_TEST_SUITE_P(All, PwDwPwFusion,
                          ::testing::Values(BlockCase{13, 64, 24, 70, 301, 3, 2, false, false}, BlockCase{9, 56, 9, 211, 403, 3, 1, true, false},
                                            BlockCase{11, 48, 30, 200, 230, 5, 1, false, false},
-                                           BlockCase{24, 112, 24, 96, 312, 3, 1, true, true}));
+                                           BlockCase{24, 112, 24, 96, 312, 3, 1, true, true},
+                                           BlockCase{8, 24, 8, 96, 312, 3, 1, true, false}));
 
 struct SeCase {
   int64_t c, cout, h, w;

@@ -104,24 +104,28 @@ FuseCounts fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<O
     // (the 1x1 output is never written: its channel stride, padded or not, does not matter)
     if (b->d.dh != 1 || b->d.dw != 1 || b->d.kh != b->d.kw || b->d.sh != b->d.sw) continue;
     if (may_alias(a->x.b, b->y.b)) continue;  // the banded op reads the 1x1 input while writing
-    // Worth it only where the intermediate is large (memory-bound): LiteViLNet 384x1248 FP32, fused
-    // against unfused per block, 2 threads: 72-ch s1 at 96x312 (8.6 MB) 1.62 against 2.08 ms, 672-ch
-    // s2 at 24x78 (5 MB) 1.44 against 1.69 (before the depthwise narrow-plane path; see below); the 120- and 672-ch s1 blocks at 48x156 and 24x78
-    // (3.6-5 MB) ran 1-20 % slower fused (the per-band depthwise calls cost more than the traffic saved).
-    const uint64_t mid_bytes = p.bindings[mid].extent;
-    if (mid_bytes < (b->d.sh == 2 ? (4u << 20) : (6u << 20))) continue;
-    // Nor onto narrow depthwise planes, whose path copies each band's rows once more, per channel:
+    // Not onto narrow depthwise planes, whose path copies each band's rows once more, per channel:
     // the s2 blocks at 48x156 -> 24x78 (240 ch) and 24x78 -> 12x39 (672 ch), FP32 2 threads, two
     // alternating profiles fused / unfused: 1.40, 1.61 / 1.16, 1.53 ms and 2.34, 2.67 / 1.64, 2.02.
     if (b->d.ow <= kDwNarrowMax) continue;
-    // ... and the project 1x1 conv that reads only the depthwise output, where the whole band fits the
-    // scratch (every channel: the project's reduction runs over all of them)
+    // The project 1x1 conv joins where it reads only the depthwise output and the whole band fits the
+    // scratch (every channel: the project's reduction runs over all of them).
     ConvOp* c = i + 2 < ops.size() ? dynamic_cast<ConvOp*>(ops[i + 2].get()) : nullptr;
     const uint32_t dwo = p.kernels[first + i + 1].outputs[0];
     const bool project = c && !c->depthwise && !c->bf16 && !c->winograd && c->d.kh == 1 && c->d.kw == 1 && c->d.sh == 1 &&
                          c->d.sw == 1 && c->d.pt == 0 && c->d.pl == 0 && c->d.groups == 1 && c->d.oh == c->d.h && c->d.ow == c->d.w &&
                          c->x.b == dwo && private_mid(dwo) && !b->d.has_res && !b->d.has_blend &&
                          !may_alias(a->x.b, c->y.b) && pw_dw_geometry(t.conv_mr, d, b->d, true).fits;
+    // Worth it only where the intermediate is large (memory-bound): LiteViLNet 384x1248 FP32, fused
+    // against unfused per block, 2 threads: 72-ch s1 at 96x312 (8.6 MB) 1.62 against 2.08 ms, 672-ch
+    // s2 at 24x78 (5 MB) 1.44 against 1.69 (before the narrow-plane rule above); the 120- and 672-ch
+    // s1 blocks at 48x156 and 24x78 (3.6-5 MB) ran 1-20 % slower fused (the per-band depthwise calls
+    // cost more than the traffic saved). With the project conv the depthwise tensor stays in scratch
+    // too: from 2 MiB (FP16 storage, stage1.3's 4.3 MB block, pw + dw + project, 2 threads, two
+    // alternating profiles unfused / fused: 1.79, 2.43 / 1.53, 1.88 ms; 1 thread level, 2.86, 2.58 /
+    // 2.56, 2.61).
+    const uint64_t mid_bytes = p.bindings[mid].extent;
+    if (mid_bytes < (project ? (2u << 20) : b->d.sh == 2 ? (4u << 20) : (6u << 20))) continue;
     auto f = std::make_unique<PwDwOp>();
     f->pw.reset(static_cast<ConvOp*>(ops[i].release()));
     f->dw.reset(static_cast<ConvOp*>(ops[i + 1].release()));
