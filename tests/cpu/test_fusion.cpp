@@ -69,6 +69,16 @@ void check_fused_and_unfused(const plan::Plan& plan, const ir::Graph& g, const T
   }
 }
 
+// Compiles g (input "x" of shape xs, seeded; plain layout, FP16 storage if asked) and checks it as above.
+void check_graph(const ir::Graph& g, Shape xs, uint64_t seed, bool fp16, const std::string& fused_line) {
+  const Tensor x = rnd(std::move(xs), seed);
+  const Tensor want = ref::Executor(g).run({{"x", x}}).at(g.outputs[0]);
+  compiler::CompileOptions co;
+  co.fp16 = fp16;
+  co.layout = compiler::LayoutPolicy::Plain;
+  check_fused_and_unfused(compiler::compile(g, co).plan, g, x, want, fp16, fused_line);
+}
+
 struct Case {
   int64_t cin, cexp, h, w, k, s;
   bool chain, fp16;
@@ -120,13 +130,7 @@ TEST_P(PwDwPwFusion, MatchesReferenceFusedAndUnfused) {
   if (c.res) out = g.add_node(ir::OpType::Add, "add", {out, "x"}, {});  // folded into the project's epilogue
   g.add_output(out);
   ir::verify(g);
-  const Tensor x = rnd({1, c.cin, c.h, c.w}, 11);
-  const Tensor want = ref::Executor(g).run({{"x", x}}).at(g.outputs[0]);
-  compiler::CompileOptions co;
-  co.fp16 = c.fp16;
-  co.layout = compiler::LayoutPolicy::Plain;
-  const plan::Plan plan = compiler::compile(g, co).plan;
-  check_fused_and_unfused(plan, g, x, want, c.fp16, "1 pointwise->depthwise fused (1 with their project pointwise)");
+  check_graph(g, {1, c.cin, c.h, c.w}, 11, c.fp16, "1 pointwise->depthwise fused (1 with their project pointwise)");
 }
 
 // s2 to 151 columns (64 ch, 5.1 MiB expanded: 2 output rows per band), s1 at 211x403 with the
@@ -171,13 +175,7 @@ TEST_P(SePwFusion, MatchesReferenceFusedAndUnfused) {
   }
   g.add_output(out);
   ir::verify(g);
-  const Tensor x = rnd({1, c.c, c.h, c.w}, 12);
-  const Tensor want = ref::Executor(g).run({{"x", x}}).at(g.outputs[0]);
-  compiler::CompileOptions co;
-  co.fp16 = c.fp16;
-  co.layout = compiler::LayoutPolicy::Plain;
-  const plan::Plan plan = compiler::compile(g, co).plan;
-  check_fused_and_unfused(plan, g, x, want, c.fp16, c.chain ? "" : "1 squeeze-excite->pointwise fused");
+  check_graph(g, {1, c.c, c.h, c.w}, 12, c.fp16, c.chain ? "" : "1 squeeze-excite->pointwise fused");
 }
 
 // 37 -> 21 at 13x17 (5 tiles, the last masked), 480 -> 160 at 12x39 (FP32 weights 300 KB: tile groups),
