@@ -10,8 +10,8 @@ namespace {
 // ------------------------------------------------------------------ depthwise convolution
 
 constexpr int DWV = 4;  // vectors per output row chunk (independent accumulators)
-// The narrow-plane path (dw_plane): output rows up to kDwNarrowMax (kernels.h) wide, and a row buffer up to this many
-// floats (32 KB of stack; a 5x5 over a whole 12x39 plane takes 16 rows of 64).
+// The narrow-plane path (dw_plane): output rows up to kDwNarrowMax (kernels.h) wide, and a row buffer
+// up to this many floats (32 KB of stack; a 5x5 over a whole 12x39 plane takes 16 rows of 64).
 constexpr int64_t kDwBufFloats = 8192;
 
 template <typename TX>

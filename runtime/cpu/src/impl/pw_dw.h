@@ -13,7 +13,7 @@ namespace {
 // ------------------------------------------------------------------ fused pointwise -> depthwise
 // The 1x1 expand conv's output for a band of rows and a group of channel blocks goes to per-thread
 // scratch (FP32, L2-sized) and the depthwise conv reads it from there: the expanded tensor never
-// touches memory. Bands overlap by the depthwise halo (recomputed).
+// touches memory. Bands overlap by the depthwise halo (kept from the band before within a work chunk).
 // With a project conv (pj, TY = float: the depthwise output goes to scratch) each band's depthwise
 // output [C][RB][ow] follows the expanded planes in scratch and the project GEMM runs over the band's
 // pixels, through the GEMM conv's epilogue (conv_store) into pja's y.
