@@ -3,7 +3,9 @@
 // and unfused engines, and a chain whose memory plan may hand the depthwise output the 1x1 conv's
 // input storage (fusion must then be skipped, results unchanged). Squeeze-excite -> 1x1 conv: odd
 // channel counts, several pixel tiles and tile groups, a residual, FP32 and FP16 storage, and a
-// chain after a depthwise conv (whose dead output the planner may give the 1x1 conv).
+// chain after a depthwise conv (whose dead output the planner may give the 1x1 conv). Dense (row-mode)
+// conv -> depthwise (-> project, + the dense conv's output): the stem block. Global-query attention
+// with its K / V projections folded in.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -44,7 +46,7 @@ ir::Graph pair_graph(int64_t cin, int64_t cexp, int64_t h, int64_t w, int64_t k,
 // `want` (relative max error 1e-4, FP16 storage 1e-2); the fused engines' description must contain
 // `fused_line` unless it is empty.
 void check_fused_and_unfused(const plan::Plan& plan, const ir::Graph& g, const Tensor& x, const Tensor& want, bool fp16,
-                             const std::string& fused_line) {
+                             const std::string& fused_line, const Tensor* q = nullptr) {
   for (int run = 0; run < 3; ++run) {
     const bool fuse = run != 1;
     rt::EngineOptions eo;
@@ -57,6 +59,7 @@ void check_fused_and_unfused(const plan::Plan& plan, const ir::Graph& g, const T
     if (fuse && !fused_line.empty()) EXPECT_NE(e->describe().find(fused_line), std::string::npos) << e->describe();
     auto ctx = e->create_context();
     ctx->set_input("x", rt::ConstTensorView(x));
+    if (q) ctx->set_input("q", rt::ConstTensorView(*q));
     ctx->run();
     const auto got = ctx->output(g.outputs[0]);
     ASSERT_EQ(got.size(), want.data.size());
@@ -143,9 +146,100 @@ INSTANTIATE_TEST_SUITE_P(All, PwDwPwFusion,
                                            BlockCase{24, 112, 24, 96, 312, 3, 1, true, true},
                                            BlockCase{8, 24, 8, 96, 312, 3, 1, true, false}));
 
+// A dense conv the GEMM conv runs by rows (the stem: 3x3 s2 from 3 channels) -> depthwise (-> project
+// 1x1, + the dense conv's output as the residual: MobileNetV3's first block): one banded op whose
+// producer rows come from fill_window + the row micro-kernel; with the residual the producer's output
+// is never written (read back from the band's scratch).
+struct DenseCase {
+  int64_t cin, c, cout, h, w, k0, s0, k, s;
+  bool project, res, fp16;
+};
+
+class ConvDwFusion : public ::testing::TestWithParam<DenseCase> {};
+
+TEST_P(ConvDwFusion, MatchesReferenceFusedAndUnfused) {
+  const DenseCase c = GetParam();
+  ir::Graph g;
+  g.add_input("x", {1, c.cin, c.h, c.w});
+  g.add_weight("w0", rnd({c.c, c.cin, c.k0, c.k0}, 21, -0.4f, 0.4f));
+  g.add_weight("b0", rnd({c.c}, 22));
+  const auto stem = g.add_node(ir::OpType::FusedConv, "stem", {"x", "w0", "b0"},
+                               {{"strides", std::vector<int64_t>{c.s0, c.s0}},
+                                {"pads", std::vector<int64_t>{c.k0 / 2, c.k0 / 2, c.k0 / 2, c.k0 / 2}},
+                                {"activation", std::string("hardswish")}});
+  g.add_weight("wd", rnd({c.c, 1, c.k, c.k}, 23));
+  g.add_weight("bd", rnd({c.c}, 24));
+  std::string out = g.add_node(ir::OpType::FusedConv, "dw", {stem, "wd", "bd"},
+                               {{"strides", std::vector<int64_t>{c.s, c.s}}, {"pads", std::vector<int64_t>{c.k / 2, c.k / 2, c.k / 2, c.k / 2}},
+                                {"group", c.c}, {"activation", std::string("relu")}});
+  if (c.project) {
+    g.add_weight("wp", rnd({c.cout, c.c, 1, 1}, 25, -0.3f, 0.3f));
+    g.add_weight("bp", rnd({c.cout}, 26));
+    out = g.add_node(ir::OpType::FusedConv, "project", {out, "wp", "bp"}, {{"activation", std::string("none")}});
+    if (c.res) out = g.add_node(ir::OpType::Add, "add", {out, stem}, {});  // folded into the project's epilogue
+  }
+  g.add_output(out);
+  ir::verify(g);
+  check_graph(g, {1, c.cin, c.h, c.w}, 27, c.fp16,
+              c.project ? "1 conv->depthwise fused (1 with their project pointwise)" : "1 conv->depthwise fused (0 with");
+}
+
+// The stem block at 301x451 (s2 to 151x226, 2.1 MiB: odd sizes, a partial last tile) with and without
+// the residual, and with FP16 storage at 451x641 (2.2 MiB); a stride-1 5 -> 24 3x3 producer at 97x311
+// feeding an s2 5x5 depthwise and a project to 8; a 3 -> 32 stem at 301x601 feeding an s2 depthwise
+// alone (5.5 MiB, 151 output columns: wider than the narrow-plane path).
+INSTANTIATE_TEST_SUITE_P(All, ConvDwFusion,
+                         ::testing::Values(DenseCase{3, 16, 16, 301, 451, 3, 2, 3, 1, true, true, false},
+                                           DenseCase{3, 16, 16, 301, 451, 3, 2, 3, 1, true, false, false},
+                                           DenseCase{3, 16, 16, 451, 641, 3, 2, 3, 1, true, true, true},
+                                           DenseCase{5, 24, 8, 97, 311, 3, 1, 5, 2, true, false, false},
+                                           DenseCase{3, 32, 0, 301, 601, 3, 2, 3, 2, false, false, false}));
+
+// Global-query attention over two 1x1 projections of x (K and V, with biases): folded into the
+// attention (qk = Wk^T q, the attention over x itself, then Wv u + bv), the projections never run.
+struct GqaCase {
+  int64_t cin, d, h, w;
+  bool fp16;
+  bool bf16 = false;  // a bf16 plan with every conv allowed BF16: folded from the BF16 weights
+};
+
+class GqaKvFolding : public ::testing::TestWithParam<GqaCase> {};
+
+TEST_P(GqaKvFolding, MatchesReferenceFusedAndUnfused) {
+  const GqaCase c = GetParam();
+  ir::Graph g;
+  g.add_input("x", {1, c.cin, c.h, c.w});
+  g.add_input("q", {1, c.d});
+  g.add_weight("Wk", rnd({c.d, c.cin, 1, 1}, 31, -0.5f, 0.5f));
+  g.add_weight("bk", rnd({c.d}, 32));
+  g.add_weight("Wv", rnd({c.d, c.cin, 1, 1}, 33, -0.5f, 0.5f));
+  g.add_weight("bv", rnd({c.d}, 34));
+  const auto k = g.add_node(ir::OpType::FusedConv, "k", {"x", "Wk", "bk"}, {{"activation", std::string("none")}});
+  const auto v = g.add_node(ir::OpType::FusedConv, "v", {"x", "Wv", "bv"}, {{"activation", std::string("none")}});
+  g.add_output(g.add_node(ir::OpType::GlobalQueryAttention, "gqa", {"q", k, v}, {{"scale", 0.7f}}));
+  ir::verify(g);
+  const Tensor x = rnd({1, c.cin, c.h, c.w}, 35), q = rnd({1, c.d}, 36);
+  const Tensor want = ref::Executor(g).run({{"x", x}, {"q", q}}).at(g.outputs[0]);
+  compiler::CompileOptions co;
+  co.fp16 = c.fp16 || c.bf16;
+  co.bf16 = c.bf16;
+  co.bf16_all_convs = c.bf16;
+  co.layout = compiler::LayoutPolicy::Plain;
+  check_fused_and_unfused(compiler::compile(g, co).plan, g, x, want, co.fp16, "1 attention K/V projections folded", &q);
+}
+
+// 13 -> 13 at 7x143 (1001 positions), 8 -> 8 at 192x624 (LiteViLNet's msfm.0: several softmax
+// chunks), 21 inputs -> 17 channels at 24x78, FP16 storage at 96x312, 480 -> 480 at 12x39 (FP32, and a
+// bf16 plan: msfm.4's projections run the BF16 kernel where the CPU has it, unfused).
+INSTANTIATE_TEST_SUITE_P(All, GqaKvFolding,
+                         ::testing::Values(GqaCase{13, 13, 7, 143, false}, GqaCase{8, 8, 192, 624, false}, GqaCase{21, 17, 24, 78, false},
+                                           GqaCase{12, 12, 96, 312, true}, GqaCase{480, 480, 12, 39, false},
+                                           GqaCase{480, 480, 12, 39, false, true}));
+
 struct SeCase {
   int64_t c, cout, h, w;
   bool chain, fp16, res;
+  bool keep = false;  // chain: the depthwise output is a graph output too (its storage is then never reused)
 };
 
 class SePwFusion : public ::testing::TestWithParam<SeCase> {};
@@ -174,16 +268,27 @@ TEST_P(SePwFusion, MatchesReferenceFusedAndUnfused) {
     out = g.add_node(ir::OpType::Add, "add", {out, "x"}, {});
   }
   g.add_output(out);
+  if (c.keep) g.add_output(in);
   ir::verify(g);
-  check_graph(g, {1, c.c, c.h, c.w}, 12, c.fp16, c.chain ? "" : "1 squeeze-excite->pointwise fused");
+  // (a chain without `keep` may have its 1x1 output planned into the dead depthwise output: not fused)
+  check_graph(g, {1, c.c, c.h, c.w}, 12, c.fp16,
+              !c.chain  ? "1 squeeze-excite->pointwise fused (0 pooled"
+              : c.keep ? "1 squeeze-excite->pointwise fused (1 pooled by their depthwise)"
+                       : "");
 }
 
 // 37 -> 21 at 13x17 (5 tiles, the last masked), 480 -> 160 at 12x39 (FP32 weights 300 KB: tile groups),
-// with the residual folded into the conv, FP16 storage, and after a depthwise conv.
+// with the residual folded into the conv, FP16 storage, and after a depthwise conv; that conv joins the
+// op and pools the SE input in its epilogue where its output stays live (a graph output here, the
+// block's residual in MobileNetV3): 72 channels at 48x156 (one work item per plane), 15
+// and 11 channels at 37x101 (fewer planes than 8 per thread: row-block partials), FP16 storage, a
+// residual.
 INSTANTIATE_TEST_SUITE_P(All, SePwFusion,
                          ::testing::Values(SeCase{37, 21, 13, 17, false, false, false}, SeCase{480, 160, 12, 39, false, false, false},
                                            SeCase{40, 40, 24, 78, false, false, true}, SeCase{96, 40, 24, 78, false, true, false},
-                                           SeCase{72, 40, 48, 156, true, false, false}));
+                                           SeCase{72, 40, 48, 156, true, false, false}, SeCase{72, 40, 48, 156, true, false, false, true},
+                                           SeCase{15, 9, 37, 101, true, false, false, true}, SeCase{11, 11, 37, 101, true, false, true, true},
+                                           SeCase{120, 40, 24, 78, true, true, false, true}));
 
 }  // namespace
 }  // namespace vilrt

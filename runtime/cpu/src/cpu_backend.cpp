@@ -74,9 +74,10 @@ class CpuSegment final : public rt::PreparedSegment {
   uint64_t context_scratch_bytes() const override { return uint64_t(scratch_) * 4 * uint64_t(threads_); }
   std::string describe() const override {
     return fmt::format("cpu: {}{} ({}), {} thread(s), kernels {}..{} ({} on the reference fallback, {} pointwise->depthwise fused "
-                       "({} with their project pointwise), {} squeeze-excite->pointwise fused, {} NC4HW4 bindings run as plain)",
+                       "({} with their project pointwise), {} conv->depthwise fused ({} with their project pointwise), {} squeeze-excite->pointwise "
+                       "fused ({} pooled by their depthwise), {} attention K/V projections folded, {} NC4HW4 bindings run as plain)",
                        rt::to_string(isa_), bf16_ ? "+bf16" : "", cpu_features().model, threads_, first_, last_, generic_, fused_.pw_dw,
-                       fused_.pw_dw_pw, fused_.se_pw, relaid_count_);
+                       fused_.pw_dw_pw, fused_.conv_dw, fused_.conv_dw_pw, fused_.se_pw, fused_.dw_se_pw, fused_.gqa_kv, relaid_count_);
   }
 
   uint32_t first_, last_;

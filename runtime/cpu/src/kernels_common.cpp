@@ -73,8 +73,9 @@ uint16_t float_to_bf16(float f) {
   return uint16_t(x >> 16);
 }
 int64_t pw_dw_scratch_floats(const KernelTable& t, const ConvDesc& pw, const ConvDesc& dw, bool project) {
-  const PwDwGeometry g = pw_dw_geometry(t.conv_mr, pw, dw, project);
-  return g.group * t.conv_mr * (g.rows * pw.w + (project ? g.band_rows * dw.ow : 0)) + 64;
+  const int64_t win = pw_dw_window_floats(t.conv_nt, t.vec, pw);
+  const PwDwGeometry g = pw_dw_geometry(t.conv_mr, pw, dw, project, win);
+  return (g.group * t.conv_mr * (g.rows * pw.ow + (project ? g.band_rows * dw.ow : 0)) + 15) / 16 * 16 + win + 64;
 }
 int64_t resize_scratch_floats(int64_t w, int64_t ow) { return w + ow + 128; }
 int64_t se_scratch_floats(int64_t c, int64_t s) { return 2 * c + s + 64; }

@@ -51,6 +51,9 @@ std::unique_ptr<Op> make_op(const plan::Plan& p, uint32_t k, const KernelTable& 
 struct FuseCounts {
   int pw_dw = 0, se_pw = 0;
   int pw_dw_pw = 0;  // of pw_dw, those with their project 1x1 conv
+  int conv_dw = 0, conv_dw_pw = 0;  // the same with a dense (row-mode) producer conv
+  int dw_se_pw = 0;  // of se_pw, those whose depthwise producer pools in its epilogue
+  int gqa_kv = 0;    // global-query attentions with their K / V 1x1 projections folded in
 };
 FuseCounts fuse_ops(const plan::Plan& p, uint32_t first, std::vector<std::unique_ptr<Op>>& ops, const KernelTable& t);
 

@@ -91,12 +91,22 @@ inline void sigmoid_inplace(float* v, int64_t n) {
 }
 
 // The squeeze-excite scale of each (image, channel) into scale[n*c]: pooled (n*c) and hidden (s)
-// in thread 0's scratch.
+// in thread 0's scratch. psum (or null: x is pooled here): the planes' sums as row-block partials,
+// psum[(image * c + channel) * row_blocks + block], added in that order.
 inline void se_scale(const Planes& x, int64_t n, int64_t c, int64_t hw, int64_t s, const float* w1, const float* b1, const float* w2,
-                     const float* b2, const Act& act, const Act& gate, float* scale, const Exec& ex) {
+                     const float* b2, const Act& act, const Act& gate, float* scale, const Exec& ex, const float* psum = nullptr,
+                     int64_t row_blocks = 1) {
   float* pooled = ex.scratch[0];          // n*c
   float* hidden = pooled + n * c;         // s
-  pool_into(x, n, c, hw, pooled, ex);
+  if (psum) {
+    for (int64_t i = 0; i < n * c; ++i) {
+      double t = 0;
+      for (int64_t r = 0; r < row_blocks; ++r) t += psum[i * row_blocks + r];
+      pooled[i] = float(t / double(hw));
+    }
+  } else {
+    pool_into(x, n, c, hw, pooled, ex);
+  }
   for (int64_t ni = 0; ni < n; ++ni) {
     small_matvec(w1, pooled + ni * c, b1, hidden, s, c, ex);
     act_inplace(hidden, s, act);

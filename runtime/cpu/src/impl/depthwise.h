@@ -117,21 +117,34 @@ VILRT_HOT_INLINE void dw_interior(const TX* const* rows, int nrows, const float*
 
 // Activation and epilogue over n raw outputs of one row (the activation's switch once per row).
 constexpr int64_t kDwRowFloats = 1024;  // outputs per row segment (4 KB of stack)
-template <typename TY>
-void dw_row_epilogue(const float* ob, int64_t n, TY* y, const Act& act, const Epi& epi, int64_t ro, int64_t ao, int64_t bo) {
+// POOL: also returns the sum of the stored values (FP32, before any FP16 rounding).
+template <typename TY, bool POOL = false>
+float dw_row_epilogue(const float* ob, int64_t n, TY* y, const Act& act, const Epi& epi, int64_t ro, int64_t ao, int64_t bo) {
+  R sum = V::zero();
   with_act(act, [&](auto f) VILRT_HOT_INLINE_LAMBDA {
     int64_t i = 0;
-    for (; i + VW <= n; i += VW) V::store(y + i, epi.apply(f(V::load(ob + i)), 0, ro + i, ao + i, bo + i, V::first(VW), true));
+    for (; i + VW <= n; i += VW) {
+      const R v = epi.apply(f(V::load(ob + i)), 0, ro + i, ao + i, bo + i, V::first(VW), true);
+      if constexpr (POOL) sum = V::add(sum, v);
+      V::store(y + i, v);
+    }
     if (i < n) {
       const M m = V::first(int(n - i));
-      V::store(m, y + i, epi.apply(f(V::load(ob + i)), 0, ro + i, ao + i, bo + i, m, false));
+      const R v = epi.apply(f(V::load(ob + i)), 0, ro + i, ao + i, bo + i, m, false);
+      if constexpr (POOL) {  // lanes past n are not outputs
+        alignas(64) float t[VW];
+        V::store(t, v);
+        sum = V::add(sum, V::load(m, t));
+      }
+      V::store(m, y + i, v);
     }
   });
+  return POOL ? V::sum(sum) : 0.f;
 }
 
 template <int K, int S, typename TX, typename TY>
 void dw_plane(const ConvDesc& d, const ConvArgs& args, const Epi& epi, const float* wt, const float* bias, int64_t n, int64_t c, int64_t oh0,
-              int64_t oh1) {
+              int64_t oh1, float* psum) {
   const TX* xc = static_cast<const TX*>(args.x.p) + n * args.x.sn + c * args.x.sc;
   TY* yc = static_cast<TY*>(args.y.p) + n * args.y.sn + c * args.y.sc;
   const float* wc = wt + c * d.kh * d.kw;
@@ -143,9 +156,11 @@ void dw_plane(const ConvDesc& d, const ConvArgs& args, const Epi& epi, const flo
   // GCC made of it (every vector register saved around it) cost as much as the taps.
   alignas(64) float ob[kDwRowFloats + VW];
   int64_t seg0 = 0, end = 0;  // ob holds the raw outputs [seg0, end) of the current row
+  double pooled = 0;  // psum: the sum of this call's stored outputs
   auto flush = [&](int64_t oh) {
     const int64_t pix = oh * d.ow + seg0;
-    dw_row_epilogue<TY>(ob, end - seg0, yc + pix, d.act, epi, ro + pix, ao + pix, bo + pix);
+    if (psum) pooled += dw_row_epilogue<TY, true>(ob, end - seg0, yc + pix, d.act, epi, ro + pix, ao + pix, bo + pix);
+    else dw_row_epilogue<TY>(ob, end - seg0, yc + pix, d.act, epi, ro + pix, ao + pix, bo + pix);
     seg0 = end;
   };
   auto emit = [&](R v, int64_t oh, int64_t ow) VILRT_HOT_INLINE_LAMBDA {
@@ -201,6 +216,7 @@ void dw_plane(const ConvDesc& d, const ConvArgs& args, const Epi& epi, const flo
         }
         row_done(oh);
       }
+      if (psum) *psum = float(pooled);
       return;
     }
   }
@@ -238,17 +254,17 @@ void dw_plane(const ConvDesc& d, const ConvArgs& args, const Epi& epi, const flo
     for (; ow < d.ow; ow += VW) emit(border(oh, ow), oh, ow);
     row_done(oh);
   }
+  if (psum) *psum = float(pooled);
 }
 
 template <typename TX, typename TY>
 void conv_dw_t(const ConvDesc& d, const float* wt, const float* bias, const ConvArgs& args, const Exec& ex) {
   const int T = ex.pool->threads();
   const int64_t planes = d.n * d.cout;
-  int64_t rb = d.oh;  // output rows per work item
-  if (planes < 8 * T) rb = std::max<int64_t>(1, d.oh * planes / (8 * T));
-  const int64_t row_blocks = (d.oh + rb - 1) / rb;
+  const int64_t rb = dw_rows_per_item(d, T), row_blocks = dw_row_blocks(d, T);
   const Epi epi{&args, d.has_res, d.has_blend};
-  using PlaneFn = void (*)(const ConvDesc&, const ConvArgs&, const Epi&, const float*, const float*, int64_t, int64_t, int64_t, int64_t);
+  using PlaneFn = void (*)(const ConvDesc&, const ConvArgs&, const Epi&, const float*, const float*, int64_t, int64_t, int64_t, int64_t,
+                           float*);
   PlaneFn fn = dw_plane<0, 1, TX, TY>;
   if (d.kh == d.kw && (d.sw == 1 || d.sw == 2) && d.sh == d.sw) {
     const bool s1 = d.sw == 1;
@@ -259,7 +275,7 @@ void conv_dw_t(const ConvDesc& d, const float* wt, const float* bias, const Conv
   ex.pool->parallel_for(planes * row_blocks, [&](int64_t b, int64_t e, int) {
     for (int64_t it = b; it < e; ++it) {
       const int64_t pl = it / row_blocks, rbi = it % row_blocks;
-      fn(d, args, epi, wt, bias, pl / d.cout, pl % d.cout, rbi * rb, std::min(d.oh, (rbi + 1) * rb));
+      fn(d, args, epi, wt, bias, pl / d.cout, pl % d.cout, rbi * rb, std::min(d.oh, (rbi + 1) * rb), args.pool ? args.pool + it : nullptr);
     }
   }, planes * d.oh * d.ow * d.kh * d.kw);
 }

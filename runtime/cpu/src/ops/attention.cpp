@@ -70,6 +70,13 @@ bool se_view(const Op& op, SeView& v) {
   return true;
 }
 
+bool gqa_view(const Op& op, GqaView& v) {
+  const auto* a = dynamic_cast<const FusedAttnOp*>(&op);
+  if (!a || a->kind != FusedAttnOp::Kind::GQA) return false;
+  v = {&a->q, &a->yo, &a->k, &a->v, a->b, a->d, a->n, a->scale};
+  return true;
+}
+
 std::unique_ptr<Op> make_fused_attention(const Plan& p, const Kernel& kn, const KernelTable& t) {
   const ir::Node n = node_of(kn);
   auto op = std::make_unique<FusedAttnOp>();

@@ -29,6 +29,14 @@ struct SeView {
   const Act* gate = nullptr;
 };
 bool se_view(const Op& op, SeView& v);                                                           // attention.cpp
+// What the K/V projection folding reads of a global-query attention op (pointers into it).
+struct GqaView {
+  const StridedRef *q = nullptr, *y = nullptr;
+  const PlaneRef *k = nullptr, *v = nullptr;
+  int64_t b = 1, d = 0, n = 0;
+  float scale = 1.f;
+};
+bool gqa_view(const Op& op, GqaView& v);                                                         // attention.cpp
 // The reference op for kernel k (generic.cpp), `why` the fast path's refusal; never throws for a
 // verified plan.
 std::unique_ptr<Op> make_generic(const Plan& p, uint32_t k, std::string why);

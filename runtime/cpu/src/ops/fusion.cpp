@@ -1,6 +1,9 @@
-// Backend-level fusions (ops.h fuse_ops): a 1x1 conv feeding a depthwise conv (and that one a project
-// 1x1 conv) into one banded op; a squeeze-excite feeding a 1x1 conv into one op that folds the SE scale
-// into the conv's weights.
+// Backend-level fusions (ops.h fuse_ops): a 1x1 conv or a row-mode dense conv feeding a depthwise conv
+// (and that one a project 1x1 conv) into one banded op; a squeeze-excite feeding a 1x1 conv into one
+// op that folds the SE scale into the conv's weights (and runs the depthwise conv before it, which pools
+// the SE input in its epilogue); a global-query attention's K and V projections folded into it.
+#include <cstring>
+
 #include "conv.h"
 #include "factories.h"
 
@@ -15,18 +18,22 @@ class NoOp final : public Op {
 
 class PwDwOp final : public Op {
  public:
-  std::unique_ptr<ConvOp> pw, dw, pj;  // pj: the project 1x1 conv, or null
+  std::unique_ptr<ConvOp> pw, dw, pj;  // pw: the producer (1x1 or dense); pj: the project 1x1 conv, or null
   int64_t scratch = 0;
+  bool res_mid = false;  // pj's residual is pw's output, read from the band's scratch (never written)
   void run(const RunEnv& e) const override {
     ConvArgs pa{pw->x.at(e), {}, {}, {}, {}};
     ConvArgs da{{}, pj ? Planes{} : dw->y.at(e), dw->res.at(e), dw->ga.at(e), dw->gb.at(e)};
     if (!pj) return pw->t->pw_dw(pw->d, pw->pk, dw->d, dw->a.data(), dw->bias.data(), pa, da, nullptr, nullptr, nullptr, e.ex);
-    const ConvArgs ja{{}, pj->y.at(e), pj->res.at(e), pj->ga.at(e), pj->gb.at(e)};
+    const ConvArgs ja{{}, pj->y.at(e), res_mid ? Planes{} : pj->res.at(e), pj->ga.at(e), pj->gb.at(e)};
     pw->t->pw_dw(pw->d, pw->pk, dw->d, dw->a.data(), dw->bias.data(), pa, da, &pj->d, &pj->pk, &ja, e.ex);
   }
   int64_t scratch_floats(int) const override { return scratch; }
   uint64_t weight_bytes() const override { return pw->weight_bytes() + dw->weight_bytes() + (pj ? pj->weight_bytes() : 0); }
-  const char* impl() const override { return pj ? "pw_dw_pw" : "pw_dw"; }
+  const char* impl() const override {
+    if (pw_dw_dense(pw->d)) return pj ? "conv_dw_pw" : "conv_dw";
+    return pj ? "pw_dw_pw" : "pw_dw";
+  }
 };
 
 class SePwOp final : public Op {
@@ -34,17 +41,87 @@ class SePwOp final : public Op {
   std::unique_ptr<Op> se_op;  // owns what `se` points into
   SeView se;
   std::unique_ptr<ConvOp> pw;
+  // The depthwise conv that writes the SE input, or null: run here with its epilogue pooling the
+  // planes (ConvArgs::pool, into scratch after se_pw's), so the SE does not read its input back.
+  std::unique_ptr<ConvOp> dw;
   void run(const RunEnv& e) const override {
     const PlaneRef& x = *se.x;
     ConvArgs pa{{}, pw->y.at(e), pw->res.at(e), pw->ga.at(e), pw->gb.at(e)};
-    pw->t->se_pw(x.at(e), x.c, x.h * x.w, se.s, se.w1, se.b1, se.w2, se.b2, *se.act, *se.gate, pw->d, pw->pk, pa, e.ex);
+    const float* psum = nullptr;
+    int64_t row_blocks = 1;
+    if (dw) {
+      float* pool = e.ex.scratch[0] + se_pw_pool_offset(x.c, se.s, pw->pk);
+      ConvArgs da{dw->x.at(e), dw->y.at(e), dw->res.at(e), dw->ga.at(e), dw->gb.at(e), pool};
+      dw->t->conv_dw(dw->d, dw->a.data(), dw->bias.data(), da, e.ex);
+      psum = pool;
+      row_blocks = dw_row_blocks(dw->d, e.ex.pool->threads());
+    }
+    pw->t->se_pw(x.at(e), x.c, x.h * x.w, se.s, se.w1, se.b1, se.w2, se.b2, *se.act, *se.gate, pw->d, pw->pk, pa, psum, row_blocks, e.ex);
   }
   int64_t scratch_floats(int threads) const override {
-    return std::max({se_op->scratch_floats(threads), pw->scratch_floats(threads), se_pw_scratch_floats(se.x->c, se.s, pw->pk)});
+    const int64_t pool = dw ? se_pw_pool_offset(se.x->c, se.s, pw->pk) + se.x->c * dw->d.oh + 64 : 0;
+    return std::max({se_op->scratch_floats(threads), pw->scratch_floats(threads), se_pw_scratch_floats(se.x->c, se.s, pw->pk), pool});
   }
-  uint64_t weight_bytes() const override { return se_op->weight_bytes() + pw->weight_bytes(); }
-  const char* impl() const override { return "se_pw"; }
+  uint64_t weight_bytes() const override { return se_op->weight_bytes() + pw->weight_bytes() + (dw ? dw->weight_bytes() : 0); }
+  const char* impl() const override { return dw ? "dw_se_pw" : "se_pw"; }
 };
+
+// A global-query attention whose K and V are 1x1 convs of (say) g, read by nothing else, computed
+// without them: softmax_p(q . (Wk g_p + bk)) = softmax_p((Wk^T q) . g_p) (the bias adds a constant to
+// every score), and sum_p alpha_p (Wv g_p + bv) = Wv (sum_p alpha_p g_p) + bv (the alphas sum to 1).
+// So qk = Wk^T (scale q) (gemm_bt), u = the attention of qk over the conv inputs themselves
+// (global_query_attention, scale 1) and y = Wv u + bv (gemm_bt): neither K nor V (d x n each) is
+// computed, written or read.
+class GqaKvOp final : public Op {
+ public:
+  std::unique_ptr<Op> gqa_op;  // owns what `g` points into
+  GqaView g;
+  std::unique_ptr<ConvOp> wk, wv;
+  std::vector<float> wkt, wvm, bv;  // Wk^T [cin][d], Wv [d][cin], bv [d]
+  int64_t cin = 0;
+  int64_t base(int threads) const { return (gqa_scratch_floats(cin, g.n, threads) + 15) / 16 * 16; }
+  void run(const RunEnv& e) const override {
+    const KernelTable& t = *wk->t;
+    float* qk = e.ex.scratch[0] + base(e.ex.pool->threads());
+    float* u = qk + (cin + 15) / 16 * 16;
+    Strided sq, su;
+    sq.p = qk, sq.st[0] = cin, sq.st[1] = 1;
+    su.p = u, su.st[0] = cin, su.st[1] = 1;
+    t.gemm_bt(g.q->at(e), wkt.data(), nullptr, g.scale, 0.f, sq, 1, g.d, cin, e.ex);
+    t.global_query_attention(sq, wk->x.at(e), wv->x.at(e), su, 1, cin, g.n, 1.f, e.ex);
+    t.gemm_bt(su, wvm.data(), bv.data(), 1.f, 1.f, g.y->at(e), 1, cin, g.d, e.ex);
+  }
+  int64_t scratch_floats(int threads) const override { return base(threads) + 2 * ((cin + 15) / 16 * 16) + 64; }
+  uint64_t weight_bytes() const override { return (wkt.size() + wvm.size() + bv.size()) * 4; }
+  const char* impl() const override { return "gqa_kv_folded"; }
+};
+
+// Whether conv c is a plain 1x1 projection (no activation or epilogue, one image) whose output is
+// binding `out`.
+bool plain_projection(const ConvOp* c, uint32_t out) {
+  if (!c || c->depthwise || c->winograd || c->y.b != out) return false;
+  const ConvDesc& d = c->d;
+  return d.n == 1 && d.kh == 1 && d.kw == 1 && d.sh == 1 && d.sw == 1 && d.pt == 0 && d.pl == 0 && d.groups == 1 && d.oh == d.h &&
+         d.ow == d.w && d.act.kind == Activation::None && !d.has_res && !d.has_blend;
+}
+
+// Conv c's weights as [cout][cin], from the GEMM packing [cblock][cin][mr] or the BF16 kernel's
+// [cblock][cin / 2][mr][2] (then the BF16 values its dot products would have used).
+std::vector<float> unpack_1x1(const ConvOp& c) {
+  const int64_t co_n = c.d.cout, K = c.pk.k, MR = c.pk.mr, K2 = (K + 1) / 2;
+  std::vector<float> w(size_t(co_n * K));
+  for (int64_t co = 0; co < co_n; ++co)
+    for (int64_t k = 0; k < K; ++k) {
+      const int64_t cb = co / MR, r = co % MR;
+      if (c.bf16) {
+        const uint32_t bits = uint32_t(c.bf16w[size_t(((cb * K2 + k / 2) * MR + r) * 2 + k % 2)]) << 16;
+        std::memcpy(&w[size_t(co * K + k)], &bits, 4);
+      } else {
+        w[size_t(co * K + k)] = c.a[size_t((cb * K + k) * MR + r)];
+      }
+    }
+  return w;
+}
 
 }  // namespace
 
@@ -73,6 +150,35 @@ FuseCounts fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<O
   };
   auto private_mid = [&](uint32_t mid) { return p.bindings[mid].view_of < 0 && !has_views[mid] && readers[mid] == 1; };
   FuseCounts fused;
+  // Global-query attention over two 1x1 projections (K, V) just before it: folded (GqaKvOp).
+  for (size_t j = 2; j < ops.size(); ++j) {
+    GqaView g;
+    if (!gqa_view(*ops[j], g) || g.b != 1) continue;
+    const uint32_t kb = g.k->b, vb = g.v->b;
+    auto* c1 = dynamic_cast<ConvOp*>(ops[j - 2].get());
+    auto* c2 = dynamic_cast<ConvOp*>(ops[j - 1].get());
+    ConvOp* k = plain_projection(c1, kb) ? c1 : plain_projection(c2, kb) ? c2 : nullptr;
+    ConvOp* v = k == c1 ? c2 : c1;
+    if (!k || !plain_projection(v, vb) || kb == vb || !private_mid(kb) || !private_mid(vb)) continue;
+    if (k->d.cin != v->d.cin || k->d.cout != g.d || v->d.cout != g.d || k->d.oh * k->d.ow != g.n || v->d.oh * v->d.ow != g.n) continue;
+    auto f = std::make_unique<GqaKvOp>();
+    f->cin = k->d.cin;
+    const std::vector<float> wkm = unpack_1x1(*k);
+    f->wkt.assign(size_t(f->cin * g.d), 0.f);
+    for (int64_t r = 0; r < g.d; ++r)
+      for (int64_t c = 0; c < f->cin; ++c) f->wkt[size_t(c * g.d + r)] = wkm[size_t(r * f->cin + c)];
+    f->wvm = unpack_1x1(*v);
+    f->bv.assign(v->bias.begin(), v->bias.begin() + g.d);
+    const bool k_first = k == c1;
+    f->wk.reset(static_cast<ConvOp*>((k_first ? ops[j - 2] : ops[j - 1]).release()));
+    f->wv.reset(static_cast<ConvOp*>((k_first ? ops[j - 1] : ops[j - 2]).release()));
+    f->g = g;
+    f->gqa_op = std::move(ops[j]);
+    ops[j - 2] = std::make_unique<NoOp>();
+    ops[j - 1] = std::make_unique<NoOp>();
+    ops[j] = std::move(f);
+    ++fused.gqa_kv;
+  }
   for (size_t i = 0; i + 1 < ops.size(); ++i) {
     // squeeze-excite -> direct 1x1 conv (one image, FP32 weights)
     SeView se;
@@ -89,6 +195,13 @@ FuseCounts fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<O
       f->se = se;
       f->pw.reset(static_cast<ConvOp*>(ops[i + 1].release()));
       ops[i] = std::make_unique<NoOp>();
+      // The depthwise conv just before, writing the SE input, joins: it pools in its epilogue.
+      auto* dw = i > 0 ? dynamic_cast<ConvOp*>(ops[i - 1].get()) : nullptr;
+      if (dw && dw->depthwise && dw->y.b == se.x->b && dw->d.n == 1 && dw->d.oh * dw->d.ow == se.x->h * se.x->w) {
+        f->dw.reset(static_cast<ConvOp*>(ops[i - 1].release()));
+        ops[i - 1] = std::make_unique<NoOp>();
+        ++fused.dw_se_pw;
+      }
       ops[i + 1] = std::move(f);
       ++fused.se_pw;
       ++i;
@@ -96,11 +209,19 @@ FuseCounts fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<O
     }
     auto* a = dynamic_cast<ConvOp*>(ops[i].get());
     auto* b = dynamic_cast<ConvOp*>(ops[i + 1].get());
-    if (!a || !b || a->depthwise || a->bf16 || !b->depthwise) continue;
+    if (!a || !b || a->depthwise || a->bf16 || a->winograd || !b->depthwise) continue;
     const ConvDesc& d = a->d;
     const uint32_t mid = p.kernels[first + i].outputs[0];
-    if (d.kh != 1 || d.kw != 1 || d.sh != 1 || d.sw != 1 || d.pt != 0 || d.pl != 0 || d.groups != 1 || d.oh != d.h || d.ow != d.w) continue;
-    if (d.has_res || d.has_blend || b->x.b != mid || !private_mid(mid)) continue;
+    // The producer: a direct 1x1 conv, or a dense conv the GEMM conv runs by rows (the stem).
+    const bool dense = pw_dw_dense(d);
+    if (d.groups != 1 || (dense && !conv_rowmode(d, t.conv_nt) && !conv_rowmode_s2(d, t.conv_nt))) continue;
+    ConvOp* c = i + 2 < ops.size() ? dynamic_cast<ConvOp*>(ops[i + 2].get()) : nullptr;
+    // A project conv whose residual is the producer's output (MobileNetV3's first block, dw -> pw +
+    // identity after the stem) reads it from the band's scratch rows, so that output need not be
+    // written either: the stride-1 depthwise keeps the size, and no one else reads it.
+    const bool res_mid = c && c->res.valid && c->res.b == mid && readers[mid] == 2 && p.bindings[mid].view_of < 0 &&
+                         !has_views[mid] && b->d.sh == 1 && b->d.sw == 1 && b->d.oh == d.oh && b->d.ow == d.ow;
+    if (d.has_res || d.has_blend || b->x.b != mid || !(private_mid(mid) || res_mid)) continue;
     // (the 1x1 output is never written: its channel stride, padded or not, does not matter)
     if (b->d.dh != 1 || b->d.dw != 1 || b->d.kh != b->d.kw || b->d.sh != b->d.sw) continue;
     if (may_alias(a->x.b, b->y.b)) continue;  // the banded op reads the 1x1 input while writing
@@ -110,12 +231,13 @@ FuseCounts fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<O
     if (b->d.ow <= kDwNarrowMax) continue;
     // The project 1x1 conv joins where it reads only the depthwise output and the whole band fits the
     // scratch (every channel: the project's reduction runs over all of them).
-    ConvOp* c = i + 2 < ops.size() ? dynamic_cast<ConvOp*>(ops[i + 2].get()) : nullptr;
     const uint32_t dwo = p.kernels[first + i + 1].outputs[0];
+    const int64_t win = pw_dw_window_floats(t.conv_nt, t.vec, d);
     const bool project = c && !c->depthwise && !c->bf16 && !c->winograd && c->d.kh == 1 && c->d.kw == 1 && c->d.sh == 1 &&
                          c->d.sw == 1 && c->d.pt == 0 && c->d.pl == 0 && c->d.groups == 1 && c->d.oh == c->d.h && c->d.ow == c->d.w &&
                          c->x.b == dwo && private_mid(dwo) && !b->d.has_res && !b->d.has_blend &&
-                         !may_alias(a->x.b, c->y.b) && pw_dw_geometry(t.conv_mr, d, b->d, true).fits;
+                         !may_alias(a->x.b, c->y.b) && pw_dw_geometry(t.conv_mr, d, b->d, true, win).fits;
+    if (res_mid && !project) continue;  // the producer's output must be written for the residual
     // Worth it only where the intermediate is large (memory-bound): LiteViLNet 384x1248 FP32, fused
     // against unfused per block, 2 threads: 72-ch s1 at 96x312 (8.6 MB) 1.62 against 2.08 ms, 672-ch
     // s2 at 24x78 (5 MB) 1.44 against 1.69 (before the narrow-plane rule above); the 120- and 672-ch
@@ -134,11 +256,12 @@ FuseCounts fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<O
       f->pj.reset(static_cast<ConvOp*>(ops[i + 2].release()));
       ops[i + 1] = std::make_unique<NoOp>();
       ++i;
-      ++fused.pw_dw_pw;
+      ++(dense ? fused.conv_dw_pw : fused.pw_dw_pw);
     }
     f->scratch = pw_dw_scratch_floats(t, f->pw->d, f->dw->d, project);
+    f->res_mid = res_mid;
     ops[i + 1] = std::move(f);
-    ++fused.pw_dw;
+    ++(dense ? fused.conv_dw : fused.pw_dw);
     ++i;
   }
   return fused;

@@ -67,7 +67,23 @@ struct PackedConv {
 
 struct ConvArgs {
   Planes x, y, res, blend_a, blend_b;
+  // conv_dw only, or null: each work item's sum of the values it stores (after the epilogue, FP32),
+  // pool[(image * cout + channel) * row_blocks + row block] with row_blocks = dw_row_blocks(d, threads)
+  // (the squeeze-excite pooling, done in the producer's epilogue; summed in that order: deterministic).
+  float* pool = nullptr;
 };
+// The depthwise conv's work items: output rows per item and items per plane (planes = n * cout; a
+// plane is split into row blocks only when there are fewer than 8 per thread).
+constexpr int64_t dw_rows_per_item(const ConvDesc& d, int threads) {
+  const int64_t planes = d.n * d.cout;
+  if (planes >= 8 * int64_t(threads)) return d.oh;
+  const int64_t rb = d.oh * planes / (8 * int64_t(threads));
+  return rb < 1 ? 1 : rb;
+}
+constexpr int64_t dw_row_blocks(const ConvDesc& d, int threads) {
+  const int64_t rb = dw_rows_per_item(d, threads);
+  return (d.oh + rb - 1) / rb;
+}
 
 // Element-wise codes of the op table (ir/include/vilrt/ir/ops.def): UnaryOp = an activation, Erf or
 // Sqrt; BinaryOp = Add, Sub, Mul, Div or Pow.
@@ -122,11 +138,14 @@ struct KernelTable {
   // q: [B, D] (row stride qs), k/v: [B, D, N] as planes with hw = N; y: [B, D]
   void (*global_query_attention)(const Strided& q, const Planes& k, const Planes& v, const Strided& y, int64_t b, int64_t d, int64_t n,
                                  float scale, const Exec&);
-  // A 1x1 stride-1 conv (pw, packed weights pk, args pa: x in, y unused) feeding a depthwise conv (dw,
+  // A 1x1 stride-1 conv or a row-mode dense conv (pw_dw_dense; pw, packed weights pk, args pa: x in, y
+  // unused) feeding a depthwise conv (dw,
   // weights [C][k*k], bias, args da: y out, res/blend): fused by row bands, the intermediate in scratch
   // (pw_dw_scratch_floats). With a project 1x1 conv (pj: direct, packed weights pjk, args pja: y out,
   // res/blend; da's y unused, dw without res/blend) the depthwise output of each band goes to scratch
-  // too and the project conv runs on it: the expand -> depthwise -> project block as one op.
+  // too and the project conv runs on it: the expand -> depthwise -> project block as one op. A
+  // project residual whose binding is the producer's output (pja's res.p null, dw stride 1, same
+  // size) is read from the band's scratch rows: MobileNetV3's stem and first block as one op.
   void (*pw_dw)(const ConvDesc& pw, const PackedConv& pk, const ConvDesc& dw, const float* dw_w, const float* dw_b, const ConvArgs& pa,
                 const ConvArgs& da, const ConvDesc* pj, const PackedConv* pjk, const ConvArgs* pja, const Exec&);
   // Winograd F(4x4, 3x3) for dense stride-1 3x3 convs (winograd_eligible): weights transformed by
@@ -135,8 +154,11 @@ struct KernelTable {
   // Squeeze-excite over x (c planes of hw, one image) feeding a direct 1x1 conv (pw, packed weights
   // pk; pa: y, res, blend): the SE scale s[k] is folded into a per-run copy of the conv's weights
   // (column k times s[k]) in scratch (se_pw_scratch_floats), so the scaled tensor is never written.
+  // psum (or null: x is pooled here): x's plane sums as row-block partials, psum[c * row_blocks + rb]
+  // (ConvArgs::pool of the depthwise conv that wrote x).
   void (*se_pw)(const Planes& x, int64_t c, int64_t hw, int64_t s, const float* w1, const float* b1, const float* w2, const float* b2,
-                const Act& act, const Act& gate, const ConvDesc& pw, const PackedConv& pk, const ConvArgs& pa, const Exec&);
+                const Act& act, const Act& gate, const ConvDesc& pw, const PackedConv& pk, const ConvArgs& pa, const float* psum,
+                int64_t row_blocks, const Exec&);
 };
 
 const KernelTable& kernel_table(rt::CpuIsa isa);  // isa must be supported (select_isa)
@@ -200,26 +222,35 @@ constexpr int64_t kWinogradGroup = 8;
 bool winograd_eligible(const ConvDesc& d);
 std::vector<float> pack_winograd(const float* w, int64_t cout, int64_t cin, int mr);
 int64_t resize_scratch_floats(int64_t w, int64_t ow);
-// The fused pw->dw op's band geometry: `band_rows` depthwise output rows per band, `rows` expanded
-// input rows held per channel, `group` channel blocks of mr per band. With a project conv every
-// channel block is in the one group (the project reads all channels of a pixel) and the band shrinks
-// to fit the scratch budget; fits is false where even one row does not.
+// The fused producer -> depthwise op: the producer is a direct 1x1 conv (pointwise -> depthwise) or a
+// dense conv the GEMM conv runs by rows (conv_rowmode / conv_rowmode_s2: the stem 3x3 s2 feeding
+// MobileNetV3's first depthwise), which fills a window of window_floats per tile.
+constexpr bool pw_dw_dense(const ConvDesc& pw) {
+  return !(pw.kh == 1 && pw.kw == 1 && pw.sh == 1 && pw.sw == 1 && pw.pt == 0 && pw.pl == 0 && pw.oh == pw.h && pw.ow == pw.w);
+}
+constexpr int64_t pw_dw_window_floats(int64_t nt, int64_t vw, const ConvDesc& pw) {
+  return pw_dw_dense(pw) ? (pw.cin / pw.groups * pw.kh * conv_window_width(nt, vw, pw) + 15) / 16 * 16 : 0;
+}
+// Its band geometry: `band_rows` depthwise output rows per band, `rows` producer output rows held per
+// channel, `group` channel blocks of mr per band. With a project conv every channel block is in the
+// one group (the project reads all channels of a pixel) and the band shrinks to fit the scratch
+// budget; fits is false where even one row does not. win: the producer's window (pw_dw_window_floats).
 struct PwDwGeometry {
   int64_t band_rows, rows, group;
   bool fits;
 };
 constexpr int64_t kPwDwScratchFloats = 384 * 1024 / 4;  // per thread, pw->dw
 constexpr int64_t kPwDwPwScratchFloats = 640 * 1024 / 4;  // per thread, with the project conv (L2 is 1 MB on Zen 5)
-constexpr PwDwGeometry pw_dw_geometry(int64_t mr, const ConvDesc& pw, const ConvDesc& dw, bool project) {
+constexpr PwDwGeometry pw_dw_geometry(int64_t mr, const ConvDesc& pw, const ConvDesc& dw, bool project, int64_t win = 0) {
   const int64_t cb = (pw.cout + mr - 1) / mr;
   if (!project) {
     const int64_t rb = dw.sh == 1 ? 4 : 2, rows = (rb - 1) * dw.sh + dw.kh;
-    const int64_t g = kPwDwScratchFloats / (mr * rows * pw.w);
+    const int64_t g = (kPwDwScratchFloats - win) / (mr * rows * pw.ow);
     return {rb, rows, g < 1 ? 1 : g > cb ? cb : g, true};
   }
   for (int64_t rb = dw.sh == 1 ? 4 : 2; rb >= 1; --rb) {
     const int64_t rows = (rb - 1) * dw.sh + dw.kh;
-    if (cb * mr * (rows * pw.w + rb * dw.ow) + 64 <= kPwDwPwScratchFloats) return {rb, rows, cb, true};
+    if (cb * mr * (rows * pw.ow + rb * dw.ow) + win + 64 <= kPwDwPwScratchFloats) return {rb, rows, cb, true};
   }
   return {1, dw.kh, cb, false};
 }
@@ -233,6 +264,8 @@ constexpr int64_t se_pw_weights_offset(int64_t c, int64_t s) { return (2 * c + s
 constexpr int64_t se_pw_scratch_floats(int64_t c, int64_t s, const PackedConv& pk) {
   return se_pw_weights_offset(c, s) + pk.cblocks * pk.k * pk.mr + 64;
 }
+// With the producing depthwise conv in the op: its row-block sums (at most c * oh) after the above.
+constexpr int64_t se_pw_pool_offset(int64_t c, int64_t s, const PackedConv& pk) { return (se_pw_scratch_floats(c, s, pk) + 15) / 16 * 16; }
 int64_t eca_scratch_floats(int64_t c);
 int64_t ca_scratch_floats(int64_t c, int64_t h, int64_t w, int64_t m);
 int64_t gqa_scratch_floats(int64_t d, int64_t n, int threads);
