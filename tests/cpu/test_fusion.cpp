@@ -201,6 +201,10 @@ struct GqaCase {
   int64_t cin, d, h, w;
   bool fp16;
   bool bf16 = false;  // a bf16 plan with every conv allowed BF16: folded from the BF16 weights
+  // 0: K and V just before the attention, of x. 1: a conv of x (a second output) between them and the
+  // attention. 2: K and V of an intermediate g that is dead after them, then a conv whose output the
+  // memory plan may put into g's storage before the attention runs (folding must then be refused).
+  int between = 0;
 };
 
 class GqaKvFolding : public ::testing::TestWithParam<GqaCase> {};
@@ -214,9 +218,20 @@ TEST_P(GqaKvFolding, MatchesReferenceFusedAndUnfused) {
   g.add_weight("bk", rnd({c.d}, 32));
   g.add_weight("Wv", rnd({c.d, c.cin, 1, 1}, 33, -0.5f, 0.5f));
   g.add_weight("bv", rnd({c.d}, 34));
-  const auto k = g.add_node(ir::OpType::FusedConv, "k", {"x", "Wk", "bk"}, {{"activation", std::string("none")}});
-  const auto v = g.add_node(ir::OpType::FusedConv, "v", {"x", "Wv", "bv"}, {{"activation", std::string("none")}});
+  g.add_weight("W1", rnd({c.cin, c.cin, 1, 1}, 37, -0.5f, 0.5f));
+  g.add_weight("W2", rnd({c.cin, c.cin, 1, 1}, 38, -0.5f, 0.5f));
+  std::string src = "x";
+  if (c.between == 2) src = g.add_node(ir::OpType::FusedConv, "g", {"x", "W1"}, {{"activation", std::string("relu")}});
+  const auto k = g.add_node(ir::OpType::FusedConv, "k", {src, "Wk", "bk"}, {{"activation", std::string("none")}});
+  const auto v = g.add_node(ir::OpType::FusedConv, "v", {src, "Wv", "bv"}, {{"activation", std::string("none")}});
+  std::string other;
+  if (c.between == 1) other = g.add_node(ir::OpType::FusedConv, "h", {"x", "W2"}, {{"activation", std::string("relu")}});
+  if (c.between == 2) {
+    const auto h = g.add_node(ir::OpType::FusedConv, "h", {"x", "W2"}, {{"activation", std::string("relu")}});
+    other = g.add_node(ir::OpType::FusedConv, "h2", {h, "W1"}, {{"activation", std::string("none")}});
+  }
   g.add_output(g.add_node(ir::OpType::GlobalQueryAttention, "gqa", {"q", k, v}, {{"scale", 0.7f}}));
+  if (!other.empty()) g.add_output(other);
   ir::verify(g);
   const Tensor x = rnd({1, c.cin, c.h, c.w}, 35), q = rnd({1, c.d}, 36);
   const Tensor want = ref::Executor(g).run({{"x", x}, {"q", q}}).at(g.outputs[0]);
@@ -225,16 +240,19 @@ TEST_P(GqaKvFolding, MatchesReferenceFusedAndUnfused) {
   co.bf16 = c.bf16;
   co.bf16_all_convs = c.bf16;
   co.layout = compiler::LayoutPolicy::Plain;
-  check_fused_and_unfused(compiler::compile(g, co).plan, g, x, want, co.fp16, "1 attention K/V projections folded", &q);
+  check_fused_and_unfused(compiler::compile(g, co).plan, g, x, want, co.fp16, c.between == 2 ? "" : "1 attention K/V projections folded",
+                          &q);
 }
 
 // 13 -> 13 at 7x143 (1001 positions), 8 -> 8 at 192x624 (LiteViLNet's msfm.0: several softmax
 // chunks), 21 inputs -> 17 channels at 24x78, FP16 storage at 96x312, 480 -> 480 at 12x39 (FP32, and a
-// bf16 plan: msfm.4's projections run the BF16 kernel where the CPU has it, unfused).
+// bf16 plan: msfm.4's projections run the BF16 kernel where the CPU has it, unfused); another conv
+// between the projections and the attention, and an intermediate K/V input whose storage may be reused.
 INSTANTIATE_TEST_SUITE_P(All, GqaKvFolding,
                          ::testing::Values(GqaCase{13, 13, 7, 143, false}, GqaCase{8, 8, 192, 624, false}, GqaCase{21, 17, 24, 78, false},
                                            GqaCase{12, 12, 96, 312, true}, GqaCase{480, 480, 12, 39, false},
-                                           GqaCase{480, 480, 12, 39, false, true}));
+                                           GqaCase{480, 480, 12, 39, false, true}, GqaCase{13, 13, 7, 143, false, false, 1},
+                                           GqaCase{13, 13, 7, 143, false, false, 2}));
 
 struct SeCase {
   int64_t c, cout, h, w;

@@ -150,17 +150,42 @@ FuseCounts fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<O
   };
   auto private_mid = [&](uint32_t mid) { return p.bindings[mid].view_of < 0 && !has_views[mid] && readers[mid] == 1; };
   FuseCounts fused;
-  // Global-query attention over two 1x1 projections (K, V) just before it: folded (GqaKvOp).
+  // Whether a kernel in (from, to) writes storage that binding b occupies (b then does not survive
+  // until kernel `to` in the memory plan; plan inputs have storage of their own). Views compare their
+  // own byte ranges: a concat's other slices may be written meanwhile.
+  auto overwritten_between = [&](uint32_t b, size_t from, size_t to) {
+    for (const auto& pi : p.inputs)
+      if (root(pi.binding) == root(b)) return false;
+    const Binding& xb = p.bindings[b];
+    for (size_t m = from + 1; m < to; ++m)
+      for (uint32_t o : p.kernels[first + m].outputs) {
+        const Binding& yb = p.bindings[o];
+        if (xb.offset < yb.offset + yb.extent && yb.offset < xb.offset + xb.extent) return true;
+      }
+    return false;
+  };
+  // Global-query attention over two 1x1 projections (K, V) of earlier kernels: folded (GqaKvOp),
+  // where the projections' inputs are still intact when the attention runs (exports order these
+  // kernels differently: the projections may run long before the attention).
   for (size_t j = 2; j < ops.size(); ++j) {
     GqaView g;
     if (!gqa_view(*ops[j], g) || g.b != 1) continue;
-    const uint32_t kb = g.k->b, vb = g.v->b;
-    auto* c1 = dynamic_cast<ConvOp*>(ops[j - 2].get());
-    auto* c2 = dynamic_cast<ConvOp*>(ops[j - 1].get());
-    ConvOp* k = plain_projection(c1, kb) ? c1 : plain_projection(c2, kb) ? c2 : nullptr;
-    ConvOp* v = k == c1 ? c2 : c1;
-    if (!k || !plain_projection(v, vb) || kb == vb || !private_mid(kb) || !private_mid(vb)) continue;
+    // K and V may be reshape views of the conv outputs ([1, d, h, w] as [1, d, n]); the attention must
+    // be the only reader of each (readers counts a view's reads on its root).
+    const uint32_t kb = root(g.k->b), vb = root(g.v->b);
+    if (kb == vb || readers[kb] != 1 || readers[vb] != 1) continue;
+    size_t ki = j, vi = j;
+    for (size_t m = 0; m < j; ++m) {
+      auto* c = dynamic_cast<ConvOp*>(ops[m].get());
+      if (c && c->y.b == kb) ki = m;
+      if (c && c->y.b == vb) vi = m;
+    }
+    if (ki == j || vi == j) continue;
+    auto* k = static_cast<ConvOp*>(ops[ki].get());
+    auto* v = static_cast<ConvOp*>(ops[vi].get());
+    if (!plain_projection(k, kb) || !plain_projection(v, vb)) continue;
     if (k->d.cin != v->d.cin || k->d.cout != g.d || v->d.cout != g.d || k->d.oh * k->d.ow != g.n || v->d.oh * v->d.ow != g.n) continue;
+    if (overwritten_between(k->x.b, ki, j) || overwritten_between(v->x.b, vi, j)) continue;
     auto f = std::make_unique<GqaKvOp>();
     f->cin = k->d.cin;
     const std::vector<float> wkm = unpack_1x1(*k);
@@ -169,13 +194,12 @@ FuseCounts fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<O
       for (int64_t c = 0; c < f->cin; ++c) f->wkt[size_t(c * g.d + r)] = wkm[size_t(r * f->cin + c)];
     f->wvm = unpack_1x1(*v);
     f->bv.assign(v->bias.begin(), v->bias.begin() + g.d);
-    const bool k_first = k == c1;
-    f->wk.reset(static_cast<ConvOp*>((k_first ? ops[j - 2] : ops[j - 1]).release()));
-    f->wv.reset(static_cast<ConvOp*>((k_first ? ops[j - 1] : ops[j - 2]).release()));
+    f->wk.reset(static_cast<ConvOp*>(ops[ki].release()));
+    f->wv.reset(static_cast<ConvOp*>(ops[vi].release()));
     f->g = g;
     f->gqa_op = std::move(ops[j]);
-    ops[j - 2] = std::make_unique<NoOp>();
-    ops[j - 1] = std::make_unique<NoOp>();
+    ops[ki] = std::make_unique<NoOp>();
+    ops[vi] = std::make_unique<NoOp>();
     ops[j] = std::move(f);
     ++fused.gqa_kv;
   }
