@@ -234,8 +234,7 @@ template <typename TX, typename TY>
 void conv_gemm_t(const ConvDesc& d, const PackedConv& pk, const ConvArgs& args, const Exec& ex) {
   const int64_t P = d.oh * d.ow, tiles = (P + NT - 1) / NT, G = d.groups, cb = pk.cblocks, K = pk.k;
   const int64_t cin_g = d.cin / G;
-  const bool direct = d.kh == 1 && d.kw == 1 && d.sh == 1 && d.sw == 1 && d.pt == 0 && d.pl == 0 &&
-                      d.oh == d.h && d.ow == d.w;
+  const bool direct = conv_direct_1x1(d);
   const int T = ex.pool->threads();
   // Row mode: stride-1 (and column-stride-2) convs over wide rows run on each tile's input window,
   // no im2col (tiles never span rows).

@@ -1,6 +1,8 @@
 // Conv kernels (Conv2d / ConvDepthwise / ConvPointwise / Conv1d): descriptor, weight repacking.
 #include "conv.h"
 
+#include <cstring>
+
 namespace vilrt::cpu {
 
 
@@ -68,14 +70,29 @@ std::unique_ptr<Op> make_conv(const Plan& p, const Kernel& kn, const KernelTable
   return op;
 }
 
+std::vector<float> gemm_weights(const ConvOp& op) {
+  const int64_t G = op.d.groups, cout_g = op.d.cout / G, K = op.pk.k, MR = op.pk.mr, cb = op.pk.cblocks, K2 = (K + 1) / 2;
+  std::vector<float> w(size_t(op.d.cout * K));
+  for (int64_t co = 0; co < op.d.cout; ++co) {
+    const int64_t gc = (co / cout_g) * cb + (co % cout_g) / MR, r = (co % cout_g) % MR;  // group's block, row
+    for (int64_t k = 0; k < K; ++k) {
+      if (op.bf16) {
+        const uint32_t bits = uint32_t(op.bf16w[size_t(((gc * K2 + k / 2) * MR + r) * 2 + k % 2)]) << 16;
+        std::memcpy(&w[size_t(co * K + k)], &bits, 4);
+      } else {
+        w[size_t(co * K + k)] = op.a[size_t((gc * K + k) * MR + r)];
+      }
+    }
+  }
+  return w;
+}
+
 bool to_winograd(ConvOp& op, const KernelTable& t) {
   const ConvDesc& d = op.d;
   if (op.depthwise || op.bf16 || !winograd_eligible(d)) return false;
   const int MR = op.pk.mr;
-  const int64_t K = op.pk.k, cb = op.pk.cblocks;
-  std::vector<float> w(size_t(d.cout * K));  // back to [cout][cin][3][3] from the GEMM packing
-  for (int64_t co = 0; co < d.cout; ++co)
-    for (int64_t k = 0; k < K; ++k) w[size_t(co * K + k)] = op.a[size_t(((co / MR) * K + k) * MR + co % MR)];
+  const int64_t cb = op.pk.cblocks;
+  const std::vector<float> w = gemm_weights(op);  // [cout][cin][3][3]
   op.a = pack_winograd(w.data(), d.cout, d.cin, MR);
   op.pk = PackedConv{op.a.data(), op.bias.data(), MR, d.cin, cb};
   op.winograd = true;

@@ -34,6 +34,10 @@ class ConvOp final : public Op {
 };
 
 std::unique_ptr<Op> make_conv(const Plan& p, const Kernel& kn, const KernelTable& t);
+// A GEMM conv's weights back as [cout][cin/groups * kh * kw], from the FP32 packing
+// [g][cblock][K][mr] or the BF16 kernel's pairs over K [g][cblock][K/2][mr][2] (then the BF16 values;
+// that packing is the non-row path's: call it on a BF16 conv only where conv_rowmode is false).
+std::vector<float> gemm_weights(const ConvOp& op);
 // Switches a GEMM conv with enough work per packed element to the BF16 dot-product kernel.
 void to_bf16(ConvOp& op, const KernelTable& t);
 // Switches a GEMM conv that winograd_eligible() takes to Winograd F(4x4, 3x3) (weights transformed

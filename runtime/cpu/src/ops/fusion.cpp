@@ -2,8 +2,6 @@
 // (and that one a project 1x1 conv) into one banded op; a squeeze-excite feeding a 1x1 conv into one
 // op that folds the SE scale into the conv's weights (and runs the depthwise conv before it, which pools
 // the SE input in its epilogue); a global-query attention's K and V projections folded into it.
-#include <cstring>
-
 #include "conv.h"
 #include "factories.h"
 
@@ -101,26 +99,7 @@ class GqaKvOp final : public Op {
 bool plain_projection(const ConvOp* c, uint32_t out) {
   if (!c || c->depthwise || c->winograd || c->y.b != out) return false;
   const ConvDesc& d = c->d;
-  return d.n == 1 && d.kh == 1 && d.kw == 1 && d.sh == 1 && d.sw == 1 && d.pt == 0 && d.pl == 0 && d.groups == 1 && d.oh == d.h &&
-         d.ow == d.w && d.act.kind == Activation::None && !d.has_res && !d.has_blend;
-}
-
-// Conv c's weights as [cout][cin], from the GEMM packing [cblock][cin][mr] or the BF16 kernel's
-// [cblock][cin / 2][mr][2] (then the BF16 values its dot products would have used).
-std::vector<float> unpack_1x1(const ConvOp& c) {
-  const int64_t co_n = c.d.cout, K = c.pk.k, MR = c.pk.mr, K2 = (K + 1) / 2;
-  std::vector<float> w(size_t(co_n * K));
-  for (int64_t co = 0; co < co_n; ++co)
-    for (int64_t k = 0; k < K; ++k) {
-      const int64_t cb = co / MR, r = co % MR;
-      if (c.bf16) {
-        const uint32_t bits = uint32_t(c.bf16w[size_t(((cb * K2 + k / 2) * MR + r) * 2 + k % 2)]) << 16;
-        std::memcpy(&w[size_t(co * K + k)], &bits, 4);
-      } else {
-        w[size_t(co * K + k)] = c.a[size_t((cb * K + k) * MR + r)];
-      }
-    }
-  return w;
+  return d.n == 1 && conv_direct_1x1(d) && d.groups == 1 && d.act.kind == Activation::None && !d.has_res && !d.has_blend;
 }
 
 }  // namespace
@@ -188,11 +167,11 @@ FuseCounts fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<O
     if (overwritten_between(k->x.b, ki, j) || overwritten_between(v->x.b, vi, j)) continue;
     auto f = std::make_unique<GqaKvOp>();
     f->cin = k->d.cin;
-    const std::vector<float> wkm = unpack_1x1(*k);
+    const std::vector<float> wkm = gemm_weights(*k);
     f->wkt.assign(size_t(f->cin * g.d), 0.f);
     for (int64_t r = 0; r < g.d; ++r)
       for (int64_t c = 0; c < f->cin; ++c) f->wkt[size_t(c * g.d + r)] = wkm[size_t(r * f->cin + c)];
-    f->wvm = unpack_1x1(*v);
+    f->wvm = gemm_weights(*v);
     f->bv.assign(v->bias.begin(), v->bias.begin() + g.d);
     f->wk.reset(static_cast<ConvOp*>(ops[ki].release()));
     f->wv.reset(static_cast<ConvOp*>(ops[vi].release()));
@@ -211,8 +190,7 @@ FuseCounts fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<O
       const uint32_t mid = p.kernels[first + i].outputs[0];
       if (!b || b->depthwise || b->bf16 || b->winograd || b->x.b != mid || !private_mid(mid)) continue;
       const ConvDesc& d = b->d;
-      if (d.n != 1 || d.kh != 1 || d.kw != 1 || d.sh != 1 || d.sw != 1 || d.pt != 0 || d.pl != 0 || d.groups != 1 || d.oh != d.h ||
-          d.ow != d.w || d.cin != se.x->c || se.x->n != 1 || se.x->sc < d.h * d.w || may_alias(se.x->b, b->y.b))
+      if (d.n != 1 || !conv_direct_1x1(d) || d.groups != 1 || d.cin != se.x->c || se.x->n != 1 || se.x->sc < d.h * d.w || may_alias(se.x->b, b->y.b))
         continue;
       auto f = std::make_unique<SePwOp>();
       f->se_op = std::move(ops[i]);
@@ -257,9 +235,7 @@ FuseCounts fuse_ops(const Plan& p, uint32_t first, std::vector<std::unique_ptr<O
     // scratch (every channel: the project's reduction runs over all of them).
     const uint32_t dwo = p.kernels[first + i + 1].outputs[0];
     const int64_t win = pw_dw_window_floats(t.conv_nt, t.vec, d);
-    const bool project = c && !c->depthwise && !c->bf16 && !c->winograd && c->d.kh == 1 && c->d.kw == 1 && c->d.sh == 1 &&
-                         c->d.sw == 1 && c->d.pt == 0 && c->d.pl == 0 && c->d.groups == 1 && c->d.oh == c->d.h && c->d.ow == c->d.w &&
-                         c->x.b == dwo && private_mid(dwo) && !b->d.has_res && !b->d.has_blend &&
+    const bool project = c && !c->depthwise && !c->bf16 && !c->winograd && conv_direct_1x1(c->d) && c->d.groups == 1 && c->x.b == dwo && private_mid(dwo) && !b->d.has_res && !b->d.has_blend &&
                          !may_alias(a->x.b, c->y.b) && pw_dw_geometry(t.conv_mr, d, b->d, true, win).fits;
     if (res_mid && !project) continue;  // the producer's output must be written for the residual
     // Worth it only where the intermediate is large (memory-bound): LiteViLNet 384x1248 FP32, fused

@@ -176,6 +176,10 @@ const KernelTable& kernel_table_avx512();
 const KernelTable& kernel_table_neon();       // aarch64 builds only
 const KernelTable& kernel_table_neon_fp16();  // aarch64 builds only
 
+// A direct 1x1 conv: stride 1, no padding, the same size out (any groups): B is the input planes.
+constexpr bool conv_direct_1x1(const ConvDesc& d) {
+  return d.kh == 1 && d.kw == 1 && d.sh == 1 && d.sw == 1 && d.pt == 0 && d.pl == 0 && d.oh == d.h && d.ow == d.w;
+}
 // Per-thread scratch (floats) the kernels need.
 int64_t conv_scratch_floats(const KernelTable& t, const ConvDesc& d);
 // Pixel tiles per work item of a 1x1 GEMM conv whose packed weights (a_bytes) outgrow L2: each
@@ -189,8 +193,7 @@ constexpr int64_t conv_tile_group(int64_t a_bytes, int64_t b_tile_bytes) {
 // The GEMM convs' row path (FP32 and BF16): stride-1 convs other than the flat 1x1 over rows of at
 // least two tiles of nt pixels, kernel width <= 8; each tile reads a window of its input rows.
 constexpr bool conv_rowmode(const ConvDesc& d, int64_t nt) {
-  const bool flat = d.kh == 1 && d.kw == 1 && d.pt == 0 && d.pl == 0 && d.oh == d.h && d.ow == d.w;
-  return !flat && d.sh == 1 && d.sw == 1 && d.kw <= 8 && d.ow >= 2 * nt;
+  return !conv_direct_1x1(d) && d.sh == 1 && d.sw == 1 && d.kw <= 8 && d.ow >= 2 * nt;
 }
 // The FP32 row path also takes column stride 2 (LiteViLNet's 3-channel stems, whose im2col panel
 // cost more than their GEMM): each window row then holds the input row's even and odd columns as two
@@ -225,9 +228,7 @@ int64_t resize_scratch_floats(int64_t w, int64_t ow);
 // The fused producer -> depthwise op: the producer is a direct 1x1 conv (pointwise -> depthwise) or a
 // dense conv the GEMM conv runs by rows (conv_rowmode / conv_rowmode_s2: the stem 3x3 s2 feeding
 // MobileNetV3's first depthwise), which fills a window of window_floats per tile.
-constexpr bool pw_dw_dense(const ConvDesc& pw) {
-  return !(pw.kh == 1 && pw.kw == 1 && pw.sh == 1 && pw.sw == 1 && pw.pt == 0 && pw.pl == 0 && pw.oh == pw.h && pw.ow == pw.w);
-}
+constexpr bool pw_dw_dense(const ConvDesc& pw) { return !conv_direct_1x1(pw); }
 constexpr int64_t pw_dw_window_floats(int64_t nt, int64_t vw, const ConvDesc& pw) {
   return pw_dw_dense(pw) ? (pw.cin / pw.groups * pw.kh * conv_window_width(nt, vw, pw) + 15) / 16 * 16 : 0;
 }
