@@ -35,10 +35,11 @@ ir::Graph conv_graph(const ConvCase& c) {
   return g;
 }
 
-void run_plan(benchmark::State& st, plan::Plan p, int threads, double macs, bool fuse = true, bool winograd = true) {
+void run_plan(benchmark::State& st, plan::Plan p, int threads, double macs, bool fuse = true, bool winograd = true, bool bf16 = false) {
   rt::EngineOptions eo;
   eo.cpu.fuse = fuse;
   eo.cpu.winograd = winograd;
+  eo.cpu.bf16 = bf16;
   eo.backend = "cpu";
   eo.threads = threads;
   eo.log_config = false;
@@ -121,6 +122,24 @@ WINO(c3_48to48_48x156, 48, 48, 48, 156, 3, 1, 1, "relu")
 WINO(c3_64to64_48x156, 64, 64, 48, 156, 3, 1, 1, "relu")
 WINO(c3_128to128_24x78, 128, 128, 24, 78, 3, 1, 1, "relu")
 WINO(c3_480to480_12x39, 480, 480, 12, 39, 3, 1, 1, "relu")
+
+// The GEMM conv with FP32 against BF16 dot products (Arg 0: FP32, 1: BF16 where the CPU has
+// avx512_bf16, else FP32 again), FP16 storage, Winograd off, 1 thread: what the BF16 kernel gains per
+// layer. GMAC/s counts the conv's MACs.
+void BM_Bf16(benchmark::State& st, ConvCase c) {
+  auto g = conv_graph(c);
+  const int64_t oh = (c.h + c.stride - 1) / c.stride, ow = (c.w + c.stride - 1) / c.stride;
+  const double macs = double(c.cout) * double(c.cin / c.groups) * double(c.k * c.k) * double(oh * ow);
+  run_plan(st, compile_one(g, true), 1, macs, true, false, st.range(0) != 0);
+}
+#define BF16(name, ...) \
+  BENCHMARK_CAPTURE(BM_Bf16, name, ConvCase{__VA_ARGS__})->Arg(0)->Arg(1)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
+BF16(pw_960to480_12x39, 960, 480, 12, 39, 1, 1, 1, "none")  // msfm.4 reduce
+BF16(pw_112to672_24x78, 112, 672, 24, 78, 1, 1, 1, "hardswish")  // stage3 expand
+BF16(pw_672to112_24x78, 672, 112, 24, 78, 1, 1, 1, "none")  // stage3 project
+BF16(pw_16to64_192x624, 16, 64, 192, 624, 1, 1, 1, "relu")
+BF16(c3_480to480_12x39, 480, 480, 12, 39, 3, 1, 1, "relu")
+BF16(c3_16to32_96x312, 16, 32, 96, 312, 3, 1, 1, "relu")  // the row path
 
 // Bilinear x2 (half-pixel) resizes of the decoder and the logits at 384x1248; MACs counted as 2 per output.
 void BM_Resize(benchmark::State& st, int64_t c, int64_t h, int64_t w) {

@@ -94,6 +94,22 @@ struct V {
     const __m512 b = _mm512_permutex2var_ps(_mm512_loadu_ps(p + 32), idx, _mm512_loadu_ps(p + 48));
     return _mm512_shuffle_f32x4(a, b, 0x44);  // a's low 256 bits, then b's
   }
+  // o[j] = p[j], p[4 + j], ..., p[60 + j] for j < 6 (reads p[0 .. 66)): a Winograd F(4, 3) tile row's
+  // 6 patch columns for 16 tiles 4 apart. Phases 0-3 by two rounds of 2-way deinterleave, 4 and 5
+  // as 0 and 1 one lane on (4 loads, 8 permutes, 2 aligns; six load_s4: 24 loads, 18 shuffles).
+  static void load_s4x6(const float* p, R (&o)[6]) {
+    const __m512i ev = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
+    const __m512i od = _mm512_setr_epi32(1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31);
+    const R a = _mm512_loadu_ps(p), b = _mm512_loadu_ps(p + 16), c = _mm512_loadu_ps(p + 32), d = _mm512_loadu_ps(p + 48);
+    const R e0 = _mm512_permutex2var_ps(a, ev, b), o0 = _mm512_permutex2var_ps(a, od, b);  // phases 0, 2 | 1, 3 of 0-7
+    const R e1 = _mm512_permutex2var_ps(c, ev, d), o1 = _mm512_permutex2var_ps(c, od, d);  // of 8-15
+    o[0] = _mm512_permutex2var_ps(e0, ev, e1);
+    o[2] = _mm512_permutex2var_ps(e0, od, e1);
+    o[1] = _mm512_permutex2var_ps(o0, ev, o1);
+    o[3] = _mm512_permutex2var_ps(o0, od, o1);
+    o[4] = _mm512_castsi512_ps(_mm512_alignr_epi32(_mm512_castps_si512(_mm512_set1_ps(p[64])), _mm512_castps_si512(o[0]), 1));
+    o[5] = _mm512_castsi512_ps(_mm512_alignr_epi32(_mm512_castps_si512(_mm512_set1_ps(p[65])), _mm512_castps_si512(o[1]), 1));
+  }
 };
 #elif defined(VILRT_CPU_ISA_AVX2)
 struct V {
@@ -188,6 +204,9 @@ struct V {
   static R load_s2_all(const T* p) { return load_s2(first(W), p); }
   // p[0], p[4], ..., p[28] (reads p[0 .. 32)).
   static R load_s4(const float* p) { return _mm256_i32gather_ps(p, _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28), 4); }
+  static void load_s4x6(const float* p, R (&o)[6]) {  // o[j] = p[j], p[4 + j], ... for j < 6 (reads p[0 .. 34))
+    for (int j = 0; j < 6; ++j) o[j] = load_s4(p + j);
+  }
   static void store_interleave(float* p, R e, R o) {  // p[0 .. 2W) = e0 o0 e1 o1 ...
     const __m256 l = _mm256_unpacklo_ps(e, o), h = _mm256_unpackhi_ps(e, o);  // e0 o0 e1 o1 | e4 o4 e5 o5, e2 o2 e3 o3 | ...
     _mm256_storeu_ps(p, _mm256_permute2f128_ps(l, h, 0x20));
@@ -233,6 +252,9 @@ struct V {
   template <typename T>
   static R load_s2_all(const T* p) { return load(p); }
   static R load_s4(const float* p) { return *p; }
+  static void load_s4x6(const float* p, R (&o)[6]) {
+    for (int j = 0; j < 6; ++j) o[j] = p[j];
+  }
   static void store_interleave(float* p, R e, R o) { p[0] = e; p[1] = o; }
 };
 #endif

@@ -88,6 +88,14 @@ struct V {
   static float hmax(R a) { return vmaxvq_f32(a); }
   // p[0], p[4], p[8], p[12] (reads p[0 .. 16)).
   static R load_s4(const float* p) { return vld4q_f32(p).val[0]; }
+  // o[j] = p[j], p[4 + j], p[8 + j], p[12 + j] for j < 6 (reads p[0 .. 18)): phases 0-3 by one
+  // 4-way deinterleaving load, 4 and 5 as 0 and 1 one lane on.
+  static void load_s4x6(const float* p, R (&o)[6]) {
+    const float32x4x4_t v = vld4q_f32(p);
+    for (int j = 0; j < 4; ++j) o[j] = v.val[j];
+    o[4] = vextq_f32(v.val[0], vdupq_n_f32(p[16]), 1);
+    o[5] = vextq_f32(v.val[1], vdupq_n_f32(p[17]), 1);
+  }
   // p[0 .. 8) = e0 o0 e1 o1 ...
   static void store_interleave(float* p, R e, R o) { vst2q_f32(p, (float32x4x2_t{{e, o}})); }
   // Even-indexed elements of p[0 .. 8), all of which may be read.

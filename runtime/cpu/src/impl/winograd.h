@@ -59,7 +59,8 @@ inline void prefetch_span(const TX* row, int64_t x0, int64_t n, int64_t w) {
 // The input transform of tiles [t0, t0 + nt) of image xg (channel stride sc), channels [c0, c1),
 // into vp; lanes from nt up to the next whole vector are zero. The 6x6 patches are gathered per
 // run of lanes that share a tile row: each of its 6 input rows is copied once (zero outside the
-// image) into rowb, and patch column j of every lane is a stride-4 load from rowb + j.
+// image) into rowb, and patch column j of every lane is element 4 l + j of rowb: the 6 columns of a
+// vector of lanes come from one deinterleave (V::load_s4x6).
 template <typename TX>
 void wino_input(const ConvDesc& d, const TX* __restrict xg, int64_t sc, int64_t tw, int64_t t0, int nt, int64_t c0, int64_t c1,
                 float* __restrict vp, float* __restrict gt, float* __restrict rowb) {
@@ -81,12 +82,14 @@ void wino_input(const ConvDesc& d, const TX* __restrict xg, int64_t sc, int64_t 
           if (c + 1 < c1) prefetch_span(row + sc, ix0, span, d.w);
           for (int64_t q = 0; q < span; q += VW) V::store(rowb + q, load_row_padded(row, ix0 + q, d.w));
         }
-        for (int j = 0; j < 6; ++j) {
-          float* g = gt + (i * 6 + j) * NT + la;
-          for (int m = 0; m < len; m += VW) {
-            const R v = V::load_s4(rowb + 4 * m + j);
-            if (len - m >= VW) V::store(g + m, v);
-            else V::store(V::first(len - m), g + m, v);
+        // the 6 patch columns of VW lanes at once (V::load_s4x6)
+        float* g = gt + (i * 6) * NT + la;
+        for (int m = 0; m < len; m += VW) {
+          R v[6];
+          V::load_s4x6(rowb + 4 * m, v);
+          for (int j = 0; j < 6; ++j) {
+            if (len - m >= VW) V::store(g + j * NT + m, v[j]);
+            else V::store(V::first(len - m), g + j * NT + m, v[j]);
           }
         }
       }
