@@ -82,14 +82,16 @@ void wino_input(const ConvDesc& d, const TX* __restrict xg, int64_t sc, int64_t 
           if (c + 1 < c1) prefetch_span(row + sc, ix0, span, d.w);
           for (int64_t q = 0; q < span; q += VW) V::store(rowb + q, load_row_padded(row, ix0 + q, d.w));
         }
-        // the 6 patch columns of VW lanes at once (V::load_s4x6)
+        // the 6 patch columns of VW lanes at once (V::load_s4x6), B over them (the row half of
+        // B^T d B) while in registers
         float* g = gt + (i * 6) * NT + la;
         for (int m = 0; m < len; m += VW) {
-          R v[6];
+          R v[6], o[6];
           V::load_s4x6(rowb + 4 * m, v);
+          wino_bt(v, o);
           for (int j = 0; j < 6; ++j) {
-            if (len - m >= VW) V::store(g + j * NT + m, v[j]);
-            else V::store(V::first(len - m), g + j * NT + m, v[j]);
+            if (len - m >= VW) V::store(g + j * NT + m, o[j]);
+            else V::store(V::first(len - m), g + j * NT + m, o[j]);
           }
         }
       }
@@ -97,20 +99,13 @@ void wino_input(const ConvDesc& d, const TX* __restrict xg, int64_t sc, int64_t 
     }
     for (int k = 0; k < 36; ++k)
       for (int l = nt; l < lanes; ++l) gt[k * NT + l] = 0.f;
-    for (int v = 0; v < lanes; v += VW) {
-      R tmp[6][6];
-      for (int j = 0; j < 6; ++j) {  // columns: B^T over the rows of the patch
+    for (int v = 0; v < lanes; v += VW)
+      for (int j = 0; j < 6; ++j) {  // ... then B^T over the rows of the patch
         R col[6], o[6];
         for (int i = 0; i < 6; ++i) col[i] = V::load(gt + (i * 6 + j) * NT + v);
         wino_bt(col, o);
-        for (int i = 0; i < 6; ++i) tmp[i][j] = o[i];
+        for (int i = 0; i < 6; ++i) V::store(vp + ((i * 6 + j) * cin + c) * NT + v, o[i]);
       }
-      for (int i = 0; i < 6; ++i) {  // rows: ... then B over the columns
-        R o[6];
-        wino_bt(tmp[i], o);
-        for (int j = 0; j < 6; ++j) V::store(vp + ((i * 6 + j) * cin + c) * NT + v, o[j]);
-      }
-    }
   }
 }
 
