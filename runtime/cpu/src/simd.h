@@ -94,6 +94,17 @@ struct V {
     const __m512 b = _mm512_permutex2var_ps(_mm512_loadu_ps(p + 32), idx, _mm512_loadu_ps(p + 48));
     return _mm512_shuffle_f32x4(a, b, 0x44);  // a's low 256 bits, then b's
   }
+  // e = a0 a2 ... b(W-2), o = a1 a3 ... b(W-1): the even and odd elements of the pair (a, b).
+  static void deinterleave(R a, R b, R& e, R& o) {
+    e = _mm512_permutex2var_ps(a, _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30), b);
+    o = _mm512_permutex2var_ps(a, _mm512_setr_epi32(1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31), b);
+  }
+  // Lanes S .. W-1 of lo, then lanes 0 .. S-1 of hi (0 <= S < W).
+  template <int S>
+  static R shift_lanes(R lo, R hi) {
+    if constexpr (S == 0) return lo;
+    else return _mm512_castsi512_ps(_mm512_alignr_epi32(_mm512_castps_si512(hi), _mm512_castps_si512(lo), S));
+  }
   // o[j] = p[j], p[4 + j], ..., p[60 + j] for j < 6 (reads p[0 .. 66)): a Winograd F(4, 3) tile row's
   // 6 patch columns for 16 tiles 4 apart. Phases 0-3 by two rounds of 2-way deinterleave, 4 and 5
   // as 0 and 1 one lane on (4 loads, 8 permutes, 2 aligns; six load_s4: 24 loads, 18 shuffles).
@@ -204,6 +215,19 @@ struct V {
   static R load_s2_all(const T* p) { return load_s2(first(W), p); }
   // p[0], p[4], ..., p[28] (reads p[0 .. 32)).
   static R load_s4(const float* p) { return _mm256_i32gather_ps(p, _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28), 4); }
+  static void deinterleave(R a, R b, R& e, R& o) {  // e = a0 a2 a4 a6 b0 b2 b4 b6, o = the odd ones
+    e = _mm256_castpd_ps(_mm256_permute4x64_pd(_mm256_castps_pd(_mm256_shuffle_ps(a, b, 0x88)), 0xD8));
+    o = _mm256_castpd_ps(_mm256_permute4x64_pd(_mm256_castps_pd(_mm256_shuffle_ps(a, b, 0xDD)), 0xD8));
+  }
+  template <int S>
+  static R shift_lanes(R lo, R hi) {  // lanes S .. 7 of lo, then 0 .. S-1 of hi (0 <= S < 4)
+    static_assert(S >= 0 && S < 4);
+    if constexpr (S == 0) return lo;
+    else {
+      const __m256i l = _mm256_castps_si256(lo), t = _mm256_castps_si256(_mm256_permute2f128_ps(lo, hi, 0x21));
+      return _mm256_castsi256_ps(_mm256_alignr_epi8(t, l, 4 * S));
+    }
+  }
   static void load_s4x6(const float* p, R (&o)[6]) {  // o[j] = p[j], p[4 + j], ... for j < 6 (reads p[0 .. 34))
     for (int j = 0; j < 6; ++j) o[j] = load_s4(p + j);
   }
@@ -254,6 +278,15 @@ struct V {
   static R load_s4(const float* p) { return *p; }
   static void load_s4x6(const float* p, R (&o)[6]) {
     for (int j = 0; j < 6; ++j) o[j] = p[j];
+  }
+  static void deinterleave(R a, R b, R& e, R& o) {  // one lane: a is the even element, b the odd
+    e = a;
+    o = b;
+  }
+  template <int S>
+  static R shift_lanes(R lo, R hi) {  // S lanes on: S = 0 keeps lo, S = 1 is hi (kernels use S < W)
+    static_assert(S == 0 || S == 1);
+    return S == 0 ? lo : hi;
   }
   static void store_interleave(float* p, R e, R o) { p[0] = e; p[1] = o; }
 };

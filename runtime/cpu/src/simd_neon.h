@@ -88,6 +88,15 @@ struct V {
   static float hmax(R a) { return vmaxvq_f32(a); }
   // p[0], p[4], p[8], p[12] (reads p[0 .. 16)).
   static R load_s4(const float* p) { return vld4q_f32(p).val[0]; }
+  static void deinterleave(R a, R b, R& e, R& o) {  // e = a0 a2 b0 b2, o = a1 a3 b1 b3
+    e = vuzp1q_f32(a, b);
+    o = vuzp2q_f32(a, b);
+  }
+  template <int S>
+  static R shift_lanes(R lo, R hi) {  // lanes S .. 3 of lo, then 0 .. S-1 of hi (0 <= S < 4)
+    if constexpr (S == 0) return lo;
+    else return vextq_f32(lo, hi, S);
+  }
   // o[j] = p[j], p[4 + j], p[8 + j], p[12 + j] for j < 6 (reads p[0 .. 18)): phases 0-3 by one
   // 4-way deinterleaving load, 4 and 5 as 0 and 1 one lane on.
   static void load_s4x6(const float* p, R (&o)[6]) {

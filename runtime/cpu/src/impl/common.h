@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "../simd.h"
 #include "vilrt/cpu/kernels.h"
@@ -27,6 +28,16 @@ inline ChunkSplit split_cblocks(int64_t cblocks, int64_t base_items, int64_t tar
 // Per-vector helpers of the kernels' inner loops and epilogues: inlined even where GCC's size
 // heuristics would call them (a call per output vector, its activation switch re-dispatched).
 #define VILRT_HOT_INLINE __attribute__((always_inline)) inline
+
+// f(std::integral_constant<int, I>{}) for I = 0 .. N-1, unrolled (compile-time lane shifts).
+template <class F, int... I>
+VILRT_HOT_INLINE void static_for_impl(F&& f, std::integer_sequence<int, I...>) {
+  (f(std::integral_constant<int, I>{}), ...);
+}
+template <int N, class F>
+VILRT_HOT_INLINE void static_for(F&& f) {
+  static_for_impl(f, std::make_integer_sequence<int, N>{});
+}
 #define VILRT_HOT_INLINE_LAMBDA __attribute__((always_inline))  // after a lambda's parameter list
 
 using namespace vilrt::cpu;

@@ -101,9 +101,30 @@ VILRT_HOT_INLINE void dw_interior(const TX* const* rows, int nrows, const float*
   auto row_taps = [&](int r, R (&a)[NVV]) __attribute__((always_inline)) {
     const TX* row = rows[r] + iw0;
     const float* w = wc + (kh0 + r) * K;
-    for (int kw = 0; kw < K; ++kw) {
-      const R wv = V::set1(w[kw]);
-      for (int j = 0; j < NVV; ++j) a[j] = V::fma(wv, load_s<S>(row + j * VW * S + kw), a[j]);
+    if constexpr (S == 2 && VW >= 4 && K <= 7) {
+      // Stride 2: each run of 2 VW inputs is split into its even and odd elements once; tap kw is
+      // the evens (kw even) or odds, kw / 2 lanes on (V::shift_lanes into the next run), instead
+      // of one stride-2 load (2 loads, 1 permute) per tap. The K - 1 inputs after the last run are
+      // within the interior's bounds (masked loads: nothing past them is read).
+      R e[NVV + 1], o[NVV + 1];
+      for (int j = 0; j < NVV; ++j) V::deinterleave(V::load(row + j * 2 * VW), V::load(row + j * 2 * VW + VW), e[j], o[j]);
+      constexpr int T = K - 1;
+      const TX* q = row + NVV * 2 * VW;
+      if constexpr (T > VW) V::deinterleave(V::load(q), V::load(V::first(T - VW), q + VW), e[NVV], o[NVV]);
+      else V::deinterleave(V::load(V::first(T), q), V::zero(), e[NVV], o[NVV]);
+      static_for<K>([&](auto kc) __attribute__((always_inline)) {
+        constexpr int kw = decltype(kc)::value;
+        const R wv = V::set1(w[kw]);
+        for (int j = 0; j < NVV; ++j) {
+          const R x = kw % 2 == 0 ? V::template shift_lanes<kw / 2>(e[j], e[j + 1]) : V::template shift_lanes<kw / 2>(o[j], o[j + 1]);
+          a[j] = V::fma(wv, x, a[j]);
+        }
+      });
+    } else {
+      for (int kw = 0; kw < K; ++kw) {
+        const R wv = V::set1(w[kw]);
+        for (int j = 0; j < NVV; ++j) a[j] = V::fma(wv, load_s<S>(row + j * VW * S + kw), a[j]);
+      }
     }
   };
   int r = 0;
