@@ -220,9 +220,11 @@ struct V {
     o = _mm256_castpd_ps(_mm256_permute4x64_pd(_mm256_castps_pd(_mm256_shuffle_ps(a, b, 0xDD)), 0xD8));
   }
   template <int S>
-  static R shift_lanes(R lo, R hi) {  // lanes S .. 7 of lo, then 0 .. S-1 of hi (0 <= S < 4)
-    static_assert(S >= 0 && S < 4);
+  static R shift_lanes(R lo, R hi) {  // lanes S .. 7 of lo, then 0 .. S-1 of hi (0 <= S < 8)
+    static_assert(S >= 0 && S < 8);
     if constexpr (S == 0) return lo;
+    else if constexpr (S >= 4)  // (lo.high, hi.low) then (hi.high, ...), S - 4 lanes on
+      return shift_lanes<S - 4>(_mm256_permute2f128_ps(lo, hi, 0x21), _mm256_permute2f128_ps(hi, hi, 0x01));
     else {
       const __m256i l = _mm256_castps_si256(lo), t = _mm256_castps_si256(_mm256_permute2f128_ps(lo, hi, 0x21));
       return _mm256_castsi256_ps(_mm256_alignr_epi8(t, l, 4 * S));

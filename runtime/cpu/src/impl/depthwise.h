@@ -120,6 +120,22 @@ VILRT_HOT_INLINE void dw_interior(const TX* const* rows, int nrows, const float*
           a[j] = V::fma(wv, x, a[j]);
         }
       });
+    } else if constexpr (S == 1 && VW >= 4 && K <= 7) {
+      // Stride 1: one load per vector of inputs; tap kw is the vector kw lanes on (V::shift_lanes
+      // across the next), instead of K unaligned loads (most of them split over two cache lines).
+      constexpr int T = K - 1, NX = NVV + (T + VW - 1) / VW;  // vectors, with the T inputs after the last
+      R v[NX + 1];
+      for (int j = 0; j < NVV; ++j) v[j] = V::load(row + j * VW);
+      for (int j = NVV; j < NX; ++j) {
+        const int left = T - (j - NVV) * VW;
+        v[j] = V::load(V::first(left), row + j * VW);
+      }
+      v[NX] = V::zero();
+      static_for<K>([&](auto kc) __attribute__((always_inline)) {
+        constexpr int kw = decltype(kc)::value;
+        const R wv = V::set1(w[kw]);
+        for (int j = 0; j < NVV; ++j) a[j] = V::fma(wv, V::template shift_lanes<kw % VW>(v[j + kw / VW], v[j + kw / VW + 1]), a[j]);
+      });
     } else {
       for (int kw = 0; kw < K; ++kw) {
         const R wv = V::set1(w[kw]);
